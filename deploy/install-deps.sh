@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Installs every Debian package Lightbox needs to build, test and run. Idempotent.
+set -euo pipefail
+
+packages=(
+  # build
+  build-essential cmake ninja-build pkg-config git
+  # libraries named in the brief
+  libzstd-dev zstd libblosc-dev libxxhash-dev
+  libdcmtk-dev dcmtk libopenjp2-7-dev
+  libvtk9-dev libopenvdb-dev
+  nlohmann-json3-dev libcli11-dev libspdlog-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  # benchmark peers (LZ4, LZO) and tools
+  liblz4-dev liblzo2-dev lz4 python3 python3-matplotlib python3-numpy time
+  # test peers: dcm2niix, a real PACS, fuzzing runtime
+  dcm2niix orthanc clang libclang-rt-14-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# Debian starts orthanc as a system service; the tests run their own instance.
+if command -v systemctl >/dev/null && systemctl is-active --quiet orthanc 2>/dev/null; then
+  $SUDO systemctl stop orthanc || true
+fi
+echo "install-deps: installed ${#missing[@]} packages"

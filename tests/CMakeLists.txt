@@ -1,0 +1,28 @@
+# Test layout: tests/unit/<module>, tests/integration/<area>, tests/fuzz, tests/bench.
+include(GoogleTest)
+
+# lightbox_add_gtest(NAME SOURCES a.cpp ... LIBS lib ... [LABELS l ...] [TIMEOUT s])
+function(lightbox_add_gtest name)
+  cmake_parse_arguments(T "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main lightbox_testsupport)
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  gtest_discover_tests(${name}
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES LABELS "${T_LABELS}" TIMEOUT ${T_TIMEOUT}
+               ENVIRONMENT "LIGHTBOX_DATA_DIR=${LIGHTBOX_DATA_DIR};LIGHTBOX_BIN_DIR=${CMAKE_BINARY_DIR}/bin")
+endfunction()
+
+add_library(lightbox_testsupport INTERFACE)
+target_include_directories(lightbox_testsupport INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_compile_definitions(lightbox_testsupport INTERFACE
+  LIGHTBOX_DEFAULT_DATA_DIR="${LIGHTBOX_DATA_DIR}" LIGHTBOX_DEFAULT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
+
+foreach(dir unit/brick unit/octree unit/volume unit/dicom unit/labels
+            integration/ingest integration/pacs fuzz)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
