@@ -11,6 +11,8 @@ endif()
 
 option(LIGHTBOX_BUILD_TESTS "Build the test suite" ON)
 option(LIGHTBOX_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
+# Developer convenience: leave out modules by folder name while they are being written.
+set(LIGHTBOX_SKIP_MODULES "" CACHE STRING "Module folders to leave out of the build")
 set(LIGHTBOX_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Shared test data (DICOM, volumes)")
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -8,7 +8,7 @@ packages=(
   # libraries named in the brief
   libzstd-dev zstd libblosc-dev libxxhash-dev
   libdcmtk-dev dcmtk libopenjp2-7-dev
-  libvtk9-dev libopenvdb-dev
+  libvtk9-dev libopenvdb-dev libtbb-dev
   nlohmann-json3-dev libcli11-dev libspdlog-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   # benchmark peers (LZ4, LZO) and tools

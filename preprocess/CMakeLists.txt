@@ -5,7 +5,7 @@ target_include_directories(lightbox_volume_api INTERFACE ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(lightbox_volume_api INTERFACE lightbox_brick)
 
 foreach(dir volume dicom labels pacs octree app)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND NOT dir IN_LIST LIGHTBOX_SKIP_MODULES)
     add_subdirectory(${dir})
   endif()
 endforeach()

@@ -22,7 +22,8 @@ target_compile_definitions(lightbox_testsupport INTERFACE
 
 foreach(dir unit/brick unit/octree unit/volume unit/dicom unit/labels
             integration/ingest integration/pacs fuzz)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+  get_filename_component(module ${dir} NAME)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND NOT module IN_LIST LIGHTBOX_SKIP_MODULES)
     add_subdirectory(${dir})
   endif()
 endforeach()

@@ -1,0 +1,98 @@
+#include "octree/SobelGradient.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace lightbox::octree {
+
+namespace {
+// [1 4 6 4 1] and [-1 -2 0 2 1] on samples p[0..4*stride]; symmetric forms halve the multiplies.
+inline float smooth5(const float* p, std::size_t s) {
+    return (p[0] + p[4 * s]) + 4.f * (p[s] + p[3 * s]) + 6.f * p[2 * s];
+}
+inline float derive5(const float* p, std::size_t s) {
+    return (p[4 * s] - p[0]) + 2.f * (p[3 * s] - p[s]);
+}
+}  // namespace
+
+void sobelGradient(std::span<const float> in, int n, const brick::Vec3d& spacing,
+                   std::span<float> out) {
+    const std::size_t g = static_cast<std::size_t>(n) + 2 * kSobelRadius;  // input side
+    const std::size_t m = static_cast<std::size_t>(n);
+    // Pass along z: (g, g, m) arrays of smoothed and derived values.
+    std::vector<float> sz(g * g * m), dz(g * g * m);
+    for (std::size_t z = 0; z < m; ++z)
+        for (std::size_t y = 0; y < g; ++y) {
+            const float* p = in.data() + (z * g + y) * g;
+            float* s = sz.data() + (z * g + y) * g;
+            float* d = dz.data() + (z * g + y) * g;
+            for (std::size_t x = 0; x < g; ++x) {
+                s[x] = smooth5(p + x, g * g);
+                d[x] = derive5(p + x, g * g);
+            }
+        }
+    // Pass along y: (g, m, m).
+    std::vector<float> sysz(g * m * m), dysz(g * m * m), sydz(g * m * m);
+    for (std::size_t z = 0; z < m; ++z)
+        for (std::size_t y = 0; y < m; ++y) {
+            const std::size_t src = (z * g + y) * g, dst = (z * m + y) * g;
+            for (std::size_t x = 0; x < g; ++x) {
+                sysz[dst + x] = smooth5(sz.data() + src + x, g);
+                dysz[dst + x] = derive5(sz.data() + src + x, g);
+                sydz[dst + x] = smooth5(dz.data() + src + x, g);
+            }
+        }
+    // Pass along x: (m, m, m), scaled to units per mm.
+    const float sx = static_cast<float>(1.0 / (2048.0 * spacing[0]));
+    const float sy = static_cast<float>(1.0 / (2048.0 * spacing[1]));
+    const float szc = static_cast<float>(1.0 / (2048.0 * spacing[2]));
+    for (std::size_t z = 0; z < m; ++z)
+        for (std::size_t y = 0; y < m; ++y) {
+            const std::size_t row = (z * m + y) * g;
+            float* o = out.data() + (z * m + y) * m * 3;
+            for (std::size_t x = 0; x < m; ++x) {
+                o[3 * x + 0] = derive5(sysz.data() + row + x, 1) * sx;
+                o[3 * x + 1] = smooth5(dysz.data() + row + x, 1) * sy;
+                o[3 * x + 2] = smooth5(sydz.data() + row + x, 1) * szc;
+            }
+        }
+}
+
+float encodeGradients(std::span<const float> gradients, std::span<std::int8_t> packed) {
+    const std::size_t count = gradients.size() / 3;
+    float gmax = 0.f;
+    for (std::size_t i = 0; i < count; ++i) {
+        const float* v = gradients.data() + 3 * i;
+        std::int8_t* p = packed.data() + 4 * i;
+        const float mag = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        const long w = mag > 0.f && std::isfinite(mag)
+                           ? std::lrint(kGradientLogZero + kGradientStepsPerOctave * std::log2(mag))
+                           : 0;
+        if (w < 1) {  // below the smallest code: flat
+            p[0] = p[1] = p[2] = p[3] = 0;
+            continue;
+        }
+        gmax = std::max(gmax, mag);
+        const float k = 127.f / mag;
+        p[0] = static_cast<std::int8_t>(std::lrint(v[0] * k));
+        p[1] = static_cast<std::int8_t>(std::lrint(v[1] * k));
+        p[2] = static_cast<std::int8_t>(std::lrint(v[2] * k));
+        p[3] = static_cast<std::int8_t>(std::min(w, 127L));
+    }
+    return gmax;
+}
+
+double decodeGradientMagnitude(std::int8_t w) {
+    if (w <= 0) return 0.0;
+    return std::exp2((w - kGradientLogZero) / kGradientStepsPerOctave);
+}
+
+brick::Vec3d decodeGradient(const std::int8_t* p) {
+    const double dx = p[0] / 127.0, dy = p[1] / 127.0, dz = p[2] / 127.0;
+    const double len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    if (len == 0.0) return {0, 0, 0};
+    const double mag = decodeGradientMagnitude(p[3]);
+    return {dx / len * mag, dy / len * mag, dz / len * mag};
+}
+
+}  // namespace lightbox::octree

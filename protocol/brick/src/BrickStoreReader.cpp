@@ -1,0 +1,181 @@
+#include "lightbox/brick/BrickStoreReader.h"
+
+#include <cerrno>
+#include <cstring>
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace lightbox::brick {
+
+namespace {
+std::uint64_t nodeKey(int level, std::uint64_t morton) {
+    return morton << 6 | static_cast<std::uint64_t>(level);
+}
+bool within(std::uint64_t offset, std::uint64_t size, std::uint64_t limit) {
+    return offset <= limit && size <= limit - offset;
+}
+}  // namespace
+
+std::size_t channelElementSize(const StoreMetadata& m, Channel channel) {
+    switch (channel) {
+    case Channel::Scalar: return bytesPerVoxel(m.scalarType);
+    case Channel::Gradient: return 4;
+    case Channel::Label: return 2;
+    }
+    return 0;
+}
+
+BrickStoreReader::BrickStoreReader(const std::filesystem::path& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) throw StoreError("cannot open " + path.string() + ": " + std::strerror(errno));
+    struct stat st{};
+    if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
+        ::close(fd);
+        throw StoreError(path.string() + " is not a regular file");
+    }
+    mappingSize_ = static_cast<std::size_t>(st.st_size);
+    if (mappingSize_ < sizeof(FileHeader)) {
+        ::close(fd);
+        throw StoreError(path.string() + " is too small to be a brick store");
+    }
+    mapping_ = ::mmap(nullptr, mappingSize_, PROT_READ, MAP_SHARED, fd, 0);
+    ::close(fd);
+    if (mapping_ == MAP_FAILED) {
+        mapping_ = nullptr;
+        throw StoreError("cannot map " + path.string() + ": " + std::strerror(errno));
+    }
+    bytes_ = {static_cast<const std::byte*>(mapping_), mappingSize_};
+    try {
+        validate();
+    } catch (const StoreError& e) {
+        ::munmap(mapping_, mappingSize_);
+        mapping_ = nullptr;
+        throw StoreError(path.string() + ": " + e.what());
+    }
+}
+
+BrickStoreReader::BrickStoreReader(std::span<const std::byte> bytes) : bytes_(bytes) { validate(); }
+
+BrickStoreReader::~BrickStoreReader() {
+    if (mapping_) ::munmap(mapping_, mappingSize_);
+}
+
+void BrickStoreReader::validate() {
+    const std::uint64_t size = bytes_.size();
+    if (size < sizeof(FileHeader)) throw StoreError("too small to be a brick store");
+    std::memcpy(&header_, bytes_.data(), sizeof header_);
+    const auto& h = header_;
+    if (h.magic != kStoreMagic) throw StoreError("not a Lightbox brick store (bad magic)");
+    if (h.headerChecksum != checksum64(&h, offsetof(FileHeader, headerChecksum)))
+        throw StoreError("header checksum mismatch");
+    if (h.version != kFormatVersion)
+        throw StoreError("unsupported store version " + std::to_string(h.version));
+    if (h.headerSize != sizeof(FileHeader) || h.nodeRecordSize != sizeof(NodeRecord))
+        throw StoreError("unexpected header or node record size");
+    if (h.fileSize != size)
+        throw StoreError("file is " + std::to_string(size) + " bytes, header says " +
+                         std::to_string(h.fileSize) + " (truncated?)");
+    if (!within(h.metadataOffset, h.metadataSize, size))
+        throw StoreError("metadata lies outside the file");
+    if (h.nodeCount == 0 || h.nodeCount > (size / sizeof(NodeRecord)) ||
+        !within(h.nodeTableOffset, h.nodeCount * sizeof(NodeRecord), size))
+        throw StoreError("node table lies outside the file");
+
+    const auto* meta = reinterpret_cast<const char*>(bytes_.data() + h.metadataOffset);
+    if (h.metadataChecksum != checksum64(meta, h.metadataSize))
+        throw StoreError("metadata checksum mismatch");
+    nlohmann::json j = nlohmann::json::parse(meta, meta + h.metadataSize, nullptr, false);
+    if (j.is_discarded()) throw StoreError("metadata is not valid JSON");
+    metadata_ = metadataFromJson(j);
+    if (static_cast<std::uint32_t>(metadata_.brickSize) != h.brickSize)
+        throw StoreError("metadata and header disagree on the brick size");
+    layout_ = OctreeLayout(metadata_.geometry.dims, metadata_.brickSize);
+
+    const auto* table = bytes_.data() + h.nodeTableOffset;
+    if (h.nodeTableChecksum != checksum64(table, h.nodeCount * sizeof(NodeRecord)))
+        throw StoreError("node table checksum mismatch");
+    nodes_.resize(h.nodeCount);
+    std::memcpy(nodes_.data(), table, h.nodeCount * sizeof(NodeRecord));
+
+    std::int64_t expected = 0;
+    for (int l = 0; l < layout_.levelCount(); ++l) expected += layout_.level(l).brickCount();
+    if (static_cast<std::int64_t>(nodes_.size()) != expected)
+        throw StoreError("node table has " + std::to_string(nodes_.size()) + " bricks, octree needs " +
+                         std::to_string(expected));
+
+    const std::uint64_t voxels = layout_.voxelsPerBrick();
+    const bool present[kChannelCount] = {true, metadata_.hasGradient, metadata_.hasLabels};
+    index_.reserve(nodes_.size());
+    for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
+        const auto& n = nodes_[i];
+        if (n.level >= layout_.levelCount()) throw StoreError("node has an impossible level");
+        const auto& lv = layout_.level(n.level);
+        for (int a = 0; a < 3; ++a)
+            if (n.brick[a] >= lv.grid[a]) throw StoreError("node lies outside its level's grid");
+        if (!index_.emplace(nodeKey(n.level, mortonEncode(n.brick[0], n.brick[1], n.brick[2])), i)
+                 .second)
+            throw StoreError("node table holds a brick twice");
+        for (int c = 0; c < kChannelCount; ++c) {
+            const auto& r = n.channels[c];
+            if (!present[c]) {
+                if (r.codec != Codec::Absent) throw StoreError("node stores an undeclared channel");
+                continue;
+            }
+            const auto es = channelElementSize(metadata_, static_cast<Channel>(c));
+            if (r.elementSize != es || r.rawSize != voxels * es)
+                throw StoreError("channel record has the wrong voxel size");
+            if (r.codec == Codec::Constant) continue;
+            if (r.codec != Codec::Raw && r.codec != Codec::Zstd)
+                throw StoreError("channel record has an unknown codec");
+            if (r.offset < kFirstBlobOffset || !within(r.offset, r.storedSize, h.nodeTableOffset))
+                throw StoreError("blob lies outside the blob region");
+        }
+    }
+    // Links: the root is first, and every parent/child pair points both ways.
+    if (nodes_[0].level != layout_.topLevel()) throw StoreError("first node is not the root");
+    for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
+        const auto& n = nodes_[i];
+        int k = 0;
+        for (std::uint32_t oct = 0; oct < 8; ++oct) {
+            const std::uint32_t c[3] = {n.brick[0] * 2 + (oct & 1), n.brick[1] * 2 + (oct >> 1 & 1),
+                                        n.brick[2] * 2 + (oct >> 2 & 1)};
+            const auto child = n.level > 0 ? findNode(n.level - 1, c[0], c[1], c[2]) : std::nullopt;
+            const bool bit = n.childMask >> oct & 1;
+            if (bit != child.has_value()) throw StoreError("child mask disagrees with the octree");
+            if (!child) continue;
+            if (*child != n.firstChild + static_cast<std::uint32_t>(k++) ||
+                nodes_[*child].parent != i)
+                throw StoreError("child links are inconsistent");
+        }
+    }
+}
+
+std::optional<std::uint32_t> BrickStoreReader::findNode(int level, std::uint32_t bx,
+                                                        std::uint32_t by, std::uint32_t bz) const {
+    if (bx >= (1u << 21) || by >= (1u << 21) || bz >= (1u << 21)) return std::nullopt;
+    auto it = index_.find(nodeKey(level, mortonEncode(bx, by, bz)));
+    if (it == index_.end()) return std::nullopt;
+    return it->second;
+}
+
+std::span<const std::byte> BrickStoreReader::storedBytes(std::uint32_t node, Channel channel) const {
+    const auto& r = nodes_.at(node).channels[static_cast<int>(channel)];
+    if (r.codec != Codec::Raw && r.codec != Codec::Zstd) return {};
+    return bytes_.subspan(r.offset, r.storedSize);
+}
+
+void BrickStoreReader::decode(std::uint32_t node, Channel channel, std::span<std::byte> out) const {
+    const auto& r = nodes_.at(node).channels[static_cast<int>(channel)];
+    if (r.codec == Codec::Absent) throw StoreError("the store has no such channel");
+    decodeBlob(r, storedBytes(node, channel), out);
+}
+
+std::vector<std::byte> BrickStoreReader::decode(std::uint32_t node, Channel channel) const {
+    std::vector<std::byte> out(nodes_.at(node).channels[static_cast<int>(channel)].rawSize);
+    decode(node, channel, out);
+    return out;
+}
+
+}  // namespace lightbox::brick
