@@ -1,0 +1,42 @@
+/// @brief Decodes single frames of DICOM files into stored values, one file open at a time.
+#pragma once
+
+#include "dicom/DicomFileScanner.h"
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+class DcmFileFormat;
+class DcmFileCache;
+
+namespace lightbox::dicom {
+
+/// Keeps the most recently used file parsed (frames of a multi-frame file and tiles of a
+/// mosaic come from it) and the most recently decoded frame.
+class DicomFrameReader {
+public:
+    DicomFrameReader();
+    ~DicomFrameReader();
+    DicomFrameReader(const DicomFrameReader&) = delete;
+    DicomFrameReader& operator=(const DicomFrameReader&) = delete;
+
+    /// Stored values of one frame (rows x columns, row-major), with BitsStored masking and
+    /// sign extension from HighBit applied. Throws volume::InputError naming the file.
+    const std::vector<double>& readFrame(const DicomImageFile& file, std::uint32_t frame);
+
+private:
+    void open(const std::filesystem::path& path);
+    std::vector<std::uint8_t> jpeg2000Fragments(const DicomImageFile& file, std::uint32_t frame);
+
+    std::filesystem::path openPath_;
+    std::unique_ptr<DcmFileFormat> format_;
+    std::unique_ptr<DcmFileCache> cache_;
+    std::filesystem::path framePath_;
+    std::int64_t frameIndex_ = -1;
+    std::vector<double> frame_;
+    std::vector<std::uint8_t> raw_;
+};
+
+}  // namespace lightbox::dicom

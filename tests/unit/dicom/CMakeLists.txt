@@ -1,0 +1,8 @@
+# DICOM reader tests: each compares against a peer (dcm2niix, the uncompressed file, DCMTK).
+find_package(VTK REQUIRED COMPONENTS IOImage CommonCore CommonDataModel)
+find_package(DCMTK REQUIRED CONFIG)
+
+lightbox_add_gtest(dicom_reference_test
+  SOURCES DicomReferenceTest.cpp
+  LIBS lightbox_dicom VTK::IOImage VTK::CommonCore VTK::CommonDataModel
+  LABELS dicom TIMEOUT 600)
