@@ -6,6 +6,7 @@ add_library(lightbox_brick
   src/StoreMetadata.cpp
   src/BrickStoreWriter.cpp
   src/BrickStoreReader.cpp
+  src/StoreVerifier.cpp
 )
 target_include_directories(lightbox_brick PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_brick
