@@ -6,3 +6,8 @@ lightbox_add_gtest(dicom_reference_test
   SOURCES DicomReferenceTest.cpp
   LIBS lightbox_dicom VTK::IOImage VTK::CommonCore VTK::CommonDataModel
   LABELS dicom TIMEOUT 600)
+
+lightbox_add_gtest(dicom_transfer_syntax_test
+  SOURCES DicomTransferSyntaxTest.cpp
+  LIBS lightbox_dicom DCMTK::dcmdata VTK::IOImage VTK::CommonCore VTK::CommonDataModel
+  LABELS dicom TIMEOUT 300)
