@@ -11,3 +11,8 @@ lightbox_add_gtest(dicom_transfer_syntax_test
   SOURCES DicomTransferSyntaxTest.cpp
   LIBS lightbox_dicom DCMTK::dcmdata VTK::IOImage VTK::CommonCore VTK::CommonDataModel
   LABELS dicom TIMEOUT 300)
+
+lightbox_add_gtest(dicom_geometry_test
+  SOURCES DicomGeometryTest.cpp
+  LIBS lightbox_dicom DCMTK::dcmdata
+  LABELS dicom TIMEOUT 300)
