@@ -2,6 +2,7 @@
 #include "dicom/DicomCodecs.h"
 
 #include <dcmtk/config/osconfig.h>
+#include <dcmtk/dcmdata/dcobject.h>
 #include <dcmtk/dcmdata/dcrledrg.h>
 #include <dcmtk/dcmjpeg/djdecode.h>
 #include <dcmtk/dcmjpls/djdecode.h>
@@ -16,6 +17,8 @@ namespace {
 struct CodecRegistration {
     CodecRegistration() {
         OFLog::configure(OFLogger::FATAL_LOG_LEVEL);
+        // Some writers store standard elements as explicit UN; read them with their real VR.
+        dcmEnableUnknownVRConversion.set(OFTrue);
         DcmRLEDecoderRegistration::registerCodecs();
         DJDecoderRegistration::registerCodecs();
         DJLSDecoderRegistration::registerCodecs();

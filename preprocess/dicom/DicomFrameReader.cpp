@@ -69,6 +69,7 @@ void DicomFrameReader::open(const fs::path& path) {
     format_ = std::move(ff);
     cache_ = std::make_unique<DcmFileCache>();
     openPath_ = path;
+    fragmentStart_.clear();
 }
 
 std::vector<std::uint8_t> DicomFrameReader::jpeg2000Fragments(const DicomImageFile& file,
@@ -185,11 +186,26 @@ const std::vector<double>& DicomFrameReader::readFrame(const DicomImageFile& fil
                 fail(file.path, "pixel data is shorter than " + std::to_string(frame + 1) +
                                     " frame(s) of " + std::to_string(frameSize) + " bytes");
             raw_.assign(frameSize + 1, 0);
-            Uint32 startFragment = 0;
-            OFString colorModel;
-            const OFCondition st = pd->getUncompressedFrame(ds, frame, startFragment, raw_.data(),
-                                                            frameSize, colorModel, cache_.get());
-            if (st.bad()) fail(file.path, std::string("cannot decode pixel data: ") + st.text());
+            const bool encapsulated = DcmXfer(ds->getOriginalXfer()).isEncapsulated();
+            // Without a known start, walk the earlier frames once to learn where this one
+            // begins; slabs read in increasing z, so this happens at most once per file.
+            std::uint32_t from = frame;
+            if (encapsulated && frame > 0 && !fragmentStart_.count(frame)) {
+                from = 0;
+                for (const auto& [f, start] : fragmentStart_)
+                    if (f < frame) from = f;
+            }
+            for (std::uint32_t f = from; f <= frame; ++f) {
+                auto known = fragmentStart_.find(f);
+                Uint32 startFragment = known != fragmentStart_.end() ? known->second : 0;
+                OFString colorModel;
+                const OFCondition st = pd->getUncompressedFrame(
+                    ds, f, startFragment, raw_.data(), frameSize, colorModel, cache_.get());
+                if (st.bad())
+                    fail(file.path, "cannot decode pixel data of frame " + std::to_string(f) +
+                                        ": " + st.text());
+                if (encapsulated && startFragment > 0) fragmentStart_[f + 1] = startFragment;
+            }
             const BitUnpacker unpack(px, true);
             const std::uint8_t* r = raw_.data();
             if (bytesPer == 1) {
@@ -201,9 +217,14 @@ const std::vector<double>& DicomFrameReader::readFrame(const DicomImageFile& fil
                     frame_[i] = unpack(v);
                 }
             } else {
+                // DCMTK swaps native OW big-endian data in 16-bit words, which leaves the
+                // halves of each 32-bit sample exchanged.
+                const bool halvesSwapped =
+                    !encapsulated && ds->getOriginalXfer() == EXS_BigEndianExplicit;
                 for (std::size_t i = 0; i < count; ++i) {
                     std::uint32_t v;
                     std::memcpy(&v, r + 4 * i, 4);
+                    if (halvesSwapped) v = (v >> 16) | (v << 16);
                     frame_[i] = unpack(v);
                 }
             }

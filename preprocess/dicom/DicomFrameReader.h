@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -37,6 +38,9 @@ private:
     std::int64_t frameIndex_ = -1;
     std::vector<double> frame_;
     std::vector<std::uint8_t> raw_;
+    /// First fragment of each frame of the open file, learnt as frames decode: DCMTK cannot
+    /// find it on its own when the offset table is empty and frames span fragments.
+    std::map<std::uint32_t, std::uint32_t> fragmentStart_;
 };
 
 }  // namespace lightbox::dicom

@@ -16,3 +16,8 @@ lightbox_add_gtest(dicom_geometry_test
   SOURCES DicomGeometryTest.cpp
   LIBS lightbox_dicom DCMTK::dcmdata
   LABELS dicom TIMEOUT 300)
+
+lightbox_add_gtest(dicom_multiframe_test
+  SOURCES DicomMultiFrameTest.cpp
+  LIBS lightbox_dicom DCMTK::dcmdata
+  LABELS dicom TIMEOUT 300)
