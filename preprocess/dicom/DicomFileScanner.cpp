@@ -145,11 +145,8 @@ void readMosaic(DcmDataset* ds, DicomImageFile& f) {
 }  // namespace
 
 std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string& skipReason) {
-    ensureCodecsRegistered();
     DcmFileFormat ff;
-    // Large values (pixel data) stay on disk until a frame is decoded.
-    const OFCondition st =
-        ff.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096, ERM_autoDetect);
+    const OFCondition st = loadDicomFile(ff, path);
     if (st.bad()) {
         skipReason = "not a readable DICOM file (" + oneLine(st.text()) + ")";
         return std::nullopt;

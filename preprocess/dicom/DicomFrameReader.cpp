@@ -61,10 +61,8 @@ DicomFrameReader::~DicomFrameReader() = default;
 
 void DicomFrameReader::open(const fs::path& path) {
     if (format_ && openPath_ == path) return;
-    ensureCodecsRegistered();
     auto ff = std::make_unique<DcmFileFormat>();
-    const OFCondition st = ff->loadFile(path.c_str(), EXS_Unknown, EGL_noChange, 4096,
-                                        ERM_autoDetect);
+    const OFCondition st = loadDicomFile(*ff, path);
     if (st.bad()) fail(path, std::string("cannot read DICOM file: ") + st.text());
     format_ = std::move(ff);
     cache_ = std::make_unique<DcmFileCache>();

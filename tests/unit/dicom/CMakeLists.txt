@@ -21,3 +21,8 @@ lightbox_add_gtest(dicom_multiframe_test
   SOURCES DicomMultiFrameTest.cpp
   LIBS lightbox_dicom DCMTK::dcmdata
   LABELS dicom TIMEOUT 300)
+
+lightbox_add_gtest(dicom_bad_input_test
+  SOURCES DicomBadInputTest.cpp
+  LIBS lightbox_dicom DCMTK::dcmdata
+  LABELS dicom TIMEOUT 300)

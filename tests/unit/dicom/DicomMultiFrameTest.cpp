@@ -151,10 +151,9 @@ TEST(EnhancedMultiFrame, SharedJpegWithoutOffsetTableMatchesDcmdjpeg) {
     DcmFileFormat ff;
     ASSERT_TRUE(ff.loadFile(plain.c_str()).good());
     DcmDataset* ds = ff.getDataset();
-    Uint16 bitsStored = 16, rows = 0, cols = 0;
-    ds->findAndGetUint16(DCM_BitsStored, bitsStored);
-    ds->findAndGetUint16(DCM_Rows, rows);
-    ds->findAndGetUint16(DCM_Columns, cols);
+    const long bitsStored = lightbox::test::intTagOr(ds, DCM_BitsStored, 16);
+    const long rows = lightbox::test::intTagOr(ds, DCM_Rows, 0);
+    const long cols = lightbox::test::intTagOr(ds, DCM_Columns, 0);
     const Uint16* px = nullptr;
     unsigned long n = 0;
     ASSERT_TRUE(ds->findAndGetUint16Array(DCM_PixelData, px, &n).good());
@@ -166,21 +165,20 @@ TEST(EnhancedMultiFrame, SharedJpegWithoutOffsetTableMatchesDcmdjpeg) {
         ASSERT_TRUE(ds->findAndGetSequenceItem(DCM_PerFrameFunctionalGroupsSequence, pf, f).good());
         DcmItem* pos = nullptr;
         ASSERT_TRUE(pf->findAndGetSequenceItem(DCM_PlanePositionSequence, pos).good());
-        pos->findAndGetFloat64(DCM_ImagePositionPatient, z[f], 2);
+        z[f] = lightbox::test::tagOr(pos, DCM_ImagePositionPatient, NAN, 2);
         DcmItem* pvt = nullptr;
         if (pf->findAndGetSequenceItem(DCM_PixelValueTransformationSequence, pvt).bad()) {
             DcmItem* sh = nullptr;
             ds->findAndGetSequenceItem(DCM_SharedFunctionalGroupsSequence, sh);
             if (sh) sh->findAndGetSequenceItem(DCM_PixelValueTransformationSequence, pvt);
         }
-        if (pvt) {
-            pvt->findAndGetFloat64(DCM_RescaleSlope, slope[f]);
-            pvt->findAndGetFloat64(DCM_RescaleIntercept, intercept[f]);
-        }
+        slope[f] = lightbox::test::tagOr(pvt, DCM_RescaleSlope, 1.0);
+        intercept[f] = lightbox::test::tagOr(pvt, DCM_RescaleIntercept, 0.0);
     }
     auto src = openDicomSeries(file, {});
     const auto& g = src->info().geometry;
     ASSERT_EQ(g.dims, (lightbox::brick::Index3{cols, rows, 2}));
+    ASSERT_FALSE(std::isnan(z[0]) || std::isnan(z[1]));
     // IOP is (-1,0,0, 0,1,0): the normal points to -z, so the higher z comes first.
     EXPECT_NEAR(g.direction[8], -1.0, 1e-9);
     const int firstFrame = z[0] > z[1] ? 0 : 1;
@@ -213,10 +211,9 @@ TEST(LegacyMultiFrame, RtDoseMatchesRawFramesAndOffsets) {
     std::vector<std::uint32_t> raw(n);
     for (unsigned long i = 0; i < n; ++i)
         raw[i] = std::uint32_t(words[2 * i]) | std::uint32_t(words[2 * i + 1]) << 16;
-    Float64 scaling = 1, z0 = 0, off1 = 0;
-    ds->findAndGetFloat64(DCM_DoseGridScaling, scaling);
-    ds->findAndGetFloat64(DCM_ImagePositionPatient, z0, 2);
-    ds->findAndGetFloat64(DCM_GridFrameOffsetVector, off1, 1);
+    const double scaling = lightbox::test::tagOr(ds, DCM_DoseGridScaling, 1.0);
+    const double z0 = lightbox::test::tagOr(ds, DCM_ImagePositionPatient, NAN, 2);
+    const double off1 = lightbox::test::tagOr(ds, DCM_GridFrameOffsetVector, NAN, 1);
     for (const char* name : {"rtdose.dcm", "rtdose_expb.dcm", "rtdose_rle.dcm"}) {
         SCOPED_TRACE(name);
         auto src = openDicomSeries(dir / name, {});

@@ -8,6 +8,7 @@
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
+#include <dcmtk/dcmdata/dcitem.h>
 
 #include <algorithm>
 #include <cstring>
@@ -63,18 +64,26 @@ inline void putDoubles(DcmDataset& ds, const DcmTagKey& tag, const std::vector<d
         throw std::runtime_error("cannot write tag");
 }
 
+/// A numeric tag, or fallback when absent (DCMTK zeroes its output on failure).
+inline double tagOr(DcmItem* item, const DcmTagKey& tag, double fallback, unsigned long pos = 0) {
+    Float64 v = 0;
+    return item && item->findAndGetFloat64(tag, v, pos).good() ? v : fallback;
+}
+inline long intTagOr(DcmItem* item, const DcmTagKey& tag, long fallback) {
+    long v = 0;
+    return item && item->findAndGetLongInt(tag, v).good() ? v : fallback;
+}
+
 /// Real values of an uncompressed 16-bit slice by the DICOM formula: BitsStored bits,
 /// sign from PixelRepresentation, then RescaleSlope/Intercept.
 inline std::vector<double> dcmtkRealPixels(const std::filesystem::path& file) {
     DcmFileFormat ff;
     if (ff.loadFile(file.c_str()).bad()) throw std::runtime_error("cannot load " + file.string());
     DcmDataset* ds = ff.getDataset();
-    Uint16 bitsStored = 16, pixelRep = 0;
-    ds->findAndGetUint16(DCM_BitsStored, bitsStored);
-    ds->findAndGetUint16(DCM_PixelRepresentation, pixelRep);
-    Float64 slope = 1, intercept = 0;
-    ds->findAndGetFloat64(DCM_RescaleSlope, slope);
-    ds->findAndGetFloat64(DCM_RescaleIntercept, intercept);
+    const long bitsStored = intTagOr(ds, DCM_BitsStored, 16);
+    const long pixelRep = intTagOr(ds, DCM_PixelRepresentation, 0);
+    const double slope = tagOr(ds, DCM_RescaleSlope, 1.0);
+    const double intercept = tagOr(ds, DCM_RescaleIntercept, 0.0);
     const Uint16* px = nullptr;
     unsigned long n = 0;
     if (ds->findAndGetUint16Array(DCM_PixelData, px, &n).bad())

@@ -1,4 +1,5 @@
 /// @brief One CT slice in every transfer syntax, against the uncompressed file and dcm2niix.
+#include "DicomTestFiles.h"
 #include "NiftiReference.h"
 #include "TestData.h"
 #include "dicom/DicomSeries.h"
@@ -110,6 +111,7 @@ struct LossyCase {
     std::string peerTool;    // DCMTK command-line decompressor for the exact comparison
     double maxMeanAbsError;  // in real units (HU)
     double maxAbsError;
+    friend void PrintTo(const LossyCase& c, std::ostream* os) { *os << c.suffix; }
 };
 
 class LossySyntax : public ::testing::TestWithParam<LossyCase> {};
@@ -148,14 +150,12 @@ TEST_P(LossySyntax, DecodesCloseToUncompressed) {
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     DcmFileFormat ff;
     ASSERT_TRUE(ff.loadFile(peerFile.c_str()).good());
-    Uint16 bitsAllocated = 0, bitsStored = 0;
-    ff.getDataset()->findAndGetUint16(DCM_BitsAllocated, bitsAllocated);
-    ff.getDataset()->findAndGetUint16(DCM_BitsStored, bitsStored);
-    Uint16 pixelRep = 0;
-    ff.getDataset()->findAndGetUint16(DCM_PixelRepresentation, pixelRep);
-    Float64 slope = 1, intercept = 0;
-    ff.getDataset()->findAndGetFloat64(DCM_RescaleSlope, slope);
-    ff.getDataset()->findAndGetFloat64(DCM_RescaleIntercept, intercept);
+    DcmDataset* pds = ff.getDataset();
+    const long bitsAllocated = lightbox::test::intTagOr(pds, DCM_BitsAllocated, 16);
+    const long bitsStored = lightbox::test::intTagOr(pds, DCM_BitsStored, bitsAllocated);
+    const long pixelRep = lightbox::test::intTagOr(pds, DCM_PixelRepresentation, 0);
+    const double slope = lightbox::test::tagOr(pds, DCM_RescaleSlope, 1.0);
+    const double intercept = lightbox::test::tagOr(pds, DCM_RescaleIntercept, 0.0);
     std::vector<double> peer(512 * 512);
     if (bitsAllocated == 8) {
         const Uint8* px = nullptr;
