@@ -43,8 +43,8 @@ void ensureCodecsRegistered() {
 OFCondition loadDicomFile(DcmFileFormat& file, const std::filesystem::path& path) {
     ensureCodecsRegistered();
     constexpr Uint32 maxReadLength = 4096;
-    OFCondition st = file.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, maxReadLength,
-                                   ERM_autoDetect);
+    OFCondition st =
+        file.loadFile(path.c_str(), EXS_Unknown, EGL_noChange, maxReadLength, ERM_autoDetect);
     if (st.good()) return st;
     // Only a bare dataset (no "DICM" preamble) is worth a second guess.
     char magic[132] = {};

@@ -89,7 +89,8 @@ bool validOrientation(const std::array<double, 6>& o) {
 }
 
 void fillFrameGeometry(DcmItem* src, FrameRecord& f) {
-    if (auto p = getDoubles<3>(src, DCM_ImagePositionPatient)) f.position = Vec3d{(*p)[0], (*p)[1], (*p)[2]};
+    if (auto p = getDoubles<3>(src, DCM_ImagePositionPatient))
+        f.position = Vec3d{(*p)[0], (*p)[1], (*p)[2]};
     if (auto o = getDoubles<6>(src, DCM_ImageOrientationPatient); o && validOrientation(*o))
         f.orientation = *o;
     if (auto s = getDoubles<2>(src, DCM_PixelSpacing); s && (*s)[0] > 0 && (*s)[1] > 0)
@@ -112,8 +113,7 @@ std::vector<std::uint8_t> privateBytes(DcmDataset* ds, Uint16 group, Uint16 elem
         const DcmTagKey key(group, static_cast<Uint16>((block << 8) | elementInBlock));
         if (ds->findAndGetElement(key, el).bad() || !el) continue;
         Uint8* bytes = nullptr;
-        if (el->getUint8Array(bytes).good() && bytes)
-            return {bytes, bytes + el->getLength()};
+        if (el->getUint8Array(bytes).good() && bytes) return {bytes, bytes + el->getLength()};
         Uint16 us = 0;
         if (el->getUint16(us).good()) return {std::uint8_t(us & 0xFF), std::uint8_t(us >> 8)};
     }
@@ -183,8 +183,10 @@ std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string&
     const long spp = getLong(ds, DCM_SamplesPerPixel).value_or(1);
     std::string photometric = getString(ds, DCM_PhotometricInterpretation);
     if (spp != 1 || (!photometric.empty() && photometric.rfind("MONOCHROME", 0) != 0)) {
-        skipReason = "colour image (" + (photometric.empty() ? "SamplesPerPixel " +
-                     std::to_string(spp) : photometric) + ") is not supported";
+        skipReason =
+            "colour image (" +
+            (photometric.empty() ? "SamplesPerPixel " + std::to_string(spp) : photometric) +
+            ") is not supported";
         return std::nullopt;
     }
     f.pixel.rows = static_cast<std::uint32_t>(getLong(ds, DCM_Rows).value_or(0));
@@ -249,7 +251,8 @@ std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string&
                     fr.position = Vec3d{(*p)[0], (*p)[1], (*p)[2]};
             }
             if (DcmItem* g = functionalGroup(pf, shared, DCM_PlaneOrientationSequence)) {
-                if (auto o = getDoubles<6>(g, DCM_ImageOrientationPatient); o && validOrientation(*o))
+                if (auto o = getDoubles<6>(g, DCM_ImageOrientationPatient);
+                    o && validOrientation(*o))
                     fr.orientation = *o;
             }
             if (DcmItem* g = functionalGroup(pf, shared, DCM_PixelMeasuresSequence)) {
@@ -277,9 +280,12 @@ std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string&
                 const Vec3d n{o[1] * o[5] - o[2] * o[4], o[2] * o[3] - o[0] * o[5],
                               o[0] * o[4] - o[1] * o[3]};
                 double t = -1;
-                if (haveOffsets && offsets[0] == 0.0) t = offsets[i];
-                else if (haveOffsets) t = offsets[i] - offsets[0];
-                else if (f.spacingBetweenSlices > 0) t = i * f.spacingBetweenSlices;
+                if (haveOffsets && offsets[0] == 0.0)
+                    t = offsets[i];
+                else if (haveOffsets)
+                    t = offsets[i] - offsets[0];
+                else if (f.spacingBetweenSlices > 0)
+                    t = i * f.spacingBetweenSlices;
                 if (haveOffsets || f.spacingBetweenSlices > 0) {
                     const Vec3d& p = *top.position;
                     fr.position = Vec3d{p[0] + t * n[0], p[1] + t * n[1], p[2] + t * n[2]};
@@ -314,8 +320,8 @@ ScanResult scanFiles(const fs::path& folderOrFile) {
     std::vector<fs::path> paths;
     std::error_code ec;
     if (fs::is_directory(folderOrFile, ec)) {
-        for (fs::recursive_directory_iterator it(folderOrFile,
-                                                 fs::directory_options::skip_permission_denied, ec),
+        for (fs::recursive_directory_iterator
+                 it(folderOrFile, fs::directory_options::skip_permission_denied, ec),
              end;
              !ec && it != end; it.increment(ec)) {
             if (it->is_regular_file(ec)) paths.push_back(it->path());
@@ -368,13 +374,17 @@ ScanResult scanFiles(const fs::path& folderOrFile) {
     for (auto& g : out.groups) {
         const auto& f = out.files[g.frames.front().first];
         const std::string withNumber = f.seriesUid + "#" + std::to_string(f.seriesNumber);
-        if (perUid[f.seriesUid] == 1) g.volumeId = f.seriesUid;
-        else if (perUidNumber[withNumber] == 1) g.volumeId = withNumber;
-        else g.volumeId = withNumber + "." + std::to_string(++seen[withNumber]);
+        if (perUid[f.seriesUid] == 1)
+            g.volumeId = f.seriesUid;
+        else if (perUidNumber[withNumber] == 1)
+            g.volumeId = withNumber;
+        else
+            g.volumeId = withNumber + "." + std::to_string(++seen[withNumber]);
         std::vector<std::size_t> files;
         for (const auto& fr : g.frames) files.push_back(fr.first);
         std::sort(files.begin(), files.end());
-        g.fileCount = static_cast<std::size_t>(std::unique(files.begin(), files.end()) - files.begin());
+        g.fileCount =
+            static_cast<std::size_t>(std::unique(files.begin(), files.end()) - files.begin());
     }
     return out;
 }

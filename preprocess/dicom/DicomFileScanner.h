@@ -30,8 +30,8 @@ struct PixelFormat {
 struct FrameRecord {
     std::uint32_t frame = 0;
     std::optional<Vec3d> position;
-    std::optional<std::array<double, 6>> orientation;  // row cosines, then column cosines
-    std::optional<std::array<double, 2>> pixelSpacing; // DICOM order: between rows, columns
+    std::optional<std::array<double, 6>> orientation;   // row cosines, then column cosines
+    std::optional<std::array<double, 2>> pixelSpacing;  // DICOM order: between rows, columns
     double slope = 1.0;
     double intercept = 0.0;
 };

@@ -127,8 +127,8 @@ std::vector<std::uint8_t> DicomFrameReader::jpeg2000Fragments(const DicomImageFi
             std::int64_t current = -1;
             for (std::size_t i = 0; i < fragments.size(); ++i) {
                 const auto& f = fragments[i];
-                if (f.length >= 4 && f.data[0] == 0xFF && f.data[1] == 0x4F &&
-                    f.data[2] == 0xFF && f.data[3] == 0x51)
+                if (f.length >= 4 && f.data[0] == 0xFF && f.data[1] == 0x4F && f.data[2] == 0xFF &&
+                    f.data[3] == 0x51)
                     ++current;
                 if (current == std::int64_t(frame)) chosen.push_back(i);
             }

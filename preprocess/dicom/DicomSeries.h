@@ -22,7 +22,7 @@ struct SeriesSummary {
     long seriesNumber = 0;
     brick::Index3 dims{0, 0, 0};  // columns, rows, slices (before spacing checks)
     std::size_t fileCount = 0;
-    std::size_t frameCount = 0;   // frames over all files (a mosaic is one frame)
+    std::size_t frameCount = 0;  // frames over all files (a mosaic is one frame)
     bool mosaic = false;
     bool multiFrame = false;
     /// Unique within one scan: the UID, or "UID#n" when several volumes share the UID.

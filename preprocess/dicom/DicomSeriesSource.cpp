@@ -69,8 +69,10 @@ DicomSeriesSource::DicomSeriesSource(const ScanResult& scan, const VolumeGroup& 
     info_.sourceFormat = "dicom";
     info_.description = first.description;
 
-    if (first.mosaicImages > 0) buildMosaic();
-    else buildStack(resample);
+    if (first.mosaicImages > 0)
+        buildMosaic();
+    else
+        buildStack(resample);
     chooseScalarType();
     spdlog::info("dicom: {} x {} x {} {} volume from {} file(s){}", info_.geometry.dims[0],
                  info_.geometry.dims[1], info_.geometry.dims[2],
@@ -113,8 +115,7 @@ void DicomSeriesSource::buildMosaic() {
     g.dims = {width_, height_, static_cast<std::int64_t>(f.mosaicImages)};
     g.spacing = {ps[1], ps[0], step};
     g.origin = origin;
-    g.direction = {row[0], col[0], normal[0], row[1], col[1], normal[1],
-                   row[2], col[2], normal[2]};
+    g.direction = {row[0], col[0], normal[0], row[1], col[1], normal[1], row[2], col[2], normal[2]};
 }
 
 void DicomSeriesSource::buildStack(bool resample) {
@@ -127,8 +128,9 @@ void DicomSeriesSource::buildStack(bool resample) {
     for (auto& s : slices_) {
         const FrameRecord& fr = files_[s.file].frames[s.frame];
         if ((!fr.position || !fr.orientation) && slices_.size() > 1)
-            refuse(files_[s.file].path, "slice has no ImagePositionPatient/"
-                                        "ImageOrientationPatient, so the series cannot be sorted");
+            refuse(files_[s.file].path,
+                   "slice has no ImagePositionPatient/"
+                   "ImageOrientationPatient, so the series cannot be sorted");
         s.position = fr.position.value_or(Vec3d{0, 0, 0});
     }
     const FrameRecord& r0 = files_[slices_.front().file].frames[slices_.front().frame];
@@ -204,8 +206,7 @@ void DicomSeriesSource::buildStack(bool resample) {
     auto& g = info_.geometry;
     g.spacing = {ps[1], ps[0], step};
     g.origin = slices_.front().position;
-    g.direction = {row[0], col[0], normal[0], row[1], col[1], normal[1],
-                   row[2], col[2], normal[2]};
+    g.direction = {row[0], col[0], normal[0], row[1], col[1], normal[1], row[2], col[2], normal[2]};
     g.dims = {width_, height_, static_cast<std::int64_t>(n)};
 
     if (irregular || tilted) {
@@ -261,9 +262,12 @@ void DicomSeriesSource::chooseScalarType() {
     }
     info_.rescaleSlope = s0.slope;
     info_.rescaleIntercept = s0.intercept;
-    if (px.bitsAllocated == 8 && !px.isSigned) info_.scalarType = brick::ScalarType::UInt8;
-    else if (px.isSigned) info_.scalarType = brick::ScalarType::Int16;
-    else info_.scalarType = brick::ScalarType::UInt16;
+    if (px.bitsAllocated == 8 && !px.isSigned)
+        info_.scalarType = brick::ScalarType::UInt8;
+    else if (px.isSigned)
+        info_.scalarType = brick::ScalarType::Int16;
+    else
+        info_.scalarType = brick::ScalarType::UInt16;
 }
 
 const std::vector<double>& DicomSeriesSource::storedSlice(std::size_t s) {
@@ -294,7 +298,7 @@ const std::vector<double>& DicomSeriesSource::realSlice(std::size_t s) {
     return realCache_.emplace(s, std::move(real)).first->second;
 }
 
-void DicomSeriesSource::writeSlice(const std::vector<double>& v, bool real,
+void DicomSeriesSource::writeSlice(const std::vector<double>& v,
                                    std::uint8_t* dst) const {
     const std::size_t n = std::size_t(width_) * height_;
     switch (info_.scalarType) {
@@ -320,7 +324,6 @@ void DicomSeriesSource::writeSlice(const std::vector<double>& v, bool real,
         }
         break;
     }
-    (void)real;
 }
 
 void DicomSeriesSource::readSlices(std::int64_t z0, std::int64_t count, void* dst) {
@@ -336,9 +339,9 @@ void DicomSeriesSource::readSlices(std::int64_t z0, std::int64_t count, void* ds
         if (!resampled_) {
             const std::size_t s = static_cast<std::size_t>(z);
             if (!realOutput_) {
-                writeSlice(storedSlice(s), false, out);
+                writeSlice(storedSlice(s), out);
             } else {
-                writeSlice(realSlice(s), true, out);
+                writeSlice(realSlice(s), out);
             }
             continue;
         }
@@ -373,23 +376,23 @@ void DicomSeriesSource::readSlices(std::int64_t z0, std::int64_t count, void* ds
                         outSlice_[o] += weight * padding_;
                         continue;
                     }
-                    const auto x0 = std::clamp<std::int64_t>(std::int64_t(std::floor(fx)), 0,
-                                                             width_ - 1);
-                    const auto y0 = std::clamp<std::int64_t>(std::int64_t(std::floor(fy)), 0,
-                                                             height_ - 1);
+                    const auto x0 =
+                        std::clamp<std::int64_t>(std::int64_t(std::floor(fx)), 0, width_ - 1);
+                    const auto y0 =
+                        std::clamp<std::int64_t>(std::int64_t(std::floor(fy)), 0, height_ - 1);
                     const auto x1 = std::min<std::int64_t>(x0 + 1, width_ - 1);
                     const auto y1 = std::min<std::int64_t>(y0 + 1, height_ - 1);
                     const double ax = std::clamp(fx - x0, 0.0, 1.0);
                     const double ay = std::clamp(fy - y0, 0.0, 1.0);
                     const double v00 = src[y0 * width_ + x0], v10 = src[y0 * width_ + x1];
                     const double v01 = src[y1 * width_ + x0], v11 = src[y1 * width_ + x1];
-                    const double v = (1 - ay) * ((1 - ax) * v00 + ax * v10) +
-                                     ay * ((1 - ax) * v01 + ax * v11);
+                    const double v =
+                        (1 - ay) * ((1 - ax) * v00 + ax * v10) + ay * ((1 - ax) * v01 + ax * v11);
                     outSlice_[o] += weight * v;
                 }
             }
         }
-        writeSlice(outSlice_, true, out);
+        writeSlice(outSlice_, out);
     }
 }
 

@@ -27,13 +27,13 @@ public:
 
 private:
     struct Slice {
-        std::size_t file = 0;      // index into files_
+        std::size_t file = 0;  // index into files_
         std::uint32_t frame = 0;
-        std::int32_t tile = -1;    // mosaic tile, or -1
+        std::int32_t tile = -1;  // mosaic tile, or -1
         double slope = 1.0;
         double intercept = 0.0;
         Vec3d position{0, 0, 0};
-        double t = 0.0;            // position along the normal
+        double t = 0.0;                     // position along the normal
         std::array<double, 2> shift{0, 0};  // in-plane offset from slice 0, in voxels
     };
 
@@ -44,7 +44,8 @@ private:
     const std::vector<double>& storedSlice(std::size_t s);
     /// Real values of input slice s, cached for the interpolation of neighbouring outputs.
     const std::vector<double>& realSlice(std::size_t s);
-    void writeSlice(const std::vector<double>& values, bool real, std::uint8_t* dst) const;
+    /// Converts values (stored, or real for Float32 output) to the output type.
+    void writeSlice(const std::vector<double>& values, std::uint8_t* dst) const;
 
     std::vector<DicomImageFile> files_;
     std::vector<Slice> slices_;

@@ -66,7 +66,8 @@ public:
                 affine_[r * 4 + c] = (r < 2 ? -1.0 : 1.0) * mrc * sp[c];
             }
             double t = m ? m->GetElement(r, 3) : 0.0;
-            for (int c = 0; c < 3; ++c) t += (m ? m->GetElement(r, c) : (r == c ? 1.0 : 0.0)) * org[c];
+            for (int c = 0; c < 3; ++c)
+                t += (m ? m->GetElement(r, c) : (r == c ? 1.0 : 0.0)) * org[c];
             affine_[r * 4 + 3] = (r < 2 ? -1.0 : 1.0) * t;
         }
         invert();
@@ -92,7 +93,8 @@ public:
         const brick::Vec3d d{p[0] - affine_[3], p[1] - affine_[7], p[2] - affine_[11]};
         brick::Vec3d ijk{};
         for (int r = 0; r < 3; ++r)
-            ijk[r] = inverse_[r * 3] * d[0] + inverse_[r * 3 + 1] * d[1] + inverse_[r * 3 + 2] * d[2];
+            ijk[r] =
+                inverse_[r * 3] * d[0] + inverse_[r * 3 + 1] * d[1] + inverse_[r * 3 + 2] * d[2];
         return ijk;
     }
 
@@ -128,7 +130,8 @@ private:
         case VTK_INT: return static_cast<const int*>(data_)[n];
         case VTK_UNSIGNED_INT: return static_cast<const unsigned int*>(data_)[n];
         case VTK_LONG_LONG: return double(static_cast<const long long*>(data_)[n]);
-        case VTK_UNSIGNED_LONG_LONG: return double(static_cast<const unsigned long long*>(data_)[n]);
+        case VTK_UNSIGNED_LONG_LONG:
+            return double(static_cast<const unsigned long long*>(data_)[n]);
         case VTK_FLOAT: return static_cast<const float*>(data_)[n];
         case VTK_DOUBLE: return static_cast<const double*>(data_)[n];
         default: throw std::runtime_error("unsupported NIfTI scalar type");
@@ -163,21 +166,23 @@ struct CompareTolerance {
 };
 
 struct CompareResult {
-    std::int64_t compared = 0;        // voxels of the tested grid
-    std::int64_t offGrid = 0;         // tested voxels that hit no reference voxel centre
-    std::int64_t uncovered = 0;       // reference voxels no tested voxel landed on
-    std::int64_t valueMismatches = 0; // voxels beyond the value tolerance
+    std::int64_t compared = 0;         // voxels of the tested grid
+    std::int64_t offGrid = 0;          // tested voxels that hit no reference voxel centre
+    std::int64_t uncovered = 0;        // reference voxels no tested voxel landed on
+    std::int64_t valueMismatches = 0;  // voxels beyond the value tolerance
     double maxPositionError = 0.0;
     double maxValueError = 0.0;
     double meanAbsValueError = 0.0;
     std::string firstProblem;
-    bool ok() const { return compared > 0 && offGrid == 0 && uncovered == 0 && valueMismatches == 0; }
+    bool ok() const {
+        return compared > 0 && offGrid == 0 && uncovered == 0 && valueMismatches == 0;
+    }
     std::string summary() const {
         std::ostringstream s;
         s << "compared " << compared << ", off-grid " << offGrid << ", uncovered " << uncovered
-          << ", value mismatches " << valueMismatches << ", max position error "
-          << maxPositionError << " mm, max value error " << maxValueError << ", mean abs error "
-          << meanAbsValueError << (firstProblem.empty() ? "" : "; first: " + firstProblem);
+          << ", value mismatches " << valueMismatches << ", max position error " << maxPositionError
+          << " mm, max value error " << maxValueError << ", mean abs error " << meanAbsValueError
+          << (firstProblem.empty() ? "" : "; first: " + firstProblem);
         return s.str();
     }
 };
@@ -259,9 +264,24 @@ inline SliceReader sliceReaderFor(volume::VolumeSource& src) {
             double v = 0;
             switch (info.scalarType) {
             case brick::ScalarType::UInt8: v = buf[i]; break;
-            case brick::ScalarType::Int16: { std::int16_t x; std::memcpy(&x, &buf[2 * i], 2); v = x; break; }
-            case brick::ScalarType::UInt16: { std::uint16_t x; std::memcpy(&x, &buf[2 * i], 2); v = x; break; }
-            case brick::ScalarType::Float32: { float x; std::memcpy(&x, &buf[4 * i], 4); v = x; break; }
+            case brick::ScalarType::Int16: {
+                std::int16_t x;
+                std::memcpy(&x, &buf[2 * i], 2);
+                v = x;
+                break;
+            }
+            case brick::ScalarType::UInt16: {
+                std::uint16_t x;
+                std::memcpy(&x, &buf[2 * i], 2);
+                v = x;
+                break;
+            }
+            case brick::ScalarType::Float32: {
+                float x;
+                std::memcpy(&x, &buf[4 * i], 4);
+                v = x;
+                break;
+            }
             }
             out[i] = info.rescaleSlope * v + info.rescaleIntercept;
         }
@@ -279,12 +299,15 @@ inline CompareResult compareNiftiWithNifti(const NiftiReference& tested, const N
     unit.spacing = {1, 1, 1};
     unit.origin = {a[3], a[7], a[11]};
     unit.direction = {a[0], a[1], a[2], a[4], a[5], a[6], a[8], a[9], a[10]};
-    return compareWithNifti(ref, unit, [&tested, &g](std::int64_t k, std::vector<double>& out) {
-        out.resize(std::size_t(g.dims[0] * g.dims[1]));
-        for (std::int64_t j = 0; j < g.dims[1]; ++j)
-            for (std::int64_t i = 0; i < g.dims[0]; ++i)
-                out[std::size_t(j * g.dims[0] + i)] = tested.value(i, j, k);
-    }, tol);
+    return compareWithNifti(
+        ref, unit,
+        [&tested, &g](std::int64_t k, std::vector<double>& out) {
+            out.resize(std::size_t(g.dims[0] * g.dims[1]));
+            for (std::int64_t j = 0; j < g.dims[1]; ++j)
+                for (std::int64_t i = 0; i < g.dims[0]; ++i)
+                    out[std::size_t(j * g.dims[0] + i)] = tested.value(i, j, k);
+        },
+        tol);
 }
 
 }  // namespace lightbox::test

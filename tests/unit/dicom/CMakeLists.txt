@@ -1,6 +1,7 @@
 # DICOM reader tests: each compares against a peer (dcm2niix, the uncompressed file, DCMTK).
 find_package(VTK REQUIRED COMPONENTS IOImage CommonCore CommonDataModel)
 find_package(DCMTK REQUIRED CONFIG)
+find_package(OpenJPEG REQUIRED CONFIG)
 
 lightbox_add_gtest(dicom_reference_test
   SOURCES DicomReferenceTest.cpp
@@ -19,7 +20,7 @@ lightbox_add_gtest(dicom_geometry_test
 
 lightbox_add_gtest(dicom_multiframe_test
   SOURCES DicomMultiFrameTest.cpp
-  LIBS lightbox_dicom DCMTK::dcmdata
+  LIBS lightbox_dicom DCMTK::dcmdata openjp2
   LABELS dicom TIMEOUT 300)
 
 lightbox_add_gtest(dicom_bad_input_test

@@ -26,8 +26,8 @@ Outcome openAndReadAll(const fs::path& p, std::string& message) {
     try {
         auto src = openDicomSeries(p, {});
         const auto& g = src->info().geometry;
-        const std::size_t slice =
-            std::size_t(g.dims[0] * g.dims[1]) * lightbox::brick::bytesPerVoxel(src->info().scalarType);
+        const std::size_t slice = std::size_t(g.dims[0] * g.dims[1]) *
+                                  lightbox::brick::bytesPerVoxel(src->info().scalarType);
         std::vector<std::uint8_t> buf(slice * 40);
         for (std::int64_t z = 0; z < g.dims[2]; z += 40)
             src->readSlices(z, std::min<std::int64_t>(40, g.dims[2] - z), buf.data());
@@ -100,9 +100,9 @@ TEST(DicomBadInput, FoldersOfOddFilesOpenTheirImagesOrRefuse) {
 TEST(DicomBadInput, EncodingsOfOneImageAgreeWithTheUncompressedFile) {
     const fs::path d = pydicomFiles();
     const auto mr = dcmtkRealPixels(d / "MR_small.dcm");
-    for (const char* name : {"MR_small_implicit.dcm", "MR_small_expb.dcm", "MR_small_bigendian.dcm",
-                             "MR_small_RLE.dcm", "MR_small_jp2klossless.dcm",
-                             "MR_small_jpeg_ls_lossless.dcm"}) {
+    for (const char* name :
+         {"MR_small_implicit.dcm", "MR_small_expb.dcm", "MR_small_bigendian.dcm",
+          "MR_small_RLE.dcm", "MR_small_jp2klossless.dcm", "MR_small_jpeg_ls_lossless.dcm"}) {
         auto src = openDicomSeries(d / name, {});
         const auto got = realSlices(*src, 0, 1);
         EXPECT_EQ(got, mr) << name;
@@ -114,18 +114,21 @@ TEST(DicomBadInput, EncodingsOfOneImageAgreeWithTheUncompressedFile) {
 // Cut a real slice (uncompressed, RLE, JPEG-LS, JPEG 2000) at many lengths, and feed
 // noise and an empty file: always a one-line refusal, never a crash.
 TEST(DicomBadInput, TruncatedAndGarbageFilesAreRefused) {
-    const fs::path images = lightbox::test::dataDir() / "dicom/ct-slice-transfer-syntaxes/testImages";
+    const fs::path images =
+        lightbox::test::dataDir() / "dicom/ct-slice-transfer-syntaxes/testImages";
     const fs::path scratch = lightbox::test::scratchDir("truncated");
     int read = 0, refused = 0;
-    for (const char* name : {"CTImage.dcm", "CTImage.dcm_RLELosslessTransferSyntax_1.2.840.10008.1.2.5.dcm",
-                             "CTImage.dcm_JPEGLSLosslessTransferSyntax_1.2.840.10008.1.2.4.80.dcm",
-                             "CTImage.dcm_JPEG2000LosslessOnlyTransferSyntax_1.2.840.10008.1.2.4.90.dcm",
-                             "CTImage.dcm_JPEGProcess14SV1TransferSyntax_1.2.840.10008.1.2.4.70.dcm"}) {
+    for (const char* name :
+         {"CTImage.dcm", "CTImage.dcm_RLELosslessTransferSyntax_1.2.840.10008.1.2.5.dcm",
+          "CTImage.dcm_JPEGLSLosslessTransferSyntax_1.2.840.10008.1.2.4.80.dcm",
+          "CTImage.dcm_JPEG2000LosslessOnlyTransferSyntax_1.2.840.10008.1.2.4.90.dcm",
+          "CTImage.dcm_JPEGProcess14SV1TransferSyntax_1.2.840.10008.1.2.4.70.dcm"}) {
         std::ifstream in(images / name, std::ios::binary);
         const std::string bytes((std::istreambuf_iterator<char>(in)), {});
         for (double frac : {0.05, 0.3, 0.6, 0.9, 0.99}) {
             const fs::path cut = scratch / ("cut_" + std::to_string(int(frac * 100)) + "_" + name);
-            std::ofstream(cut, std::ios::binary).write(bytes.data(), std::streamsize(bytes.size() * frac));
+            std::ofstream(cut, std::ios::binary)
+                .write(bytes.data(), std::streamsize(bytes.size() * frac));
             const int before = refused;
             expectReadOrOneLineRefusal(cut, read, refused);
             EXPECT_EQ(refused, before + 1) << cut << " should be refused";

@@ -179,7 +179,8 @@ TEST(DicomGeometry, SagittalGeometryIsWhatTheTagsSay) {
     Scratch s("sagittal");
     const Vec3 row{0, 1, 0}, col{0, 0, -1};  // normal = row x col = (-1, 0, 0)
     const auto files = copySlices(s.dir, [&](int k, DcmDataset& ds) {
-        putDoubles(ds, DCM_ImageOrientationPatient, {row[0], row[1], row[2], col[0], col[1], col[2]});
+        putDoubles(ds, DCM_ImageOrientationPatient,
+                   {row[0], row[1], row[2], col[0], col[1], col[2]});
         putDoubles(ds, DCM_ImagePositionPatient, {40.0 - 2.0 * k, -120.0, 90.0});
         putDoubles(ds, DCM_PixelSpacing, {0.5, 0.7});  // between rows, between columns
     });
@@ -210,7 +211,8 @@ TEST(DicomGeometry, DoubleObliqueGeometryIsWhatTheTagsSay) {
     const Vec3 p0{-30.5, 12.25, -610.0};
     const double step = 1.25;
     copySlices(s.dir, [&](int k, DcmDataset& ds) {
-        putDoubles(ds, DCM_ImageOrientationPatient, {row[0], row[1], row[2], col[0], col[1], col[2]});
+        putDoubles(ds, DCM_ImageOrientationPatient,
+                   {row[0], row[1], row[2], col[0], col[1], col[2]});
         putDoubles(ds, DCM_ImagePositionPatient,
                    {p0[0] + k * step * n[0], p0[1] + k * step * n[1], p0[2] + k * step * n[2]});
     });
@@ -271,8 +273,10 @@ TEST(DicomGeometry, PicksLargestSeriesOrTheOneAsked) {
     copySlices(s.dir);
     const std::string otherUid = "1.2.826.0.1.3680043.8.498.4242";
     for (int k = 0; k < 3; ++k)
-        editDicom(philipsSlices().at(kFirst + k).path, s.dir / ("other" + std::to_string(k) + ".dcm"),
-                  [&](DcmDataset& ds) { ds.putAndInsertString(DCM_SeriesInstanceUID, otherUid.c_str()); });
+        editDicom(philipsSlices().at(kFirst + k).path,
+                  s.dir / ("other" + std::to_string(k) + ".dcm"), [&](DcmDataset& ds) {
+                      ds.putAndInsertString(DCM_SeriesInstanceUID, otherUid.c_str());
+                  });
     const auto series = lightbox::dicom::scanDicomFolder(s.dir);
     ASSERT_EQ(series.size(), 2u);
     EXPECT_EQ(openDicomSeries(s.dir, {})->info().geometry.dims[2], kCount);

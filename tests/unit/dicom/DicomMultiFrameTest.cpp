@@ -4,13 +4,18 @@
 #include "dicom/DicomSeries.h"
 
 #include <dcmtk/dcmdata/dcitem.h>
+#include <dcmtk/dcmdata/dcpixel.h>
+#include <dcmtk/dcmdata/dcpixseq.h>
+#include <dcmtk/dcmdata/dcpxitem.h>
 #include <dcmtk/dcmdata/dcuid.h>
 
 #include <gtest/gtest.h>
+#include <openjpeg.h>
 
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <numeric>
 
 namespace fs = std::filesystem;
@@ -39,9 +44,43 @@ constexpr std::size_t kFirst = 140;
 constexpr int kFrames = 4;
 constexpr std::size_t kPixels = 512 * 512;
 
+/// Lossless JPEG 2000 codestream of one 12-bit frame, written by OpenJPEG's encoder.
+std::vector<Uint8> encodeJpeg2000(const std::vector<Uint16>& frame, const fs::path& tmp) {
+    opj_cparameters_t params;
+    opj_set_default_encoder_parameters(&params);
+    params.tcp_numlayers = 1;
+    params.tcp_rates[0] = 0;  // lossless
+    params.cp_disto_alloc = 1;
+    opj_image_cmptparm_t comp{};
+    comp.dx = comp.dy = 1;
+    comp.w = comp.h = 512;
+    comp.prec = 12;
+    comp.sgnd = 0;
+    opj_image_t* image = opj_image_create(1, &comp, OPJ_CLRSPC_GRAY);
+    image->x1 = image->y1 = 512;
+    for (std::size_t i = 0; i < kPixels; ++i) image->comps[0].data[i] = frame[i] & 0x0FFF;
+    opj_codec_t* codec = opj_create_compress(OPJ_CODEC_J2K);
+    opj_stream_t* stream = opj_stream_create_default_file_stream(tmp.c_str(), OPJ_FALSE);
+    const bool ok = opj_setup_encoder(codec, &params, image) &&
+                    opj_start_compress(codec, image, stream) && opj_encode(codec, stream) &&
+                    opj_end_compress(codec, stream);
+    opj_stream_destroy(stream);
+    opj_destroy_codec(codec);
+    opj_image_destroy(image);
+    if (!ok) throw std::runtime_error("OpenJPEG encode failed");
+    std::ifstream in(tmp, std::ios::binary);
+    std::vector<Uint8> bytes((std::istreambuf_iterator<char>(in)), {});
+    if (bytes.size() % 2) bytes.push_back(0);  // fragments have even length
+    return bytes;
+}
+
+enum class Layout { Native, Jpeg2000WithOffsets, Jpeg2000SplitNoOffsets };
+
 /// An Enhanced CT file holding four Philips slices as frames, stored from the highest z
-/// down so that the reader has to sort the frames by their plane positions.
-fs::path buildEnhancedCt(const fs::path& dir) {
+/// down so that the reader has to sort the frames by their plane positions. The JPEG 2000
+/// layouts put one fragment per frame behind an offset table, or split every frame over
+/// two fragments with an empty offset table.
+fs::path buildEnhancedCt(const fs::path& dir, Layout layout = Layout::Native) {
     DcmFileFormat out;
     DcmDataset* ds = out.getDataset();
     ds->putAndInsertString(DCM_SOPClassUID, UID_EnhancedCTImageStorage);
@@ -67,7 +106,7 @@ fs::path buildEnhancedCt(const fs::path& dir) {
     DcmItem* orient = newItem(*shared, DCM_PlaneOrientationSequence);
     orient->putAndInsertString(DCM_ImageOrientationPatient, "1\\0\\0\\0\\1\\0");
 
-    std::vector<Uint16> pixels;
+    std::vector<std::vector<Uint16>> frames;
     for (int f = 0; f < kFrames; ++f) {
         const auto& slice = philipsSlices().at(kFirst + kFrames - 1 - f);
         DcmFileFormat in;
@@ -85,12 +124,47 @@ fs::path buildEnhancedCt(const fs::path& dir) {
         unsigned long n = 0;
         if (in.getDataset()->findAndGetUint16Array(DCM_PixelData, px, &n).bad() || n != kPixels)
             throw std::runtime_error("slice pixels");
-        pixels.insert(pixels.end(), px, px + n);
+        frames.emplace_back(px, px + n);
     }
-    ds->putAndInsertUint16Array(DCM_PixelData, pixels.data(), pixels.size());
-    const fs::path file = dir / "enhanced.dcm";
-    if (out.saveFile(file.c_str(), EXS_LittleEndianExplicit).bad())
-        throw std::runtime_error("save enhanced");
+    const fs::path file = dir / ("enhanced" + std::to_string(int(layout)) + ".dcm");
+    if (layout == Layout::Native) {
+        std::vector<Uint16> pixels;
+        for (const auto& f : frames) pixels.insert(pixels.end(), f.begin(), f.end());
+        ds->putAndInsertUint16Array(DCM_PixelData, pixels.data(), pixels.size());
+        if (out.saveFile(file.c_str(), EXS_LittleEndianExplicit).bad())
+            throw std::runtime_error("save enhanced");
+        return file;
+    }
+    auto* seq = new DcmPixelSequence(DCM_PixelSequenceTag);
+    auto* offsetTable = new DcmPixelItem(DCM_PixelItemTag);
+    seq->insert(offsetTable);
+    std::vector<Uint8> offsets;
+    Uint32 offset = 0;
+    for (const auto& f : frames) {
+        const auto bytes = encodeJpeg2000(f, dir / "frame.j2k");
+        for (int b = 0; b < 4; ++b) offsets.push_back(Uint8(offset >> (8 * b)));
+        std::vector<std::vector<Uint8>> parts;
+        if (layout == Layout::Jpeg2000WithOffsets) {
+            parts.push_back(bytes);
+        } else {
+            const std::size_t half = (bytes.size() / 4) * 2;  // even split
+            parts.emplace_back(bytes.begin(), bytes.begin() + half);
+            parts.emplace_back(bytes.begin() + half, bytes.end());
+        }
+        for (const auto& part : parts) {
+            auto* item = new DcmPixelItem(DCM_PixelItemTag);
+            item->putUint8Array(part.data(), Uint32(part.size()));
+            seq->insert(item);
+            offset += 8 + Uint32(part.size());
+        }
+    }
+    if (layout == Layout::Jpeg2000WithOffsets)
+        offsetTable->putUint8Array(offsets.data(), Uint32(offsets.size()));
+    auto* pd = new DcmPixelData(DCM_PixelData);
+    pd->putOriginalRepresentation(EXS_JPEG2000LosslessOnly, nullptr, seq);
+    ds->insert(pd, true);
+    if (out.saveFile(file.c_str(), EXS_JPEG2000LosslessOnly).bad())
+        throw std::runtime_error("save enhanced J2K");
     return file;
 }
 
@@ -109,8 +183,8 @@ void expectFramesAreTheSlices(const fs::path& file) {
         ff.getDataset()->findAndGetFloat64(DCM_ImagePositionPatient, v, i);
         EXPECT_NEAR(info.geometry.origin[i], v, 1e-6);
     }
-    EXPECT_NEAR(info.geometry.spacing[2],
-                philipsSlices()[kFirst + 1].z - philipsSlices()[kFirst].z, 1e-4);
+    EXPECT_NEAR(info.geometry.spacing[2], philipsSlices()[kFirst + 1].z - philipsSlices()[kFirst].z,
+                1e-4);
     const auto got = realSlices(*src, 0, kFrames);
     for (int k = 0; k < kFrames; ++k) {
         const auto want = dcmtkRealPixels(philipsSlices().at(kFirst + k).path);
@@ -130,12 +204,21 @@ TEST(EnhancedMultiFrame, BuiltFromKnownSlicesDecodesToThem) {
 TEST(EnhancedMultiFrame, CompressedCopiesDecodeToTheSlices) {
     Scratch s("enhanced-compressed");
     const fs::path plain = buildEnhancedCt(s.dir);
-    for (const std::string tool : {"dcmcjpls --encode-lossless", "dcmcrle", "dcmcjpeg --encode-lossless-sv1"}) {
+    for (const std::string tool :
+         {"dcmcjpls --encode-lossless", "dcmcrle", "dcmcjpeg --encode-lossless-sv1"}) {
         const fs::path out = s.dir / (tool.substr(0, tool.find(' ')) + ".dcm");
         const std::string cmd = tool + " '" + plain.string() + "' '" + out.string() + "'";
         ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
         expectFramesAreTheSlices(out);
     }
+}
+
+// JPEG 2000 multi-frame, which DCMTK cannot decode: frames found through the offset
+// table, and with no table by their codestream markers across split fragments.
+TEST(EnhancedMultiFrame, Jpeg2000FramesDecodeToTheSlices) {
+    Scratch s("enhanced-j2k");
+    expectFramesAreTheSlices(buildEnhancedCt(s.dir, Layout::Jpeg2000WithOffsets));
+    expectFramesAreTheSlices(buildEnhancedCt(s.dir, Layout::Jpeg2000SplitNoOffsets));
 }
 
 // The shared 2-frame Enhanced CT, JPEG with no offset table: frames against dcmdjpeg's
@@ -226,8 +309,8 @@ TEST(LegacyMultiFrame, RtDoseMatchesRawFramesAndOffsets) {
         ASSERT_EQ(got.size(), n);
         double worst = 0;
         for (std::size_t i = 0; i < n; ++i)
-            worst = std::max(worst, std::abs(got[i] - scaling * raw[i]) /
-                                        std::max(1e-12, scaling * raw[i]));
+            worst = std::max(
+                worst, std::abs(got[i] - scaling * raw[i]) / std::max(1e-12, scaling * raw[i]));
         EXPECT_LE(worst, 1e-6);  // float32 rounding of the scaled dose
     }
 }

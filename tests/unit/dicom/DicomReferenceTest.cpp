@@ -22,8 +22,8 @@ void expectMatches(const fs::path& dicom, const fs::path& nifti, double valueTol
     auto src = openDicomSeries(dicom, DicomOpenOptions{});
     const NiftiReference ref(nifti);
     EXPECT_EQ(src->info().geometry.voxelCount(), ref.voxelCount());
-    const auto result = compareWithNifti(ref, src->info().geometry, sliceReaderFor(*src),
-                                         {1e-3, valueTol});
+    const auto result =
+        compareWithNifti(ref, src->info().geometry, sliceReaderFor(*src), {1e-3, valueTol});
     EXPECT_TRUE(result.ok()) << result.summary();
     EXPECT_LE(result.maxPositionError, 1e-3);
 }
@@ -78,8 +78,8 @@ TEST(Mr12Bit, MaskingAndSignExtensionMatchDcm2niix) {
 TEST(CtAbdomenPhilips, MatchesDcm2niixRunLive) {
     const fs::path in = lightbox::test::dataDir() / "dicom/ct-abdomen-philips";
     const fs::path out = lightbox::test::scratchDir("dcm2niix-ct");
-    const std::string cmd = "dcm2niix -z n -b n -f ref -o '" + out.string() + "' '" +
-                            in.string() + "' > '" + (out / "log.txt").string() + "' 2>&1";
+    const std::string cmd = "dcm2niix -z n -b n -f ref -o '" + out.string() + "' '" + in.string() +
+                            "' > '" + (out / "log.txt").string() + "' 2>&1";
     ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
     fs::path nii;
     std::uintmax_t largest = 0;

@@ -110,9 +110,24 @@ inline std::vector<double> realSlices(volume::VolumeSource& src, std::int64_t z0
         double v = 0;
         switch (info.scalarType) {
         case brick::ScalarType::UInt8: v = buf[i]; break;
-        case brick::ScalarType::Int16: { std::int16_t x; std::memcpy(&x, &buf[2 * i], 2); v = x; break; }
-        case brick::ScalarType::UInt16: { std::uint16_t x; std::memcpy(&x, &buf[2 * i], 2); v = x; break; }
-        case brick::ScalarType::Float32: { float x; std::memcpy(&x, &buf[4 * i], 4); v = x; break; }
+        case brick::ScalarType::Int16: {
+            std::int16_t x;
+            std::memcpy(&x, &buf[2 * i], 2);
+            v = x;
+            break;
+        }
+        case brick::ScalarType::UInt16: {
+            std::uint16_t x;
+            std::memcpy(&x, &buf[2 * i], 2);
+            v = x;
+            break;
+        }
+        case brick::ScalarType::Float32: {
+            float x;
+            std::memcpy(&x, &buf[4 * i], 4);
+            v = x;
+            break;
+        }
         }
         out[i] = info.rescaleSlope * v + info.rescaleIntercept;
     }

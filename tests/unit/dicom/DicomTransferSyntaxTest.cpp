@@ -25,7 +25,9 @@ using lightbox::test::sliceReaderFor;
 
 namespace {
 
-fs::path images() { return lightbox::test::dataDir() / "dicom/ct-slice-transfer-syntaxes/testImages"; }
+fs::path images() {
+    return lightbox::test::dataDir() / "dicom/ct-slice-transfer-syntaxes/testImages";
+}
 
 /// An uncompressed 16-bit slice read straight through DCMTK, independent of the reader
 /// under test (CTImage.dcm by default, or a peer tool's decompressed output).
@@ -121,8 +123,8 @@ class LossySyntax : public ::testing::TestWithParam<LossyCase> {};
 // says. Rounding to that step costs up to half a step per voxel; the JPEG quantisation on
 // top (IJG default quality 90) adds about as much again: bounded by one step on average for
 // 8 bits and two for 12 bits, and a generous 64 steps at worst (edges of bone). The voxels
-// must also equal DCMTK's own command-line decompressor output exactly. JPEG-LS near-lossless (.81, NEAR=1) errs by at most 1 stored unit by the
-// definition of the codec.
+// must also equal DCMTK's own command-line decompressor output exactly. JPEG-LS near-lossless (.81,
+// NEAR=1) errs by at most 1 stored unit by the definition of the codec.
 TEST_P(LossySyntax, DecodesCloseToUncompressed) {
     const LossyCase& c = GetParam();
     auto src = openDicomSeries(images() / ("CTImage.dcm" + c.suffix), {});
@@ -179,13 +181,16 @@ TEST_P(LossySyntax, DecodesCloseToUncompressed) {
 
 INSTANTIATE_TEST_SUITE_P(
     CtSlice, LossySyntax,
-    ::testing::Values(
-        LossyCase{"_JPEGProcess1TransferSyntax_1.2.840.10008.1.2.4.50.dcm", "dcmdjpeg", 32.12, 64 * 32.12},
-        LossyCase{"_JPEGProcess2_4TransferSyntax_1.2.840.10008.1.2.4.51.dcm", "dcmdjpeg", 2 * 2.0002, 64 * 2.0002},
-        LossyCase{"_JPEGProcess6_8TransferSyntax_1.2.840.10008.1.2.4.53.dcm", "dcmdjpeg", 2 * 2.0002, 64 * 2.0002},
-        LossyCase{"_JPEGProcess10_12TransferSyntax_1.2.840.10008.1.2.4.55.dcm", "dcmdjpeg", 2 * 2.0002,
-                  64 * 2.0002},
-        LossyCase{"_JPEGLSLossyTransferSyntax_1.2.840.10008.1.2.4.81.dcm", "dcmdjpls", 1.0, 1.0}));
+    ::testing::Values(LossyCase{"_JPEGProcess1TransferSyntax_1.2.840.10008.1.2.4.50.dcm",
+                                "dcmdjpeg", 32.12, 64 * 32.12},
+                      LossyCase{"_JPEGProcess2_4TransferSyntax_1.2.840.10008.1.2.4.51.dcm",
+                                "dcmdjpeg", 2 * 2.0002, 64 * 2.0002},
+                      LossyCase{"_JPEGProcess6_8TransferSyntax_1.2.840.10008.1.2.4.53.dcm",
+                                "dcmdjpeg", 2 * 2.0002, 64 * 2.0002},
+                      LossyCase{"_JPEGProcess10_12TransferSyntax_1.2.840.10008.1.2.4.55.dcm",
+                                "dcmdjpeg", 2 * 2.0002, 64 * 2.0002},
+                      LossyCase{"_JPEGLSLossyTransferSyntax_1.2.840.10008.1.2.4.81.dcm", "dcmdjpls",
+                                1.0, 1.0}));
 
 class Jpeg2000VsDcm2niix : public ::testing::TestWithParam<std::string> {};
 
