@@ -125,7 +125,7 @@ TEST(DicomGeometry, MissingSliceIsRefusedThenInterpolated) {
 
 TEST(DicomGeometry, NonUniformSpacingIsRefused) {
     Scratch s("nonuniform");
-    copySlices(s.dir, [](int k, DcmDataset& ds) {
+    const auto files = copySlices(s.dir, [](int k, DcmDataset& ds) {
         if (k != 3) return;
         Vec3 p{};
         for (int i = 0; i < 3; ++i) ds.findAndGetFloat64(DCM_ImagePositionPatient, p[i], i);
@@ -134,11 +134,76 @@ TEST(DicomGeometry, NonUniformSpacingIsRefused) {
     const std::string err = openError(s.dir);
     EXPECT_NE(err.find("non-uniform slice spacing"), std::string::npos) << err;
     EXPECT_EQ(err.find('\n'), std::string::npos);
-    // With resampling the span stays and the steps become even.
+    // With resampling the span stays, the steps become even (the median, 1 mm), and each
+    // output slice is the linear blend of the two inputs around it, computed here by brute
+    // force from the positions written and DCMTK's pixels.
     DicomOpenOptions o;
     o.resample = true;
     auto src = openDicomSeries(s.dir, o);
-    EXPECT_EQ(src->info().geometry.dims[2], kCount);
+    const auto& g = src->info().geometry;
+    ASSERT_EQ(g.dims[2], kCount);
+    std::vector<double> t;
+    std::vector<std::vector<double>> px;
+    for (const auto& f : files) {
+        t.push_back(ippOf(f)[2]);
+        px.push_back(dcmtkRealPixels(f));
+    }
+    const double step = (t.back() - t.front()) / (kCount - 1);
+    EXPECT_NEAR(g.spacing[2], step, 1e-9);
+    const auto got = realSlices(*src, 0, kCount);
+    for (int k = 0; k < kCount; ++k) {
+        const double tk = t.front() + k * step;
+        std::size_t b = 1;
+        while (b + 1 < t.size() && t[b] < tk - 1e-9) ++b;
+        const double w = (tk - t[b - 1]) / (t[b] - t[b - 1]);
+        double worst = 0;
+        for (std::size_t i = 0; i < kPixels; i += 7)
+            worst = std::max(worst, std::abs(got[k * kPixels + i] -
+                                             ((1 - w) * px[b - 1][i] + w * px[b][i])));
+        EXPECT_LE(worst, 2e-3) << "slice " << k;  // float32 of values up to ~3000
+    }
+}
+
+// A real gantry tilt: the slice plane leans (column axis tilted by theta about x) while
+// the table steps straight along z, so each slice sits half a row further along its
+// column axis than the one before. Resampled along the leaning normal, output slice 1 is
+// input slice 1 interpolated half way between neighbouring rows.
+TEST(DicomGeometry, TiltedPlaneSteppingAlongZIsResampledBilinearly) {
+    Scratch s("tilt-iop");
+    const double sy = 0.78125, dz = 1.0;
+    const double sinT = 0.5 * sy / dz, cosT = std::sqrt(1 - sinT * sinT);
+    const Vec3 p0{-201.0, -59.0, -500.0};
+    const auto files = copySlices(s.dir, [&](int k, DcmDataset& ds) {
+        putDoubles(ds, DCM_ImageOrientationPatient, {1, 0, 0, 0, cosT, sinT});
+        putDoubles(ds, DCM_ImagePositionPatient, {p0[0], p0[1], p0[2] + k * dz});
+    });
+    EXPECT_NE(openError(s.dir).find("gantry tilt"), std::string::npos);
+    DicomOpenOptions o;
+    o.resample = true;
+    auto src = openDicomSeries(s.dir, o);
+    const auto& g = src->info().geometry;
+    ASSERT_EQ(g.dims[2], kCount);
+    expectVecNear(column(g, 2), {0, -sinT, cosT}, 1e-9, "normal");
+    EXPECT_NEAR(g.spacing[2], dz * cosT, 1e-6);
+    for (int k : {1, 2}) {
+        const auto got = realSlices(*src, k, 1);
+        const auto orig = dcmtkRealPixels(files[k]);
+        const double shift = 0.5 * k;  // rows
+        std::size_t wrong = 0;
+        for (int y = 0; y < 512; ++y)
+            for (int x = 0; x < 512; x += 3) {
+                const double fy = y - shift;
+                double want = -1024.0;  // outside the slice: air
+                if (fy >= 0) {
+                    const int y0 = int(std::floor(fy));
+                    const double a = fy - y0;
+                    want = (1 - a) * orig[y0 * 512 + x] +
+                           (a > 0 ? a * orig[std::min(y0 + 1, 511) * 512 + x] : 0.0);
+                }
+                wrong += std::abs(got[y * 512 + x] - want) > 2e-3;
+            }
+        EXPECT_EQ(wrong, 0u) << "slice " << k;
+    }
 }
 
 // Slice k slides by k rows along the column axis: a gantry tilt of atan(0.78125 / 1).
