@@ -47,8 +47,7 @@ bool sameGrid(const VolumeGeometry& a, const VolumeGeometry& b, double tolMm) {
     if (a.dims != b.dims) return false;
     for (int corner = 0; corner < 8; ++corner) {
         brick::Vec3d ijk{};
-        for (int ax = 0; ax < 3; ++ax)
-            ijk[ax] = (corner >> ax & 1) ? double(a.dims[ax] - 1) : 0.0;
+        for (int ax = 0; ax < 3; ++ax) ijk[ax] = (corner >> ax & 1) ? double(a.dims[ax] - 1) : 0.0;
         const auto pa = a.voxelToPatient(ijk);
         const auto pb = b.voxelToPatient(ijk);
         double d2 = 0;

@@ -50,8 +50,7 @@ brick::Index3 dimsTriple(const json& j, const char* key, const fs::path& where) 
     brick::Index3 out{};
     for (int i = 0; i < 3; ++i) {
         if (d[i] != std::floor(d[i]) || d[i] <= 0 || d[i] > 1e9)
-            throw InputError(where.string() + ": \"" + key +
-                             "\" must hold 3 positive integers");
+            throw InputError(where.string() + ": \"" + key + "\" must hold 3 positive integers");
         out[i] = static_cast<std::int64_t>(d[i]);
     }
     return out;
@@ -87,9 +86,9 @@ fs::path sidecarFor(const fs::path& raw) {
 
 std::optional<StoredType> parseStoredType(const std::string& s) {
     static const std::pair<const char*, StoredType> names[] = {
-        {"int8", StoredType::Int8},     {"uint8", StoredType::UInt8},
-        {"int16", StoredType::Int16},   {"uint16", StoredType::UInt16},
-        {"int32", StoredType::Int32},   {"uint32", StoredType::UInt32},
+        {"int8", StoredType::Int8},       {"uint8", StoredType::UInt8},
+        {"int16", StoredType::Int16},     {"uint16", StoredType::UInt16},
+        {"int32", StoredType::Int32},     {"uint32", StoredType::UInt32},
         {"float32", StoredType::Float32}, {"float64", StoredType::Float64}};
     for (const auto& [n, t] : names)
         if (s == n) return t;
@@ -151,8 +150,8 @@ std::unique_ptr<VolumeSource> openRawVolume(const fs::path& rawPath) {
         if (dims[0] <= 0 || dims[1] <= 0 || dims[2] <= 0)
             throw InputError(rawPath.string() + ": dims in the name must be positive");
         layout.stored = *parseStoredType(m[4]);
-        info.geometry = axisGeometry(dims, {1, 1, 1}, {0, 0, 0}, {1, 0, 0, 0, 1, 0, 0, 0, 1},
-                                     rawPath);
+        info.geometry =
+            axisGeometry(dims, {1, 1, 1}, {0, 0, 0}, {1, 0, 0, 0, 1, 0, 0, 0, 1}, rawPath);
         info.description = "Open SciVis raw (spacing 1 mm assumed)";
     }
     return std::make_unique<RawVolumeSource>(std::move(info), std::move(layout));
@@ -215,7 +214,8 @@ std::unique_ptr<VolumeSource> openVtkJsVolume(const fs::path& path) {
             first[a] = double(lo);
             if (dims[a] <= 0) throw InputError(index.string() + ": empty vtk.js extent");
         }
-        if (data.contains("size") && data["size"].get<std::int64_t>() != dims[0] * dims[1] * dims[2])
+        if (data.contains("size") &&
+            data["size"].get<std::int64_t>() != dims[0] * dims[1] * dims[2])
             throw InputError(index.string() + ": vtk.js array size disagrees with its extent");
         const auto spacing = numberTriple(j, "spacing", index);
         auto origin = numberTriple(j, "origin", index);

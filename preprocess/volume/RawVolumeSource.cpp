@@ -20,8 +20,7 @@ class PreadReader final : public ByteReader {
 public:
     explicit PreadReader(std::filesystem::path file) : file_(std::move(file)) {
         fd_ = ::open(file_.c_str(), O_RDONLY | O_CLOEXEC);
-        if (fd_ < 0)
-            throw InputError(file_.string() + ": cannot open: " + std::strerror(errno));
+        if (fd_ < 0) throw InputError(file_.string() + ": cannot open: " + std::strerror(errno));
         struct stat st {};
         if (::fstat(fd_, &st) != 0 || !S_ISREG(st.st_mode)) {
             ::close(fd_);
@@ -57,19 +56,25 @@ private:
 // norm and a backward read rewinds (zlib does that inside gzseek).
 class GzipReader final : public ByteReader {
 public:
-    explicit GzipReader(std::filesystem::path file) : file_(std::move(file)) {
+    GzipReader(std::filesystem::path file, std::uint64_t start) : file_(std::move(file)) {
         PreadReader probe(file_);  // clear error for a missing file, and the trailer size
         unsigned char magic[2] = {0, 0};
-        if (probe.size() < 18) throw InputError(file_.string() + ": too short for a gzip file");
-        probe.readAt(0, 2, magic);
+        if (probe.size() < start + 18)
+            throw InputError(file_.string() + ": too short for a gzip stream");
+        probe.readAt(start, 2, magic);
         if (magic[0] != 0x1f || magic[1] != 0x8b)
             throw InputError(file_.string() + ": not a gzip file");
         unsigned char isize[4];
         probe.readAt(probe.size() - 4, 4, isize);
         sizeMod32_ = std::uint32_t(isize[0]) | std::uint32_t(isize[1]) << 8 |
                      std::uint32_t(isize[2]) << 16 | std::uint32_t(isize[3]) << 24;
-        gz_ = gzopen(file_.c_str(), "rb");
-        if (!gz_) throw InputError(file_.string() + ": cannot open gzip stream");
+        // gzdopen starts (and rewinds) at the descriptor's current offset.
+        const int fd = ::open(file_.c_str(), O_RDONLY | O_CLOEXEC);
+        if (fd < 0 || ::lseek(fd, static_cast<off_t>(start), SEEK_SET) < 0 ||
+            !(gz_ = gzdopen(fd, "rb"))) {
+            if (fd >= 0) ::close(fd);
+            throw InputError(file_.string() + ": cannot open gzip stream");
+        }
         gzbuffer(gz_, 1 << 17);
     }
     ~GzipReader() override { gzclose(gz_); }
@@ -106,12 +111,15 @@ private:
     std::uint32_t sizeMod32_ = 0;
 };
 
-constexpr bool hostIsBigEndian() { return std::endian::native == std::endian::big; }
+constexpr bool hostIsBigEndian() {
+    return std::endian::native == std::endian::big;
+}
 
 }  // namespace
 
-std::unique_ptr<ByteReader> openByteReader(const std::filesystem::path& file, bool gzip) {
-    if (gzip) return std::make_unique<GzipReader>(file);
+std::unique_ptr<ByteReader> openByteReader(const std::filesystem::path& file, bool gzip,
+                                           std::uint64_t gzipStart) {
+    if (gzip) return std::make_unique<GzipReader>(file, gzipStart);
     return std::make_unique<PreadReader>(file);
 }
 
@@ -119,17 +127,18 @@ RawVolumeSource::RawVolumeSource(VolumeInfo info, RawLayout layout)
     : info_(std::move(info)), layout_(std::move(layout)) {
     const auto& g = info_.geometry;
     for (int a = 0; a < 3; ++a) {
-        if (g.dims[a] <= 0)
-            throw InputError(layout_.file.string() + ": dims must be positive");
+        if (g.dims[a] <= 0) throw InputError(layout_.file.string() + ": dims must be positive");
         if (!(g.spacing[a] > 0))
             throw InputError(layout_.file.string() + ": spacing must be positive");
     }
-    reader_ = openByteReader(layout_.file, layout_.gzip);
+    reader_ = openByteReader(layout_.file, layout_.gzip, layout_.fileOffset);
     swap_ = layout_.bigEndian != hostIsBigEndian();
     const std::uint64_t bpv = storedBytes(layout_.stored);
     const std::uint64_t expected = layout_.byteOffset + std::uint64_t(g.voxelCount()) * bpv;
     const std::uint64_t actual = reader_->size();
-    const bool match = layout_.gzip ? (expected & 0xffffffffu) == actual : expected == actual;
+    const bool match = layout_.gzip                 ? (expected & 0xffffffffu) == actual
+                       : layout_.allowTrailingBytes ? actual >= expected
+                                                    : expected == actual;
     if (!match)
         throw InputError(layout_.file.string() + ": holds " + std::to_string(actual) +
                          (layout_.gzip ? " bytes (mod 2^32) once decompressed" : " bytes") +
@@ -165,8 +174,8 @@ void RawVolumeSource::readSlices(std::int64_t z0, std::int64_t count, void* dst)
     auto native = nativeScalarType(layout_.stored);
     if (native && *native == info_.scalarType) {
         reader_->readAt(offset, sliceBytes * std::uint64_t(count), dst);
-        if (swap_) convertSamples(dst, layout_.stored, true, sliceVoxels * count,
-                                  info_.scalarType, dst);
+        if (swap_)
+            convertSamples(dst, layout_.stored, true, sliceVoxels * count, info_.scalarType, dst);
         return;
     }
     std::vector<unsigned char> buf(sliceBytes);

@@ -13,7 +13,9 @@ namespace lightbox::volume {
 /// Where and how the samples of a raw array lie: x fastest, then y, then z.
 struct RawLayout {
     std::filesystem::path file;
-    std::uint64_t byteOffset = 0;  // of the first sample, in the (decompressed) stream
+    std::uint64_t byteOffset = 0;     // of the first sample, in the (decompressed) stream
+    std::uint64_t fileOffset = 0;     // where the gzip stream starts in the file (NRRD header)
+    bool allowTrailingBytes = false;  // raw files only: bytes after the samples are ignored
     StoredType stored = StoredType::UInt8;
     bool bigEndian = false;
     bool gzip = false;
@@ -28,7 +30,8 @@ public:
     /// Size of the (decompressed) stream, when known cheaply.
     virtual std::uint64_t size() const = 0;
 };
-std::unique_ptr<ByteReader> openByteReader(const std::filesystem::path& file, bool gzip);
+std::unique_ptr<ByteReader> openByteReader(const std::filesystem::path& file, bool gzip,
+                                           std::uint64_t gzipStart = 0);
 
 /// A VolumeSource over a RawLayout. Stored types other than the four kept ones are converted
 /// to the narrowest kept type that holds the file's values exactly (one streaming pre-pass).

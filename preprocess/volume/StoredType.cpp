@@ -10,39 +10,56 @@ namespace lightbox::volume {
 
 std::size_t storedBytes(StoredType t) {
     switch (t) {
-    case StoredType::Int8:
-    case StoredType::UInt8: return 1;
-    case StoredType::Int16:
-    case StoredType::UInt16: return 2;
-    case StoredType::Int32:
-    case StoredType::UInt32:
-    case StoredType::Float32: return 4;
-    case StoredType::Float64: return 8;
+        case StoredType::Int8:
+        case StoredType::UInt8:
+            return 1;
+        case StoredType::Int16:
+        case StoredType::UInt16:
+            return 2;
+        case StoredType::Int32:
+        case StoredType::UInt32:
+        case StoredType::Float32:
+            return 4;
+        case StoredType::Float64:
+            return 8;
     }
     return 0;
 }
 
 std::string_view storedTypeName(StoredType t) {
     switch (t) {
-    case StoredType::Int8: return "int8";
-    case StoredType::UInt8: return "uint8";
-    case StoredType::Int16: return "int16";
-    case StoredType::UInt16: return "uint16";
-    case StoredType::Int32: return "int32";
-    case StoredType::UInt32: return "uint32";
-    case StoredType::Float32: return "float32";
-    case StoredType::Float64: return "float64";
+        case StoredType::Int8:
+            return "int8";
+        case StoredType::UInt8:
+            return "uint8";
+        case StoredType::Int16:
+            return "int16";
+        case StoredType::UInt16:
+            return "uint16";
+        case StoredType::Int32:
+            return "int32";
+        case StoredType::UInt32:
+            return "uint32";
+        case StoredType::Float32:
+            return "float32";
+        case StoredType::Float64:
+            return "float64";
     }
     return "unknown";
 }
 
 std::optional<ScalarType> nativeScalarType(StoredType t) {
     switch (t) {
-    case StoredType::UInt8: return ScalarType::UInt8;
-    case StoredType::Int16: return ScalarType::Int16;
-    case StoredType::UInt16: return ScalarType::UInt16;
-    case StoredType::Float32: return ScalarType::Float32;
-    default: return std::nullopt;
+        case StoredType::UInt8:
+            return ScalarType::UInt8;
+        case StoredType::Int16:
+            return ScalarType::Int16;
+        case StoredType::UInt16:
+            return ScalarType::UInt16;
+        case StoredType::Float32:
+            return ScalarType::Float32;
+        default:
+            return std::nullopt;
     }
 }
 
@@ -74,14 +91,30 @@ void forEachSample(const void* src, StoredType st, bool swap, std::size_t n, F&&
     for (std::size_t i = 0; i < n; ++i, p += bpv) {
         double v = 0;
         switch (st) {
-        case StoredType::Int8: v = loadSample<std::int8_t>(p, false); break;
-        case StoredType::UInt8: v = loadSample<std::uint8_t>(p, false); break;
-        case StoredType::Int16: v = loadSample<std::int16_t>(p, swap); break;
-        case StoredType::UInt16: v = loadSample<std::uint16_t>(p, swap); break;
-        case StoredType::Int32: v = loadSample<std::int32_t>(p, swap); break;
-        case StoredType::UInt32: v = loadSample<std::uint32_t>(p, swap); break;
-        case StoredType::Float32: v = loadSample<float>(p, swap); break;
-        case StoredType::Float64: v = loadSample<double>(p, swap); break;
+            case StoredType::Int8:
+                v = loadSample<std::int8_t>(p, false);
+                break;
+            case StoredType::UInt8:
+                v = loadSample<std::uint8_t>(p, false);
+                break;
+            case StoredType::Int16:
+                v = loadSample<std::int16_t>(p, swap);
+                break;
+            case StoredType::UInt16:
+                v = loadSample<std::uint16_t>(p, swap);
+                break;
+            case StoredType::Int32:
+                v = loadSample<std::int32_t>(p, swap);
+                break;
+            case StoredType::UInt32:
+                v = loadSample<std::uint32_t>(p, swap);
+                break;
+            case StoredType::Float32:
+                v = loadSample<float>(p, swap);
+                break;
+            case StoredType::Float64:
+                v = loadSample<double>(p, swap);
+                break;
         }
         f(i, v);
     }
@@ -107,10 +140,18 @@ void convertSamples(const void* src, StoredType st, bool swap, std::size_t n, Sc
         return;
     }
     switch (out) {
-    case ScalarType::UInt8: storeAll<std::uint8_t>(src, st, swap, n, dst); break;
-    case ScalarType::Int16: storeAll<std::int16_t>(src, st, swap, n, dst); break;
-    case ScalarType::UInt16: storeAll<std::uint16_t>(src, st, swap, n, dst); break;
-    case ScalarType::Float32: storeAll<float>(src, st, swap, n, dst); break;
+        case ScalarType::UInt8:
+            storeAll<std::uint8_t>(src, st, swap, n, dst);
+            break;
+        case ScalarType::Int16:
+            storeAll<std::int16_t>(src, st, swap, n, dst);
+            break;
+        case ScalarType::UInt16:
+            storeAll<std::uint16_t>(src, st, swap, n, dst);
+            break;
+        case ScalarType::Float32:
+            storeAll<float>(src, st, swap, n, dst);
+            break;
     }
 }
 

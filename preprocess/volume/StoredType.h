@@ -11,7 +11,16 @@
 namespace lightbox::volume {
 
 /// Every sample type a research file may store; only four of them are kept as they are.
-enum class StoredType : std::uint8_t { Int8, UInt8, Int16, UInt16, Int32, UInt32, Float32, Float64 };
+enum class StoredType : std::uint8_t {
+    Int8,
+    UInt8,
+    Int16,
+    UInt16,
+    Int32,
+    UInt32,
+    Float32,
+    Float64
+};
 
 std::size_t storedBytes(StoredType t);
 std::string_view storedTypeName(StoredType t);

@@ -31,8 +31,8 @@ public:
         const openvdb::Coord hi(bbox_.max().x(), bbox_.max().y(),
                                 bbox_.min().z() + static_cast<int>(z0 + count - 1));
         // LayoutXYZ keeps x fastest, the order every VolumeSource writes.
-        openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(
-            openvdb::CoordBBox(lo, hi), static_cast<float*>(dst));
+        openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(openvdb::CoordBBox(lo, hi),
+                                                                      static_cast<float*>(dst));
         openvdb::tools::copyToDense(*grid_, dense, /*serial=*/false);
     }
 

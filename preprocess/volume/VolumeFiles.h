@@ -22,9 +22,10 @@ std::unique_ptr<VolumeSource> openRawVolume(const std::filesystem::path& rawPath
 /// index.json. Streams like openRawVolume; vtk.js world coordinates are taken as LPS mm.
 std::unique_ptr<VolumeSource> openVtkJsVolume(const std::filesystem::path& path);
 
-/// NIfTI (.nii, .nii.gz), NRRD (.nrrd, .nhdr), MetaImage (.mha, .mhd) through VTK 9.1 readers.
-/// VTK holds the whole image in memory. Voxel (i,j,k) of the source is voxel (i,j,k) of the
-/// file. Multi-component and 4D images are refused.
+/// NIfTI (.nii, .nii.gz) and MetaImage (.mha, .mhd) through VTK 9.1 readers, which hold the
+/// whole image in memory; NRRD (.nrrd, .nhdr; raw or gzip) streams like a raw file, because
+/// vtkNrrdReader misreads small first axes and LAS rows (see NrrdHeader.h). Voxel (i,j,k) of
+/// the source is voxel (i,j,k) of the file. Multi-component and 4D images are refused.
 std::unique_ptr<VolumeSource> openVtkVolume(const std::filesystem::path& path);
 
 /// OpenVDB .vdb float grid (the first float grid, or the named one), densified over its active

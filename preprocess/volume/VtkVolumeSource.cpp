@@ -1,5 +1,5 @@
-/// @brief NIfTI, NRRD and MetaImage through VTK 9.1's readers, with the geometry read from the
-/// headers VTK does not interpret.
+/// @brief NIfTI and MetaImage through VTK 9.1's readers, with the geometry read from the
+/// headers VTK does not interpret (NRRD is decoded by NrrdHeader, see there why).
 #include "VtkVolumeSource.h"
 
 #include "GridAffine.h"
@@ -15,7 +15,6 @@
 #include <vtkNIFTIImageHeader.h>
 #include <vtkNIFTIImageReader.h>
 #include <vtkNew.h>
-#include <vtkNrrdReader.h>
 #include <vtkPointData.h>
 #include <vtkType.h>
 
@@ -51,16 +50,25 @@ public:
 
 std::optional<StoredType> storedFromVtk(int vtkType) {
     switch (vtkType) {
-    case VTK_CHAR:
-    case VTK_SIGNED_CHAR: return StoredType::Int8;
-    case VTK_UNSIGNED_CHAR: return StoredType::UInt8;
-    case VTK_SHORT: return StoredType::Int16;
-    case VTK_UNSIGNED_SHORT: return StoredType::UInt16;
-    case VTK_INT: return StoredType::Int32;
-    case VTK_UNSIGNED_INT: return StoredType::UInt32;
-    case VTK_FLOAT: return StoredType::Float32;
-    case VTK_DOUBLE: return StoredType::Float64;
-    default: return std::nullopt;
+        case VTK_CHAR:
+        case VTK_SIGNED_CHAR:
+            return StoredType::Int8;
+        case VTK_UNSIGNED_CHAR:
+            return StoredType::UInt8;
+        case VTK_SHORT:
+            return StoredType::Int16;
+        case VTK_UNSIGNED_SHORT:
+            return StoredType::UInt16;
+        case VTK_INT:
+            return StoredType::Int32;
+        case VTK_UNSIGNED_INT:
+            return StoredType::UInt32;
+        case VTK_FLOAT:
+            return StoredType::Float32;
+        case VTK_DOUBLE:
+            return StoredType::Float64;
+        default:
+            return std::nullopt;
     }
 }
 
@@ -88,8 +96,8 @@ vtkSmartPointer<vtkImageData> runReader(vtkImageReader2* reader, const fs::path&
         fail(std::to_string(scalars->GetNumberOfComponents()) +
              " components per voxel (vector, RGB, complex or 4D); only scalar 3D volumes are "
              "supported");
-    const vtkIdType expected = vtkIdType(ext[1] - ext[0] + 1) * (ext[3] - ext[2] + 1) *
-                               (ext[5] - ext[4] + 1);
+    const vtkIdType expected =
+        vtkIdType(ext[1] - ext[0] + 1) * (ext[3] - ext[2] + 1) * (ext[5] - ext[4] + 1);
     if (scalars->GetNumberOfTuples() != expected) fail("voxel count disagrees with the extent");
     if (!storedFromVtk(scalars->GetDataType()))
         fail(std::string("unsupported voxel type ") + scalars->GetDataTypeAsString());
@@ -146,10 +154,14 @@ GridAffine niftiAffine(vtkNIFTIImageHeader* h, const fs::path& path, std::string
             q0 = std::sqrt(aa);
         }
         const double qfac = h->GetPixDim(0) < 0 ? -1.0 : 1.0;
-        const double R[9] = {q0 * q0 + b * b - c * c - d * d, 2 * (b * c - q0 * d),
-                             2 * (b * d + q0 * c),            2 * (b * c + q0 * d),
-                             q0 * q0 + c * c - b * b - d * d, 2 * (c * d - q0 * b),
-                             2 * (b * d - q0 * c),            2 * (c * d + q0 * b),
+        const double R[9] = {q0 * q0 + b * b - c * c - d * d,
+                             2 * (b * c - q0 * d),
+                             2 * (b * d + q0 * c),
+                             2 * (b * c + q0 * d),
+                             q0 * q0 + c * c - b * b - d * d,
+                             2 * (c * d - q0 * b),
+                             2 * (b * d - q0 * c),
+                             2 * (c * d + q0 * b),
                              q0 * q0 + d * d - c * c - b * b};
         const double s[3] = {dx, dy, qfac * dz};
         for (int r = 0; r < 3; ++r)
@@ -181,8 +193,7 @@ std::unique_ptr<VolumeSource> openNifti(const fs::path& path) {
     std::string method;
     VolumeInfo info;
     info.sourceFormat = "nifti";
-    info.geometry = geometryFromAffine(rasToLps(niftiAffine(h, path, method)), dims,
-                                       path.string());
+    info.geometry = geometryFromAffine(rasToLps(niftiAffine(h, path, method)), dims, path.string());
     const double slope = h->GetSclSlope();
     // scl_slope 0 (or NaN) means "no scaling" in NIfTI-1.
     if (std::isfinite(slope) && slope != 0) {
@@ -196,18 +207,6 @@ std::unique_ptr<VolumeSource> openNifti(const fs::path& path) {
     // VTK reverses the slices when qfac = -1 so that its (I,J,K) is right-handed.
     const bool reversed = reader->GetQFac() < 0;
     return std::make_unique<VtkVolumeSource>(std::move(info), img, reversed, path.string());
-}
-
-std::unique_ptr<VolumeSource> openNrrd(const fs::path& path) {
-    const NrrdHeader header = NrrdHeader::read(path);
-    vtkNew<vtkNrrdReader> reader;
-    auto img = runReader(reader, path, "NRRD");
-    VolumeInfo info;
-    info.sourceFormat = "nrrd";
-    info.geometry = header.geometry(dimsOf(img), path);
-    if (auto it = header.fields.find("content"); it != header.fields.end())
-        info.description = it->second;
-    return std::make_unique<VtkVolumeSource>(std::move(info), img, false, path.string());
 }
 
 // MetaImage keys VTK's reader does not apply to the grid: TransformMatrix and Offset.
@@ -277,7 +276,9 @@ std::unique_ptr<VolumeSource> openMetaImage(const fs::path& path) {
 
 VtkVolumeSource::VtkVolumeSource(VolumeInfo info, vtkSmartPointer<vtkImageData> image,
                                  bool reverseSlices, std::string what)
-    : info_(std::move(info)), image_(std::move(image)), reverse_(reverseSlices),
+    : info_(std::move(info)),
+      image_(std::move(image)),
+      reverse_(reverseSlices),
       what_(std::move(what)) {
     vtkDataArray* s = image_->GetPointData()->GetScalars();
     stored_ = *storedFromVtk(s->GetDataType());
@@ -300,8 +301,8 @@ void VtkVolumeSource::readSlices(std::int64_t z0, std::int64_t count, void* dst)
     const std::size_t sliceVoxels = std::size_t(g.dims[0] * g.dims[1]);
     const std::size_t inSlice = sliceVoxels * storedBytes(stored_);
     const std::size_t outSlice = sliceVoxels * bytesPerVoxel(info_.scalarType);
-    const auto* base = static_cast<const unsigned char*>(
-        image_->GetPointData()->GetScalars()->GetVoidPointer(0));
+    const auto* base =
+        static_cast<const unsigned char*>(image_->GetPointData()->GetScalars()->GetVoidPointer(0));
     auto* out = static_cast<unsigned char*>(dst);
     for (std::int64_t z = z0; z < z0 + count; ++z) {
         const std::int64_t k = reverse_ ? g.dims[2] - 1 - z : z;
@@ -314,7 +315,7 @@ std::unique_ptr<VolumeSource> openVtkVolume(const fs::path& path) {
     if (!fs::is_regular_file(path)) throw InputError(path.string() + ": file not found");
     const std::string ext = volumeExtension(path);
     if (ext == ".nii" || ext == ".nii.gz") return openNifti(path);
-    if (ext == ".nrrd" || ext == ".nhdr") return openNrrd(path);
+    if (ext == ".nrrd" || ext == ".nhdr") return openNrrdVolume(path);
     if (ext == ".mha" || ext == ".mhd") return openMetaImage(path);
     throw InputError(path.string() + ": not a NIfTI, NRRD or MetaImage file name");
 }

@@ -34,7 +34,8 @@ std::vector<T> makeVolume(const brick::Index3& d, F f) {
     std::vector<T> v(std::size_t(d[0] * d[1] * d[2]));
     for (std::int64_t k = 0; k < d[2]; ++k)
         for (std::int64_t j = 0; j < d[1]; ++j)
-            for (std::int64_t i = 0; i < d[0]; ++i) v[std::size_t((k * d[1] + j) * d[0] + i)] = f(i, j, k);
+            for (std::int64_t i = 0; i < d[0]; ++i)
+                v[std::size_t((k * d[1] + j) * d[0] + i)] = f(i, j, k);
     return v;
 }
 
@@ -89,15 +90,16 @@ TEST(RawVolume, AllFourTypesRoundTrip) {
     Scratch s;
     const brick::Index3 d{16, 9, 7};
     auto sidecar = [&](const std::string& name, const std::string& dtype) {
-        test::writeText(s.dir / (name + ".json"),
-                        nlohmann::json({{"dims", {16, 9, 7}},
-                                        {"spacing", {1, 1, 1}},
-                                        {"dtype", dtype},
-                                        {"origin", {0, 0, 0}}})
-                            .dump());
+        test::writeText(s.dir / (name + ".json"), nlohmann::json({{"dims", {16, 9, 7}},
+                                                                  {"spacing", {1, 1, 1}},
+                                                                  {"dtype", dtype},
+                                                                  {"origin", {0, 0, 0}}})
+                                                      .dump());
     };
-    const auto u8 = makeVolume<std::uint8_t>(d, [](auto i, auto j, auto k) { return std::uint8_t(i + 16 * j + k); });
-    const auto u16 = makeVolume<std::uint16_t>(d, [](auto i, auto j, auto k) { return std::uint16_t(60000 - i * j * k); });
+    const auto u8 = makeVolume<std::uint8_t>(
+        d, [](auto i, auto j, auto k) { return std::uint8_t(i + 16 * j + k); });
+    const auto u16 = makeVolume<std::uint16_t>(
+        d, [](auto i, auto j, auto k) { return std::uint16_t(60000 - i * j * k); });
     const auto fl = makeVolume<float>(d, f32);
     test::writeBytes(s.dir / "a.raw", u8.data(), u8.size());
     test::writeBytes(s.dir / "b.raw", u16.data(), u16.size() * 2);
@@ -125,9 +127,9 @@ TEST(RawVolume, GzipRawReadsForwardAndBackward) {
     ASSERT_EQ(gzwrite(gz, data.data(), unsigned(data.size() * 2)), int(data.size() * 2));
     gzclose(gz);
     test::writeText(s.dir / "g.json", nlohmann::json({{"dims", {31, 17, 23}},
-                                                       {"spacing", {1, 1, 1}},
-                                                       {"dtype", "int16"},
-                                                       {"origin", {0, 0, 0}}})
+                                                      {"spacing", {1, 1, 1}},
+                                                      {"dtype", "int16"},
+                                                      {"origin", {0, 0, 0}}})
                                           .dump());
     auto src = volume::openVolumeFile(s.dir / "g.raw.gz");
     expectSlabsMatch(*src, data, 30, 5);  // random order: both directions
@@ -137,12 +139,16 @@ TEST(RawVolume, SciVisNameAndNarrowestExactConversion) {
     Scratch s;
     const brick::Index3 d{5, 4, 3};
     // float64 with integral values in [0,255] -> uint8; with halves -> float32.
-    const auto whole = makeVolume<double>(d, [](auto i, auto j, auto k) { return double(i * 10 + j + k * 50); });
+    const auto whole =
+        makeVolume<double>(d, [](auto i, auto j, auto k) { return double(i * 10 + j + k * 50); });
     const auto halves = makeVolume<double>(d, [](auto i, auto j, auto k) { return i * 0.5 - j; });
     // int32 in [0, 60000] -> uint16; int32 spanning +-40000 -> float32; int8 -> int16.
-    const auto i32u = makeVolume<std::int32_t>(d, [](auto i, auto j, auto k) { return std::int32_t(i * j * k * 2500); });
-    const auto i32s = makeVolume<std::int32_t>(d, [](auto i, auto j, auto k) { return std::int32_t((i - 2) * 20000); });
-    const auto i8 = makeVolume<std::int8_t>(d, [](auto i, auto j, auto k) { return std::int8_t(-100 + i * 40 + j); });
+    const auto i32u = makeVolume<std::int32_t>(
+        d, [](auto i, auto j, auto k) { return std::int32_t(i * j * k * 2500); });
+    const auto i32s = makeVolume<std::int32_t>(
+        d, [](auto i, auto j, auto k) { return std::int32_t((i - 2) * 20000); });
+    const auto i8 = makeVolume<std::int8_t>(
+        d, [](auto i, auto j, auto k) { return std::int8_t(-100 + i * 40 + j); });
     test::writeBytes(s.dir / "w_5x4x3_float64.raw", whole.data(), whole.size() * 8);
     test::writeBytes(s.dir / "h_5x4x3_float64.raw", halves.data(), halves.size() * 8);
     test::writeBytes(s.dir / "u_5x4x3_int32.raw", i32u.data(), i32u.size() * 4);
@@ -180,32 +186,44 @@ TEST(RawVolume, MalformedSidecarsAreRefusedOnOneLine) {
     expectInputError([&] { volume::openRawVolume(s.dir / "missing.raw"); }, "missing.raw");
     fs::remove(s.dir / "v.json");
     expectInputError([&] { volume::openRawVolume(s.dir / "v.raw"); }, "no sidecar v.json");
-    expectInputError(withJson(R"({"dims":[4,3,3],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
-                     "holds 48 bytes but the header describes 72");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int64","origin":[0,0,0]})"),
-                     "unknown dtype \"int64\"");
-    expectInputError(withJson(R"({"dims":[4,-3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
-                     "positive integers");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,0,1],"dtype":"int16","origin":[0,0,0]})"),
-                     "spacing");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,-2],"dtype":"int16","origin":[0,0,0]})"),
-                     "spacing");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16")"), "broken JSON");
+    expectInputError(
+        withJson(R"({"dims":[4,3,3],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
+        "holds 48 bytes but the header describes 72");
+    expectInputError(
+        withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int64","origin":[0,0,0]})"),
+        "unknown dtype \"int64\"");
+    expectInputError(
+        withJson(R"({"dims":[4,-3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
+        "positive integers");
+    expectInputError(
+        withJson(R"({"dims":[4,3,2],"spacing":[1,0,1],"dtype":"int16","origin":[0,0,0]})"),
+        "spacing");
+    expectInputError(
+        withJson(R"({"dims":[4,3,2],"spacing":[1,1,-2],"dtype":"int16","origin":[0,0,0]})"),
+        "spacing");
+    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16")"),
+                     "broken JSON");
     expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16"})"),
                      "missing \"origin\"");
-    expectInputError(withJson(R"({"dims":[4,3],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
-                     "\"dims\"");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0],"direction":[1,0,0,0,1,0]})"),
-                     "direction");
-    expectInputError(withJson(R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0],"direction":[1,1,0,0,0,0,0,0,1]})"),
-                     "degenerate");
+    expectInputError(
+        withJson(R"({"dims":[4,3],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0]})"),
+        "\"dims\"");
+    expectInputError(
+        withJson(
+            R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0],"direction":[1,0,0,0,1,0]})"),
+        "direction");
+    expectInputError(
+        withJson(
+            R"({"dims":[4,3,2],"spacing":[1,1,1],"dtype":"int16","origin":[0,0,0],"direction":[1,1,0,0,0,0,0,0,1]})"),
+        "degenerate");
     // A file one byte short is refused at open, not at read.
     test::writeBytes(s.dir / "v.raw", data.data(), data.size() * 2 - 1);
     expectInputError(withJson(good), "holds 47 bytes");
 }
 
 TEST(RawVolume, EngineCtMatchesGunzip) {
-    const fs::path file = test::dataDir() / "volumes/engine-ct/data/engine_256x256x128_uint8.raw.gz";
+    const fs::path file =
+        test::dataDir() / "volumes/engine-ct/data/engine_256x256x128_uint8.raw.gz";
     auto src = volume::openVolumeFile(file);
     const auto& g = src->info().geometry;
     EXPECT_EQ(g.dims, (brick::Index3{256, 256, 128}));
@@ -267,17 +285,20 @@ void checkVtkJs(const fs::path& dir, brick::ScalarType type, double lo, double h
 }  // namespace
 
 TEST(VtkJsVolume, Lidc2MatchesItsJson) {
-    checkVtkJs(test::dataDir() / "volumes/vtkjs/volume/LIDC2.vti", brick::ScalarType::UInt8, 0, 255);
+    checkVtkJs(test::dataDir() / "volumes/vtkjs/volume/LIDC2.vti", brick::ScalarType::UInt8, 0,
+               255);
 }
 
 TEST(VtkJsVolume, HeadsqMatchesItsJsonWithRotatedDirection) {
-    checkVtkJs(test::dataDir() / "volumes/vtkjs/volume/headsq.vti", brick::ScalarType::Int16, 0, 3926);
+    checkVtkJs(test::dataDir() / "volumes/vtkjs/volume/headsq.vti", brick::ScalarType::Int16, 0,
+               3926);
 }
 
 TEST(VtkJsVolume, BrokenIndexIsRefused) {
     Scratch s;
     expectInputError([&] { volume::openVolumeFile(s.dir); }, "no index.json");
-    test::writeText(s.dir / "index.json", R"({"vtkClass":"vtkImageData","pointData":{"arrays":[]}})");
+    test::writeText(s.dir / "index.json",
+                    R"({"vtkClass":"vtkImageData","pointData":{"arrays":[]}})");
     expectInputError([&] { volume::openVolumeFile(s.dir); }, "no point data array");
     test::writeText(s.dir / "index.json", R"({"vtkClass":"vtkPolyData"})");
     expectInputError([&] { volume::openVolumeFile(s.dir); }, "not a vtkImageData");

@@ -25,14 +25,14 @@ TEST(VdbVolume, LevelSetSphereMatchesAnalyticDistance) {
     VdbScratch s;
     const float radius = 10.0f, voxel = 0.5f, halfWidth = 3.0f;
     const openvdb::Vec3f centre(2.0f, -3.0f, 5.5f);
-    auto sphere = openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, centre, voxel,
-                                                                          halfWidth);
+    auto sphere =
+        openvdb::tools::createLevelSetSphere<openvdb::FloatGrid>(radius, centre, voxel, halfWidth);
     sphere->setName("sphere");
     // A second, non-float grid first in the file: the reader must skip it.
     auto mask = openvdb::BoolGrid::create(false);
     mask->setName("mask");
     mask->tree().setValue(openvdb::Coord(0, 0, 0), true);
-    openvdb::io::File(( s.dir / "sphere.vdb").string()).write({mask, sphere});
+    openvdb::io::File((s.dir / "sphere.vdb").string()).write({mask, sphere});
 
     auto src = volume::openVolumeFile(s.dir / "sphere.vdb");
     const auto& info = src->info();
@@ -60,7 +60,8 @@ TEST(VdbVolume, LevelSetSphereMatchesAnalyticDistance) {
                     const auto p = g.voxelToPatient({double(i), double(j), double(z0 + k)});
                     const double d = std::sqrt((p[0] - centre[0]) * (p[0] - centre[0]) +
                                                (p[1] - centre[1]) * (p[1] - centre[1]) +
-                                               (p[2] - centre[2]) * (p[2] - centre[2])) - radius;
+                                               (p[2] - centre[2]) * (p[2] - centre[2])) -
+                                     radius;
                     const float v = slab[std::size_t(k) * slice + std::size_t(j * g.dims[0] + i)];
                     if (std::abs(d) < (halfWidth - 1) * voxel) {
                         ASSERT_NEAR(v, d, 0.05 * voxel) << i << "," << j << "," << z0 + k;

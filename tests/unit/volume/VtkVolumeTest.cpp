@@ -25,7 +25,9 @@ struct Scratch {
     ~Scratch() { fs::remove_all(dir); }
 };
 
-std::int16_t f16(int i, int j, int k) { return std::int16_t(i * 3 - j * 50 + k * 700 - 200); }
+std::int16_t f16(int i, int j, int k) {
+    return std::int16_t(i * 3 - j * 50 + k * 700 - 200);
+}
 
 /// The NIfTI-1 header fields this test needs, read from the bytes (either byte order).
 struct Nifti1 {
@@ -77,9 +79,10 @@ struct Nifti1 {
         } else {
             const double b = quat[0], c = quat[1], d = quat[2];
             const double a = std::sqrt(std::max(0.0, 1.0 - b * b - c * c - d * d));
-            const double R[3][3] = {{a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)},
-                                    {2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b)},
-                                    {2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - c * c - b * b}};
+            const double R[3][3] = {
+                {a * a + b * b - c * c - d * d, 2 * (b * c - a * d), 2 * (b * d + a * c)},
+                {2 * (b * c + a * d), a * a + c * c - b * b - d * d, 2 * (c * d - a * b)},
+                {2 * (b * d - a * c), 2 * (c * d + a * b), a * a + d * d - c * c - b * b}};
             const double qfac = pixdim[0] < 0 ? -1 : 1;
             const double s[3] = {pixdim[1] * ijk[0], pixdim[2] * ijk[1], qfac * pixdim[3] * ijk[2]};
             for (int r = 0; r < 3; ++r)
@@ -89,8 +92,8 @@ struct Nifti1 {
     }
 };
 
-void expectCornersMatch(const brick::VolumeGeometry& g, const std::function<brick::Vec3d(const brick::Vec3d&)>& want,
-                        double tol) {
+void expectCornersMatch(const brick::VolumeGeometry& g,
+                        const std::function<brick::Vec3d(const brick::Vec3d&)>& want, double tol) {
     for (int corner = 0; corner < 8; ++corner) {
         brick::Vec3d ijk{};
         for (int a = 0; a < 3; ++a) ijk[a] = (corner >> a & 1) ? double(g.dims[a] - 1) : 0.0;
@@ -108,7 +111,8 @@ void expectPayloadMatches(volume::VolumeSource& src, const unsigned char* payloa
         src.readSlices(z, 1, got.data());
         std::vector<unsigned char> want(payload + z * slice, payload + (z + 1) * slice);
         if (swap)
-            for (std::size_t v = 0; v < want.size(); v += bpv) std::reverse(&want[v], &want[v] + bpv);
+            for (std::size_t v = 0; v < want.size(); v += bpv)
+                std::reverse(&want[v], &want[v] + bpv);
         ASSERT_TRUE(got == want) << "slice " << z;
     }
 }
@@ -123,14 +127,16 @@ void checkNiivueNifti(const std::string& name, brick::ScalarType type) {
     EXPECT_EQ(info.sourceFormat, "nifti");
     EXPECT_EQ(info.scalarType, type);
     EXPECT_EQ(info.geometry.dims, (brick::Index3{h.dim[1], h.dim[2], h.dim[3]}));
-    expectCornersMatch(info.geometry, [&](const brick::Vec3d& ijk) { return h.toLps(ijk); }, 1e-3);
+    expectCornersMatch(
+        info.geometry, [&](const brick::Vec3d& ijk) { return h.toLps(ijk); }, 1e-3);
     if (h.sclSlope != 0) {
         EXPECT_FLOAT_EQ(float(info.rescaleSlope), h.sclSlope);
         EXPECT_FLOAT_EQ(float(info.rescaleIntercept), h.sclInter);
     } else {
         EXPECT_EQ(info.rescaleSlope, 1.0);
     }
-    ASSERT_GE(bytes.size(), std::size_t(h.voxOffset) + std::size_t(info.geometry.voxelCount()) * h.bitpix / 8);
+    ASSERT_GE(bytes.size(),
+              std::size_t(h.voxOffset) + std::size_t(info.geometry.voxelCount()) * h.bitpix / 8);
     expectPayloadMatches(*src, bytes.data() + std::size_t(h.voxOffset), h.swap);
 }
 
@@ -144,7 +150,7 @@ TEST(NiftiVolume, NiivueFilesMatchTheirHeaderBytesAndPayload) {
     checkNiivueNifti("mni152_pveseg.nii.gz", brick::ScalarType::UInt8);
     checkNiivueNifti("torsoLabel.nii.gz", brick::ScalarType::UInt8);
     checkNiivueNifti("minimal.nii.gz", brick::ScalarType::UInt8);  // big-endian header
-    checkNiivueNifti("shear.nii.gz", brick::ScalarType::UInt8);   // sheared sform, slope 7.1
+    checkNiivueNifti("shear.nii.gz", brick::ScalarType::UInt8);    // sheared sform, slope 7.1
 }
 
 TEST(NiftiVolume, ShearedAffineKeepsUnitNonOrthogonalAxes) {
@@ -186,7 +192,8 @@ TEST(NrrdVolume, FlairMatchesHeaderAndPayload) {
     std::vector<brick::Vec3d> vecs;
     const auto dirLine = header.substr(header.find("space directions:"));
     const auto orgLine = header.substr(header.find("space origin:"));
-    for (std::sregex_iterator it(dirLine.begin(), dirLine.begin() + dirLine.find('\n'), vec), end; it != end; ++it)
+    for (std::sregex_iterator it(dirLine.begin(), dirLine.begin() + dirLine.find('\n'), vec), end;
+         it != end; ++it)
         vecs.push_back({std::stod((*it)[1]), std::stod((*it)[2]), std::stod((*it)[3])});
     ASSERT_EQ(vecs.size(), 3u);
     ASSERT_TRUE(std::regex_search(orgLine, m, vec));
@@ -195,13 +202,17 @@ TEST(NrrdVolume, FlairMatchesHeaderAndPayload) {
     EXPECT_EQ(src->info().geometry.dims, (brick::Index3{124, 160, 140}));
     EXPECT_EQ(src->info().scalarType, brick::ScalarType::UInt8);
     EXPECT_EQ(src->info().sourceFormat, "nrrd");
-    expectCornersMatch(src->info().geometry, [&](const brick::Vec3d& ijk) {
-        brick::Vec3d p = origin;
-        for (int a = 0; a < 3; ++a)
-            for (int r = 0; r < 3; ++r) p[r] += vecs[a][r] * ijk[a];
-        return p;
-    }, 1e-9);
-    const auto payload = test::inflateAll(bytes.data() + headerEnd + 2, bytes.size() - headerEnd - 2, true);
+    expectCornersMatch(
+        src->info().geometry,
+        [&](const brick::Vec3d& ijk) {
+            brick::Vec3d p = origin;
+            for (int a = 0; a < 3; ++a)
+                for (int r = 0; r < 3; ++r) p[r] += vecs[a][r] * ijk[a];
+            return p;
+        },
+        1e-9);
+    const auto payload =
+        test::inflateAll(bytes.data() + headerEnd + 2, bytes.size() - headerEnd - 2, true);
     ASSERT_EQ(payload.size(), 124u * 160 * 140);
     expectPayloadMatches(*src, payload.data(), false);
 }
@@ -215,7 +226,8 @@ TEST(MetaImageVolume, NiivueMhaMatchesHeaderAndPayload) {
     const std::size_t dataStart = text.find('\n', dataKey) + 1;
     auto field = [&](const std::string& key) {
         const auto p = text.find(key + " = ");
-        std::istringstream in(text.substr(p + key.size() + 3, text.find('\n', p) - p - key.size() - 3));
+        std::istringstream in(
+            text.substr(p + key.size() + 3, text.find('\n', p) - p - key.size() - 3));
         std::vector<double> v;
         double x;
         while (in >> x) v.push_back(x);
@@ -226,13 +238,17 @@ TEST(MetaImageVolume, NiivueMhaMatchesHeaderAndPayload) {
     const auto& g = src->info().geometry;
     EXPECT_EQ(g.dims, (brick::Index3{64, 64, 37}));
     EXPECT_EQ(src->info().scalarType, brick::ScalarType::Int16);
-    expectCornersMatch(g, [&](const brick::Vec3d& ijk) {
-        brick::Vec3d p{off[0], off[1], off[2]};
-        for (int a = 0; a < 3; ++a)
-            for (int r = 0; r < 3; ++r) p[r] += tm[3 * a + r] * sp[a] * ijk[a];
-        return p;
-    }, 1e-9);
-    const auto payload = test::inflateAll(bytes.data() + dataStart, bytes.size() - dataStart, false);
+    expectCornersMatch(
+        g,
+        [&](const brick::Vec3d& ijk) {
+            brick::Vec3d p{off[0], off[1], off[2]};
+            for (int a = 0; a < 3; ++a)
+                for (int r = 0; r < 3; ++r) p[r] += tm[3 * a + r] * sp[a] * ijk[a];
+            return p;
+        },
+        1e-9);
+    const auto payload =
+        test::inflateAll(bytes.data() + dataStart, bytes.size() - dataStart, false);
     ASSERT_EQ(payload.size(), 64u * 64 * 37 * 2);
     expectPayloadMatches(*src, payload.data(), false);
 }
@@ -261,14 +277,17 @@ void expectAnalytic(volume::VolumeSource& src) {
     std::size_t v = 0;
     for (int k = 0; k < d[2]; ++k)
         for (int j = 0; j < d[1]; ++j)
-            for (int i = 0; i < d[0]; ++i, ++v) ASSERT_EQ(all[v], f16(i, j, k)) << i << "," << j << "," << k;
+            for (int i = 0; i < d[0]; ++i, ++v)
+                ASSERT_EQ(all[v], f16(i, j, k)) << i << "," << j << "," << k;
 }
 
 std::string nrrdHeader(const std::string& encoding) {
     return "NRRD0004\n# written by the test\ntype: short\ndimension: 3\n"
            "space: right-anterior-superior\nsizes: 21 17 9\n"
            "space directions: (0,0.7,0) (-0.9,0,0) (0,0,2.5)\n"
-           "kinds: domain domain domain\nendian: little\nencoding: " + encoding + "\n"
+           "kinds: domain domain domain\nendian: little\nencoding: " +
+           encoding +
+           "\n"
            "space origin: (10,-20,30)\n\n";
 }
 
@@ -311,16 +330,23 @@ TEST(VtkVolume, SameDataInNiftiMhaAndNrrdAgrees) {
         expectAnalytic(*src);
     }
     // MetaImage is LPS: VTK's origin and spacing, axis-aligned.
-    expectCornersMatch(mha->info().geometry, [](const brick::Vec3d& ijk) {
-        return brick::Vec3d{10 + 0.7 * ijk[0], -20 + 0.9 * ijk[1], 30 + 2.5 * ijk[2]};
-    }, 1e-5);  // MetaIO writes the spacing in single precision
+    expectCornersMatch(
+        mha->info().geometry,
+        [](const brick::Vec3d& ijk) {
+            return brick::Vec3d{10 + 0.7 * ijk[0], -20 + 0.9 * ijk[1], 30 + 2.5 * ijk[2]};
+        },
+        1e-5);  // MetaIO writes the spacing in single precision
     // The NIfTI the writer produced, judged by its own header bytes.
     const Nifti1 h(test::gunzipFile(s.dir / "a.nii.gz"));
-    expectCornersMatch(nii->info().geometry, [&](const brick::Vec3d& ijk) { return h.toLps(ijk); }, 1e-4);
+    expectCornersMatch(
+        nii->info().geometry, [&](const brick::Vec3d& ijk) { return h.toLps(ijk); }, 1e-4);
     // NRRD in RAS: i runs along RAS +y = LPS -y, j along RAS -x = LPS +x; origin negated in x, y.
-    expectCornersMatch(nrrd->info().geometry, [](const brick::Vec3d& ijk) {
-        return brick::Vec3d{-10 + 0.9 * ijk[1], 20 - 0.7 * ijk[0], 30 + 2.5 * ijk[2]};
-    }, 1e-9);
+    expectCornersMatch(
+        nrrd->info().geometry,
+        [](const brick::Vec3d& ijk) {
+            return brick::Vec3d{-10 + 0.9 * ijk[1], 20 - 0.7 * ijk[0], 30 + 2.5 * ijk[2]};
+        },
+        1e-9);
     EXPECT_NEAR(nrrd->info().geometry.spacing[0], 0.7, 1e-12);
     EXPECT_NEAR(nrrd->info().geometry.spacing[1], 0.9, 1e-12);
 }
@@ -355,12 +381,14 @@ TEST(VtkVolume, BadFilesAreRefusedOnOneLine) {
     auto full = test::readAll(test::dataDir() / "volumes/niivue/aal.nii.gz");
     test::writeBytes(s.dir / "cut.nii.gz", full.data(), full.size() / 2);
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "cut.nii.gz"); }, "cut.nii.gz");
-    test::writeText(s.dir / "junk.nrrd", "NRRD0004\ntype: short\ndimension: 3\nsizes: 4 4 4\n"
-                                          "encoding: raw\nspace: left-posterior-superior\n"
-                                          "space directions: (1,0,0) (0,1,0) (0,0,1)\n\nxx");
+    test::writeText(s.dir / "junk.nrrd",
+                    "NRRD0004\ntype: short\ndimension: 3\nsizes: 4 4 4\n"
+                    "encoding: raw\nspace: left-posterior-superior\n"
+                    "space directions: (1,0,0) (0,1,0) (0,0,1)\n\nxx");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "junk.nrrd"); }, "junk.nrrd");
-    test::writeText(s.dir / "nodata.mhd", "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\n"
-                                           "ElementType = MET_SHORT\nElementDataFile = gone.raw\n");
+    test::writeText(s.dir / "nodata.mhd",
+                    "ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\n"
+                    "ElementType = MET_SHORT\nElementDataFile = gone.raw\n");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "nodata.mhd"); }, "nodata.mhd");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "nothing.nii"); }, "not found");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "x.tiff"); }, "x.tiff");
