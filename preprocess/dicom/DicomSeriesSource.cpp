@@ -201,7 +201,8 @@ void DicomSeriesSource::buildStack(bool resample) {
         }
     }
     if ((irregular || tilted) && !resample)
-        refuse(where0.parent_path(), problem + " (open with resampling to interpolate)");
+        refuse(files_.size() == 1 ? where0 : where0.parent_path(),
+               problem + " (open with resampling to interpolate)");
 
     auto& g = info_.geometry;
     g.spacing = {ps[1], ps[0], step};
@@ -236,7 +237,7 @@ void DicomSeriesSource::buildStack(bool resample) {
           << "resampled by linear interpolation to " << outCount << " slices of " << outStep_
           << " mm along the slice normal (" << problem << ")";
         info_.description = d.str();
-        spdlog::warn("dicom: {}: {}; resampling", where0.string(), problem);
+        spdlog::warn("dicom: {}: {}; resampling", where0.parent_path().string(), problem);
     }
 }
 
