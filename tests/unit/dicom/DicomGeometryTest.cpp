@@ -117,6 +117,13 @@ TEST(DicomGeometry, MissingSliceIsRefusedThenInterpolated) {
     for (std::size_t i = 0; i < kPixels; ++i)
         worst = std::max(worst, std::abs(mid[i] - 0.5 * (before[i] + after[i])));
     EXPECT_LE(worst, 1e-3);  // float32 of the exact mean
+    // Overlapping slabs, in any order, read the same voxels as one whole read.
+    const auto whole = realSlices(*src, 0, kCount);
+    for (auto [z0, n] : {std::pair{3, 3}, std::pair{1, 4}, std::pair{0, 2}, std::pair{2, 1}}) {
+        const auto slab = realSlices(*src, z0, n);
+        EXPECT_TRUE(std::equal(slab.begin(), slab.end(), whole.begin() + z0 * kPixels))
+            << "slab " << z0 << "+" << n;
+    }
     // Slices that exist come through unchanged.
     const auto first = realSlices(*src, 0, 1);
     const auto want = dcmtkRealPixels(files[0]);

@@ -314,3 +314,31 @@ TEST(LegacyMultiFrame, RtDoseMatchesRawFramesAndOffsets) {
         EXPECT_LE(worst, 1e-6);  // float32 rounding of the scaled dose
     }
 }
+
+// dcmqi's legacy-converted Enhanced CT of three tiny slices (odd and even row lengths)
+// against the three single-frame files it came from, read raw through DCMTK.
+TEST(EnhancedMultiFrame, LegacyConvertedMatchesItsSourceSlices) {
+    for (const char* size : {"23x38x3", "24x38x3"}) {
+        SCOPED_TRACE(size);
+        const fs::path dir = lightbox::test::dataDir() / "dicom/ct-3slice-with-seg/segmentations" / size;
+        auto src = openDicomSeries(dir / "multiframe/mf.dcm", {});
+        const auto& g = src->info().geometry;
+        ASSERT_EQ(g.dims[2], 3);
+        const auto got = realSlices(*src, 0, 3);
+        const std::size_t n = std::size_t(g.dims[0] * g.dims[1]);
+        for (int k = 0; k < 3; ++k) {
+            const fs::path single = dir / "image" / ("IMG000" + std::to_string(k + 1) + ".dcm");
+            DcmFileFormat ff;
+            ASSERT_TRUE(ff.loadFile(single.c_str()).good());
+            DcmDataset* ds = ff.getDataset();
+            EXPECT_EQ(g.dims[0], lightbox::test::intTagOr(ds, DCM_Columns, -1));
+            EXPECT_EQ(g.dims[1], lightbox::test::intTagOr(ds, DCM_Rows, -1));
+            const auto p = g.voxelToPatient({0, 0, double(k)});
+            for (int i = 0; i < 3; ++i)
+                EXPECT_NEAR(p[i], lightbox::test::tagOr(ds, DCM_ImagePositionPatient, NAN, i), 1e-4);
+            const auto want = dcmtkRealPixels(single);
+            ASSERT_EQ(want.size(), n);
+            EXPECT_TRUE(std::equal(want.begin(), want.end(), got.begin() + k * n)) << k;
+        }
+    }
+}
