@@ -299,8 +299,7 @@ const std::vector<double>& DicomSeriesSource::realSlice(std::size_t s) {
     return realCache_.emplace(s, std::move(real)).first->second;
 }
 
-void DicomSeriesSource::writeSlice(const std::vector<double>& v,
-                                   std::uint8_t* dst) const {
+void DicomSeriesSource::writeSlice(const std::vector<double>& v, std::uint8_t* dst) const {
     const std::size_t n = std::size_t(width_) * height_;
     switch (info_.scalarType) {
     case brick::ScalarType::UInt8:

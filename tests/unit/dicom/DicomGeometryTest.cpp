@@ -165,8 +165,8 @@ TEST(DicomGeometry, NonUniformSpacingIsRefused) {
         const double w = (tk - t[b - 1]) / (t[b] - t[b - 1]);
         double worst = 0;
         for (std::size_t i = 0; i < kPixels; i += 7)
-            worst = std::max(worst, std::abs(got[k * kPixels + i] -
-                                             ((1 - w) * px[b - 1][i] + w * px[b][i])));
+            worst = std::max(
+                worst, std::abs(got[k * kPixels + i] - ((1 - w) * px[b - 1][i] + w * px[b][i])));
         EXPECT_LE(worst, 2e-3) << "slice " << k;  // float32 of values up to ~3000
     }
 }

@@ -320,7 +320,8 @@ TEST(LegacyMultiFrame, RtDoseMatchesRawFramesAndOffsets) {
 TEST(EnhancedMultiFrame, LegacyConvertedMatchesItsSourceSlices) {
     for (const char* size : {"23x38x3", "24x38x3"}) {
         SCOPED_TRACE(size);
-        const fs::path dir = lightbox::test::dataDir() / "dicom/ct-3slice-with-seg/segmentations" / size;
+        const fs::path dir =
+            lightbox::test::dataDir() / "dicom/ct-3slice-with-seg/segmentations" / size;
         auto src = openDicomSeries(dir / "multiframe/mf.dcm", {});
         const auto& g = src->info().geometry;
         ASSERT_EQ(g.dims[2], 3);
@@ -335,7 +336,8 @@ TEST(EnhancedMultiFrame, LegacyConvertedMatchesItsSourceSlices) {
             EXPECT_EQ(g.dims[1], lightbox::test::intTagOr(ds, DCM_Rows, -1));
             const auto p = g.voxelToPatient({0, 0, double(k)});
             for (int i = 0; i < 3; ++i)
-                EXPECT_NEAR(p[i], lightbox::test::tagOr(ds, DCM_ImagePositionPatient, NAN, i), 1e-4);
+                EXPECT_NEAR(p[i], lightbox::test::tagOr(ds, DCM_ImagePositionPatient, NAN, i),
+                            1e-4);
             const auto want = dcmtkRealPixels(single);
             ASSERT_EQ(want.size(), n);
             EXPECT_TRUE(std::equal(want.begin(), want.end(), got.begin() + k * n)) << k;
