@@ -69,7 +69,8 @@ bool InstanceSink::commitInstance(const fs::path& partial, const std::string& so
 
 void InstanceSink::discard(const fs::path& partial, const std::string& reason) {
     std::error_code ec;
-    fs::remove(partial, ec);
+    // Only our own half-written file: whatever else sits on that name is not ours to delete.
+    if (fs::is_regular_file(fs::symlink_status(partial, ec))) fs::remove(partial, ec);
     recordError(reason);
 }
 

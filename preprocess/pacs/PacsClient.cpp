@@ -222,31 +222,35 @@ RetrieveResult retrieve(const PacsEndpoint& endpoint, const std::string& studyUi
     }
 
     const std::size_t received = sink.received();
+    // Our own refusal of an instance comes first: it is usually why the PACS reports failure.
+    std::vector<std::string> problems;
     if (sink.errorCount() > 0) {
-        std::string msg = peer + ": " + sink.firstError();
+        std::string msg = sink.firstError();
         if (sink.errorCount() > 1)
             msg += " (and " + std::to_string(sink.errorCount() - 1) + " more problems)";
-        throw PacsError(oneLine(msg));
+        problems.push_back(msg);
     }
-    if (summary.status == STATUS_MOVE_Failed_MoveDestinationUnknown)
-        throw PacsError(peer + ": C-MOVE destination AE title '" + destinationAet +
-                        "' unknown to the PACS (register it there with this host and port " +
-                        std::to_string(result.storePortUsed) + ")");
-    if (summary.failed > 0)
-        throw PacsError(peer + ": " + std::to_string(summary.failed) + " of " +
-                        std::to_string(summary.failed + summary.completed + summary.warning) +
-                        " " + service + " sub-operations failed, status " +
-                        statusText(summary.status, get));
-    if (summary.status != STATUS_Success &&
-        summary.status != STATUS_GET_Warning_SubOperationsCompleteOneOrMoreFailures) {
-        std::string msg = peer + ": " + service + " failed with status " +
-                          statusText(summary.status, get);
-        // Orthanc answers 0xC000, not 0xA801, for a destination it does not know.
-        if (!get)
+    if (!summary.error.empty()) {
+        problems.push_back(summary.error);
+    } else if (summary.failed > 0) {
+        problems.push_back(std::to_string(summary.failed) + " of " +
+                           std::to_string(summary.failed + summary.completed + summary.warning) +
+                           " " + service + " sub-operations failed, status " +
+                           statusText(summary.status, get));
+    } else if (summary.status != STATUS_Success &&
+               summary.status != STATUS_GET_Warning_SubOperationsCompleteOneOrMoreFailures) {
+        std::string msg = service + " failed with status " + statusText(summary.status, get);
+        // Orthanc answers 0xC000, not 0xA801, for a destination it does not know or reach.
+        if (!get && sink.errorCount() == 0)
             msg += "; is move destination AE title '" + destinationAet +
                    "' registered on the PACS with this host and port " +
                    std::to_string(result.storePortUsed) + "?";
-        throw PacsError(msg);
+        problems.push_back(msg);
+    }
+    if (!problems.empty()) {
+        std::string msg = peer + ": " + problems[0];
+        for (std::size_t i = 1; i < problems.size(); ++i) msg += "; " + problems[i];
+        throw PacsError(oneLine(msg));
     }
     if (received == 0)
         throw PacsError(peer + ": " + service + " of study " + studyUid + " delivered no instance");

@@ -191,8 +191,10 @@ RetrieveSummary PacsScu::get(DcmDataset& keys, InstanceSink& sink, const Progres
     progress_ = nullptr;
     RetrieveSummary summary = summarize(responses);
     deleteAll(responses);
-    if (cond.bad()) fail("C-GET failed: " + std::string(cond.text()));
-    if (summary.status == 0xffff) fail("C-GET ended without a final response");
+    if (cond.bad())
+        summary.error = "C-GET failed: " + std::string(cond.text());
+    else if (summary.status == 0xffff)
+        summary.error = "C-GET ended without a final response";
     return summary;
 }
 
@@ -206,8 +208,10 @@ RetrieveSummary PacsScu::move(const std::string& destinationAet, DcmDataset& key
     progress_ = nullptr;
     RetrieveSummary summary = summarize(responses);
     deleteAll(responses);
-    if (cond.bad()) fail("C-MOVE failed: " + std::string(cond.text()));
-    if (summary.status == 0xffff) fail("C-MOVE ended without a final response");
+    if (cond.bad())
+        summary.error = "C-MOVE failed: " + std::string(cond.text());
+    else if (summary.status == 0xffff)
+        summary.error = "C-MOVE ended without a final response";
     return summary;
 }
 

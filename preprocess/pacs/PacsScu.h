@@ -21,6 +21,9 @@ class InstanceSink;
 struct RetrieveSummary {
     unsigned status = 0;
     std::size_t completed = 0, failed = 0, warning = 0;
+    /// Set when the exchange broke off (network error, no final response); the caller
+    /// reports it together with what the sink recorded, which is usually the real cause.
+    std::string error;
 };
 
 class PacsScu : public DcmSCU {
@@ -39,6 +42,7 @@ public:
     std::vector<std::unique_ptr<DcmDataset>> find(DcmDataset& keys);
 
     /// Study Root C-GET; received instances go through sink, progress after each one.
+    /// Failures of the exchange itself land in RetrieveSummary::error, not in an exception.
     RetrieveSummary get(DcmDataset& keys, InstanceSink& sink, const Progress& progress,
                         std::size_t expectedTotal);
 

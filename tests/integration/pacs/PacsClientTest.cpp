@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <set>
 #include <thread>
 
@@ -40,7 +41,7 @@ std::string pacsErrorOf(F&& f) {
         f();
     } catch (const PacsError& e) {
         const std::string msg = e.what();
-        ::testing::Test::RecordProperty("pacs_error", msg);  // in --gtest_output=xml reports
+        std::cout << "  PacsError: " << msg << "\n";  // the reader of the log judges the wording
         EXPECT_FALSE(msg.empty());
         EXPECT_EQ(msg.find('\n'), std::string::npos) << "not one line: " << msg;
         return msg;
@@ -219,10 +220,28 @@ TEST_F(PacsWithCt, CGetRetrievesTheSeriesUnchanged) {
 }
 
 TEST_F(PacsWithCt, CMoveRetrievesTheStudyUnchanged) {
-    ProgressLog progress;
     pacs::RetrieveOptions opt;
     opt.method = pacs::RetrieveMethod::Move;
     opt.storePort = movePort_;
+    {
+        // One instance cannot be written (a directory squats on its partial file name): the
+        // error names it. Orthanc stops the C-MOVE at that first failed sub-operation and
+        // answers 0xC000 (no failure counts), so only part of the study has arrived.
+        const auto& squatted = source_->begin()->first;
+        const auto squat = dest_ / ("." + squatted + ".partial");
+        fs::create_directory(squat);
+        const auto msg = pacsErrorOf(
+            [&] { pacs::retrieve(endpointOf(*server_), studyUid_, std::nullopt, dest_, opt); });
+        EXPECT_TRUE(contains(msg, "C-MOVE failed with status 0xc000")) << msg;
+        EXPECT_TRUE(contains(msg, squatted)) << msg;
+        EXPECT_TRUE(fs::is_directory(squat)) << "not ours to delete";
+        fs::remove(squat);
+        std::size_t kept = 0;
+        for (const auto& e : fs::directory_iterator(dest_)) kept += e.path().extension() == ".dcm";
+        EXPECT_LT(kept, 275u);
+    }
+    // Retrying into the same folder completes it.
+    ProgressLog progress;
     opt.progress = progress.callback();
     const auto r = pacs::retrieve(endpointOf(*server_), studyUid_, std::nullopt, dest_, opt);
     EXPECT_EQ(r.filesReceived, 275u);
@@ -241,6 +260,8 @@ protected:
         if (server_) return;
         server_ = new test::OrthancServer("LBX-COMPRESSED");
         movePort_ = server_->addModality(kOurAet);
+        // Registered, but nothing will listen on its port: Orthanc's C-STOREs there fail.
+        server_->addModality("LBX-NOWHERE");
         server_->start();
         server_->storeFiles({j2kFile(), jlsFile()});
     }
@@ -299,6 +320,33 @@ TEST_F(PacsWithCompressed, RetrieveErrorsOnStoredStudies) {
     auto msg = pacsErrorOf(
         [&] { pacs::retrieve(endpointOf(*server_), jls.studyUid, std::nullopt, dest_, opt); });
     EXPECT_TRUE(contains(msg, "NOT-REGISTERED")) << msg;
+    EXPECT_TRUE(fs::is_empty(dest_));
+
+    // Registered but unreachable destination: Orthanc fails the whole C-MOVE.
+    opt.moveDestinationAet = "LBX-NOWHERE";
+    msg = pacsErrorOf(
+        [&] { pacs::retrieve(endpointOf(*server_), jls.studyUid, std::nullopt, dest_, opt); });
+    EXPECT_TRUE(contains(msg, "0xc000")) << msg;
+    EXPECT_TRUE(contains(msg, "LBX-NOWHERE")) << msg;
+    EXPECT_TRUE(fs::is_empty(dest_));
+
+    // A directory squatting on the partial file's name makes our C-STORE answer fail: the
+    // PACS counts a failed sub-operation, and the message carries both sides.
+    const auto squat = dest_ / ("." + jls.sopInstanceUid + ".partial");
+    fs::create_directory(squat);
+    opt.moveDestinationAet.clear();
+    opt.storePort = movePort_;
+    msg = pacsErrorOf(
+        [&] { pacs::retrieve(endpointOf(*server_), jls.studyUid, std::nullopt, dest_, opt); });
+    // Orthanc reports a C-MOVE whose only sub-operation failed as a plain failure (0xC000).
+    EXPECT_TRUE(contains(msg, "C-MOVE failed with status 0xc000")) << msg;
+    EXPECT_TRUE(contains(msg, "cannot create")) << msg;
+    EXPECT_TRUE(fs::is_directory(squat)) << "not ours to delete";
+    // The same through C-GET: we refuse the instance and the C-GET stops there.
+    msg = pacsErrorOf(
+        [&] { pacs::retrieve(endpointOf(*server_), jls.studyUid, std::nullopt, dest_, {}); });
+    EXPECT_TRUE(contains(msg, jls.sopInstanceUid)) << msg;
+    fs::remove(squat);
     EXPECT_TRUE(fs::is_empty(dest_));
 
     msg = pacsErrorOf(
