@@ -6,6 +6,8 @@
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
 #include <dcmtk/dcmdata/dcfilefo.h>
+#include <dcmtk/dcmdata/dcitem.h>
+#include <dcmtk/dcmdata/dcsequen.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <zlib.h>
@@ -211,6 +213,46 @@ TEST(DicomSeg, OverlappingSegmentsHighestNumberWins) {
     EXPECT_EQ(t.at(5).name, "DARK_BLUE");
     expectColour(t.at(2), labToSrgb(37064, 44082, 41620));
     EXPECT_GT(t.at(1).rgb[1], t.at(1).rgb[0]);  // GREEN is green
+}
+
+TEST(DicomSeg, FractionalSegThresholdsAtHalfMaximum) {
+    // liver.dcm rewritten here as an 8-bit FRACTIONAL segmentation: inside the dcmqi
+    // reference mask the values are 128..255, outside 0..127, so half of 255 separates them.
+    const auto ct = ctGeometry(segDir() / "ct-3slice");
+    const auto ref = readRefNrrd(segDir() / "liver_seg.nrrd");
+    DcmFileFormat ff;
+    ASSERT_TRUE(ff.loadFile((segDir() / "liver.dcm").c_str()).good());
+    DcmDataset* ds = ff.getDataset();
+    DcmSequenceOfItems* perFrame = nullptr;
+    ASSERT_TRUE(ds->findAndGetSequence(DCM_PerFrameFunctionalGroupsSequence, perFrame).good());
+    const std::size_t plane = 512 * 512;
+    std::vector<Uint8> pixels(perFrame->card() * plane);
+    for (unsigned long f = 0; f < perFrame->card(); ++f) {
+        DcmItem* pos = nullptr;
+        Float64 z = 0;
+        ASSERT_TRUE(
+            perFrame->getItem(f)->findAndGetSequenceItem(DCM_PlanePositionSequence, pos).good());
+        ASSERT_TRUE(pos->findAndGetFloat64(DCM_ImagePositionPatient, z, 2).good());
+        const long k = std::lround((z - ct.origin[2]) / ct.spacing[2]);
+        ASSERT_TRUE(k >= 0 && k < 3);
+        for (std::size_t v = 0; v < plane; ++v) {
+            const bool inside = ref.v[std::size_t(k) * plane + v] != 0;
+            pixels[f * plane + v] = Uint8((inside ? 128 : 0) + (v * 7 + f) % 128);
+        }
+    }
+    ds->putAndInsertString(DCM_SegmentationType, "FRACTIONAL");
+    ds->putAndInsertString(DCM_SegmentationFractionalType, "PROBABILITY");
+    ds->putAndInsertUint16(DCM_MaximumFractionalValue, 255);
+    ds->putAndInsertUint16(DCM_BitsAllocated, 8);
+    ds->putAndInsertUint16(DCM_BitsStored, 8);
+    ds->putAndInsertUint16(DCM_HighBit, 7);
+    ds->putAndInsertUint8Array(DCM_PixelData, pixels.data(), pixels.size());
+    const fs::path dir = test::scratchDir("fracseg");
+    ASSERT_TRUE(ff.saveFile((dir / "frac.dcm").c_str(), EXS_LittleEndianExplicit).good());
+    auto seg = labels::openLabelFile(dir / "frac.dcm", ct);
+    expectEqualToReference(readAllLabels(*seg), ref.v);
+    EXPECT_EQ(seg->labelTable().at(1).name, "Liver");
+    fs::remove_all(dir);
 }
 
 TEST(DicomSeg, OddRowLengthBitPacking) {

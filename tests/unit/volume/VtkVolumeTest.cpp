@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <regex>
 #include <sstream>
 
@@ -392,4 +393,113 @@ TEST(VtkVolume, BadFilesAreRefusedOnOneLine) {
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "nodata.mhd"); }, "nodata.mhd");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "nothing.nii"); }, "not found");
     test::expectInputError([&] { volume::openVolumeFile(s.dir / "x.tiff"); }, "x.tiff");
+}
+
+TEST(NrrdVolume, SmallFirstAxisLasSpaceAndDetachedHeader) {
+    // vtkNrrdReader would take this 3-sample first axis for RGB and flip rows in LAS space.
+    Scratch s;
+    std::vector<std::uint16_t> v(3 * 2 * 2);
+    for (std::size_t i = 0; i < v.size(); ++i) v[i] = std::uint16_t(1000 + 37 * i);
+    const std::string header =
+        "NRRD0005\ntype: uint16\ndimension: 3\nspace: left-anterior-superior\nsizes: 3 2 2\n"
+        "space directions: (2,0,0) (0,3,0) (0,0,4)\nkinds: domain domain domain\n"
+        "endian: little\nspace origin: (1,2,3)\n";
+    test::writeText(s.dir / "las.nrrd", header + "encoding: raw\n\n");
+    {
+        std::ofstream out(s.dir / "las.nrrd", std::ios::binary | std::ios::app);
+        out.write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * 2));
+    }
+    test::writeBytes(s.dir / "las.raw", v.data(), v.size() * 2);
+    test::writeText(s.dir / "las.nhdr", header + "encoding: raw\ndata file: las.raw\n");
+    for (const char* name : {"las.nrrd", "las.nhdr"}) {
+        SCOPED_TRACE(name);
+        auto src = volume::openVolumeFile(s.dir / name);
+        EXPECT_EQ(src->info().geometry.dims, (brick::Index3{3, 2, 2}));
+        EXPECT_EQ(src->info().scalarType, brick::ScalarType::UInt16);
+        std::vector<std::uint16_t> got(v.size());
+        src->readSlices(0, 2, got.data());
+        EXPECT_EQ(got, v);
+        // LAS -> LPS negates y: origin (1,-2,3), j axis (0,-3,0).
+        expectCornersMatch(
+            src->info().geometry,
+            [](const brick::Vec3d& ijk) {
+                return brick::Vec3d{1 + 2 * ijk[0], -2 - 3 * ijk[1], 3 + 4 * ijk[2]};
+            },
+            1e-12);
+    }
+    // A real vector axis is refused, as is an unsupported encoding.
+    test::writeText(s.dir / "vec.nrrd",
+                    "NRRD0004\ntype: float\ndimension: 4\nsizes: 3 4 4 4\nencoding: raw\n"
+                    "kinds: vector domain domain domain\nspace: left-posterior-superior\n"
+                    "space directions: none (1,0,0) (0,1,0) (0,0,1)\n\n" +
+                        std::string(3 * 64 * 4, '\0'));
+    test::expectInputError([&] { volume::openVolumeFile(s.dir / "vec.nrrd"); }, "components");
+    test::writeText(s.dir / "hex.nrrd",
+                    "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: hex\n\n00");
+    test::expectInputError([&] { volume::openVolumeFile(s.dir / "hex.nrrd"); }, "encoding");
+    test::writeText(s.dir / "short.nrrd",
+                    "NRRD0004\ntype: short\ndimension: 3\nsizes: 20 20 20\nencoding: raw\n\n1234");
+    test::expectInputError([&] { volume::openVolumeFile(s.dir / "short.nrrd"); }, "holds");
+}
+
+TEST(VtkVolume, WideTypesAreNarrowedExactlyAndDetachedMhdReads) {
+    Scratch s;
+    const int nx = 6, ny = 5, nz = 4;
+    auto write = [&](int vtkType, const std::string& name,
+                     const std::function<double(int, int, int)>& f) {
+        vtkNew<vtkImageData> img;
+        img->SetDimensions(nx, ny, nz);
+        img->AllocateScalars(vtkType, 1);
+        for (int k = 0; k < nz; ++k)
+            for (int j = 0; j < ny; ++j)
+                for (int i = 0; i < nx; ++i)
+                    img->SetScalarComponentFromDouble(i, j, k, 0, f(i, j, k));
+        if (name.ends_with(".mhd")) {
+            vtkNew<vtkMetaImageWriter> w;
+            w->SetInputData(img);
+            w->SetFileName((s.dir / name).c_str());
+            w->SetCompression(false);
+            w->Write();
+        } else {
+            vtkNew<vtkNIFTIImageWriter> w;
+            w->SetInputData(img);
+            w->SetFileName((s.dir / name).c_str());
+            w->Write();
+        }
+    };
+    auto big = [](int i, int j, int k) { return double(i * 10000 + j * 100 + k); };    // <= 50504
+    auto neg = [](int i, int j, int k) { return double(-30000 + i * 1000 - j - k); };  // int16
+    auto frac = [](int i, int j, int k) { return i * 0.25 + j - k * 1.5; };
+    write(VTK_INT, "big.nii", big);
+    write(VTK_INT, "neg.nii.gz", neg);
+    write(VTK_DOUBLE, "frac.nii", frac);
+    write(VTK_SHORT, "plain.mhd", neg);
+    struct Case {
+        const char* name;
+        brick::ScalarType type;
+        std::function<double(int, int, int)> f;
+    };
+    for (const Case& c : {Case{"big.nii", brick::ScalarType::UInt16, big},
+                          Case{"neg.nii.gz", brick::ScalarType::Int16, neg},
+                          Case{"frac.nii", brick::ScalarType::Float32, frac},
+                          Case{"plain.mhd", brick::ScalarType::Int16, neg}}) {
+        SCOPED_TRACE(c.name);
+        auto src = volume::openVolumeFile(s.dir / c.name);
+        ASSERT_EQ(src->info().scalarType, c.type);
+        std::vector<unsigned char> buf(std::size_t(nx * ny * nz) * brick::bytesPerVoxel(c.type));
+        src->readSlices(0, nz, buf.data());
+        std::size_t v = 0;
+        for (int k = 0; k < nz; ++k)
+            for (int j = 0; j < ny; ++j)
+                for (int i = 0; i < nx; ++i, ++v) {
+                    double got = 0;
+                    if (c.type == brick::ScalarType::UInt16)
+                        got = reinterpret_cast<std::uint16_t*>(buf.data())[v];
+                    if (c.type == brick::ScalarType::Int16)
+                        got = reinterpret_cast<std::int16_t*>(buf.data())[v];
+                    if (c.type == brick::ScalarType::Float32)
+                        got = reinterpret_cast<float*>(buf.data())[v];
+                    ASSERT_EQ(got, c.f(i, j, k)) << i << "," << j << "," << k;
+                }
+    }
 }
