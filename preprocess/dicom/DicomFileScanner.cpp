@@ -179,6 +179,8 @@ std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string&
     f.description = getString(ds, DCM_SeriesDescription);
     f.seriesNumber = getIntString(ds, DCM_SeriesNumber).value_or(0);
     f.instanceNumber = getIntString(ds, DCM_InstanceNumber).value_or(0);
+    f.echo = getString(ds, DCM_EchoNumbers);
+    f.temporalPosition = getString(ds, DCM_TemporalPositionIdentifier);
 
     const long spp = getLong(ds, DCM_SamplesPerPixel).value_or(1);
     std::string photometric = getString(ds, DCM_PhotometricInterpretation);
@@ -356,6 +358,7 @@ ScanResult scanFiles(const fs::path& folderOrFile) {
                 for (double v : *fr.orientation) key << std::lround(v * 1e4) << ',';
             else
                 key << "no-orientation";
+            key << "|echo:" << f.echo << "|time:" << f.temporalPosition;
             if (f.mosaicImages > 0) key << "|mosaic:" << f.path.string();
             auto [it, inserted] = byKey.emplace(key.str(), out.groups.size());
             if (inserted) out.groups.push_back(VolumeGroup{});

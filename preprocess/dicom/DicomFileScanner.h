@@ -44,6 +44,10 @@ struct DicomImageFile {
     std::string description;
     long seriesNumber = 0;
     long instanceNumber = 0;
+    /// EchoNumbers and TemporalPositionIdentifier: several volumes at the same positions
+    /// in one series (multi-echo, dynamic) are told apart by these.
+    std::string echo;
+    std::string temporalPosition;
     PixelFormat pixel;
     std::uint32_t numberOfFrames = 1;
     bool enhanced = false;

@@ -360,3 +360,32 @@ TEST(DicomGeometry, PicksLargestSeriesOrTheOneAsked) {
     o.seriesUid = "1.2.3.4.5.404";
     EXPECT_THROW(openDicomSeries(s.dir, o), InputError);
 }
+
+// Two echoes at the same positions in one series are two volumes, not duplicate slices.
+TEST(DicomGeometry, EchoesOfOneSeriesAreSeparateVolumes) {
+    Scratch s("echoes");
+    for (int echo : {1, 2}) {
+        for (int k = 0; k < 3; ++k)
+            editDicom(philipsSlices().at(kFirst + k).path,
+                      s.dir / ("e" + std::to_string(echo) + "_" + std::to_string(k) + ".dcm"),
+                      [&](DcmDataset& ds) {
+                          ds.putAndInsertString(DCM_EchoNumbers, std::to_string(echo).c_str());
+                      });
+    }
+    const auto series = lightbox::dicom::scanDicomFolder(s.dir);
+    ASSERT_EQ(series.size(), 2u);
+    EXPECT_NE(series[0].volumeId, series[1].volumeId);
+    for (const auto& v : series) {
+        EXPECT_EQ(v.dims[2], 3);
+        DicomOpenOptions o;
+        o.seriesUid = v.volumeId;
+        EXPECT_EQ(openDicomSeries(s.dir, o)->info().geometry.dims[2], 3);
+    }
+    // Without the echo tag the same files are one series with doubled slices: refused.
+    Scratch d("duplicates");
+    for (int copy : {1, 2})
+        for (int k = 0; k < 3; ++k)
+            editDicom(philipsSlices().at(kFirst + k).path,
+                      d.dir / ("c" + std::to_string(copy) + "_" + std::to_string(k) + ".dcm"), {});
+    EXPECT_NE(openError(d.dir).find("share the position"), std::string::npos);
+}
