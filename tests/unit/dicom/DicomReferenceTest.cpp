@@ -74,13 +74,11 @@ TEST(Mr12Bit, MaskingAndSignExtensionMatchDcm2niix) {
     EXPECT_EQ(signedSrc->info().scalarType, lightbox::brick::ScalarType::Int16);
 }
 
-// A feet-first Philips CT against the real dcm2niix binary run now.
-TEST(CtAbdomenPhilips, MatchesDcm2niixRunLive) {
-    const fs::path in = lightbox::test::dataDir() / "dicom/ct-abdomen-philips";
-    const fs::path out = lightbox::test::scratchDir("dcm2niix-ct");
-    const std::string cmd = "dcm2niix -z n -b n -f ref -o '" + out.string() + "' '" + in.string() +
-                            "' > '" + (out / "log.txt").string() + "' 2>&1";
-    ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+/// Runs the real dcm2niix on a folder and returns its largest NIfTI output.
+fs::path runDcm2niix(const fs::path& in, const fs::path& out) {
+    const std::string cmd = "dcm2niix -z n -b n -f ref -o '" + out.string() + "' '" +
+                            in.string() + "' > '" + (out / "log.txt").string() + "' 2>&1";
+    if (std::system(cmd.c_str()) != 0) return {};
     fs::path nii;
     std::uintmax_t largest = 0;
     for (const auto& e : fs::directory_iterator(out))
@@ -88,6 +86,14 @@ TEST(CtAbdomenPhilips, MatchesDcm2niixRunLive) {
             largest = e.file_size();
             nii = e.path();
         }
+    return nii;
+}
+
+// A feet-first Philips CT (unsigned 12-bit, intercept -1000) against dcm2niix run now.
+TEST(CtAbdomenPhilips, MatchesDcm2niixRunLive) {
+    const fs::path in = lightbox::test::dataDir() / "dicom/ct-abdomen-philips";
+    const fs::path out = lightbox::test::scratchDir("dcm2niix-ct");
+    const fs::path nii = runDcm2niix(in, out);
     ASSERT_FALSE(nii.empty()) << "dcm2niix wrote no NIfTI";
 
     auto src = openDicomSeries(in, {});
@@ -99,6 +105,22 @@ TEST(CtAbdomenPhilips, MatchesDcm2niixRunLive) {
     EXPECT_EQ(info.geometry.dims, (lightbox::brick::Index3{512, 512, 275}));
     const NiftiReference ref(nii);
     const auto result = compareWithNifti(ref, info.geometry, sliceReaderFor(*src));
+    EXPECT_TRUE(result.ok()) << result.summary();
+    fs::remove_all(out);
+}
+
+// A GE LightSpeed CT (signed, intercept -1024, feet-first), three slices.
+TEST(CtThreeSliceGe, MatchesDcm2niixRunLive) {
+    const fs::path in =
+        lightbox::test::dataDir() / "dicom/ct-3slice-with-seg/segmentations/ct-3slice";
+    const fs::path out = lightbox::test::scratchDir("dcm2niix-ge");
+    const fs::path nii = runDcm2niix(in, out);
+    ASSERT_FALSE(nii.empty()) << "dcm2niix wrote no NIfTI";
+    auto src = openDicomSeries(in, {});
+    EXPECT_EQ(src->info().scalarType, lightbox::brick::ScalarType::Int16);
+    EXPECT_EQ(src->info().geometry.dims[2], 3);
+    const NiftiReference ref(nii);
+    const auto result = compareWithNifti(ref, src->info().geometry, sliceReaderFor(*src));
     EXPECT_TRUE(result.ok()) << result.summary();
     fs::remove_all(out);
 }
