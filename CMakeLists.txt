@@ -17,6 +17,11 @@ set(LIGHTBOX_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Shared te
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(LIGHTBOX_BUILD_FUZZ)
+  # Coverage for libFuzzer and sanitizers in every library the fuzz targets link.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(ZSTD REQUIRED IMPORTED_TARGET libzstd)

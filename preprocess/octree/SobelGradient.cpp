@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace lightbox::octree {
 
@@ -19,8 +20,11 @@ void sobelGradient(std::span<const float> in, int n, const brick::Vec3d& spacing
                    std::span<float> out) {
     const std::size_t g = static_cast<std::size_t>(n) + 2 * kSobelRadius;  // input side
     const std::size_t m = static_cast<std::size_t>(n);
+    // Per-thread passes, reused: allocating (and zeroing) them per brick cost more than the filter.
+    thread_local std::vector<float> sz, dz, sysz, dysz, sydz;
+    sz.resize(g * g * m), dz.resize(g * g * m);
+    sysz.resize(g * m * m), dysz.resize(g * m * m), sydz.resize(g * m * m);
     // Pass along z: (g, g, m) arrays of smoothed and derived values.
-    std::vector<float> sz(g * g * m), dz(g * g * m);
     for (std::size_t z = 0; z < m; ++z)
         for (std::size_t y = 0; y < g; ++y) {
             const float* p = in.data() + (z * g + y) * g;
@@ -32,7 +36,6 @@ void sobelGradient(std::span<const float> in, int n, const brick::Vec3d& spacing
             }
         }
     // Pass along y: (g, m, m).
-    std::vector<float> sysz(g * m * m), dysz(g * m * m), sydz(g * m * m);
     for (std::size_t z = 0; z < m; ++z)
         for (std::size_t y = 0; y < m; ++y) {
             const std::size_t src = (z * g + y) * g, dst = (z * m + y) * g;
@@ -58,28 +61,48 @@ void sobelGradient(std::span<const float> in, int n, const brick::Vec3d& spacing
         }
 }
 
+namespace {
+/// 2 * log2 of the 1024 mantissa bins' centres: log2 without libm, the same on every machine.
+struct MantissaLog2 {
+    float v[1024];
+    MantissaLog2() {
+        for (int i = 0; i < 1024; ++i) v[i] = static_cast<float>(std::log2(1.0 + (i + 0.5) / 1024.0));
+    }
+};
+const MantissaLog2 kMantissaLog2;
+
+/// The magnitude code from the squared magnitude: 64 + 4 log2 |g| = 64 + 2 log2 |g|^2.
+inline int magnitudeCode(float m2) {
+    std::uint32_t bits;
+    std::memcpy(&bits, &m2, 4);
+    const int exponent = static_cast<int>(bits >> 23) - 127;
+    const float l2 = static_cast<float>(exponent) + kMantissaLog2.v[(bits >> 13) & 1023];
+    return static_cast<int>(std::floor(static_cast<float>(kGradientLogZero) +
+                                       static_cast<float>(kGradientStepsPerOctave / 2) * l2 + 0.5f));
+}
+}  // namespace
+
 float encodeGradients(std::span<const float> gradients, std::span<std::int8_t> packed) {
     const std::size_t count = gradients.size() / 3;
-    float gmax = 0.f;
+    float gmax2 = 0.f;
     for (std::size_t i = 0; i < count; ++i) {
         const float* v = gradients.data() + 3 * i;
         std::int8_t* p = packed.data() + 4 * i;
-        const float mag = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-        const long w = mag > 0.f && std::isfinite(mag)
-                           ? std::lrint(kGradientLogZero + kGradientStepsPerOctave * std::log2(mag))
-                           : 0;
-        if (w < 1) {  // below the smallest code: flat
+        const float m2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+        // Zero, denormal, inf and NaN all land outside 1..127 or fail the test: flat.
+        const int w = m2 >= 1e-30f && m2 <= 1e30f ? magnitudeCode(m2) : 0;
+        if (w < 1) {
             p[0] = p[1] = p[2] = p[3] = 0;
             continue;
         }
-        gmax = std::max(gmax, mag);
-        const float k = 127.f / mag;
+        gmax2 = std::max(gmax2, m2);
+        const float k = 127.f / std::sqrt(m2);
         p[0] = static_cast<std::int8_t>(std::lrint(v[0] * k));
         p[1] = static_cast<std::int8_t>(std::lrint(v[1] * k));
         p[2] = static_cast<std::int8_t>(std::lrint(v[2] * k));
-        p[3] = static_cast<std::int8_t>(std::min(w, 127L));
+        p[3] = static_cast<std::int8_t>(std::min(w, 127));
     }
-    return gmax;
+    return std::sqrt(gmax2);
 }
 
 double decodeGradientMagnitude(std::int8_t w) {

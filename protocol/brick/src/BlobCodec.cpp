@@ -83,16 +83,17 @@ EncodedBlob encodeBlob(std::span<const std::byte> voxels, std::size_t elementSiz
         return blob;
     }
 
+    // Per-thread buffers: a fresh zeroed compressBound() per blob showed up as the top cost.
+    thread_local std::vector<std::byte> shuffled, compressed;
     const std::byte* src = voxels.data();
-    std::vector<std::byte> shuffled;
     if (encoding.shuffle && elementSize > 1) {
         shuffled.resize(voxels.size());
         byteShuffle(voxels.data(), shuffled.data(), count, elementSize);
         src = shuffled.data();
         r.filter = Filter::ByteShuffle;
     }
-    blob.bytes.resize(ZSTD_compressBound(voxels.size()));
-    const std::size_t n = ZSTD_compressCCtx(threadCCtx(), blob.bytes.data(), blob.bytes.size(),
+    compressed.resize(ZSTD_compressBound(voxels.size()));
+    const std::size_t n = ZSTD_compressCCtx(threadCCtx(), compressed.data(), compressed.size(),
                                             src, voxels.size(), encoding.zstdLevel);
     if (ZSTD_isError(n)) throw StoreError(std::string("zstd: ") + ZSTD_getErrorName(n));
     if (n >= voxels.size()) {
@@ -101,7 +102,7 @@ EncodedBlob encodeBlob(std::span<const std::byte> voxels, std::size_t elementSiz
         blob.bytes.assign(src, src + voxels.size());
     } else {
         r.codec = Codec::Zstd;
-        blob.bytes.resize(n);
+        blob.bytes.assign(compressed.data(), compressed.data() + n);
     }
     r.storedSize = static_cast<std::uint32_t>(blob.bytes.size());
     r.checksum = checksum64(blob.bytes.data(), blob.bytes.size());

@@ -15,6 +15,8 @@ namespace fs = std::filesystem;
 
 namespace {
 constexpr std::size_t kWriteBuffer = 8u << 20;
+constexpr std::size_t kDirectWrite = 64u << 10;
+constexpr std::uint64_t kWritebackChunk = 32u << 20;
 
 std::string errnoText() { return std::strerror(errno); }
 
@@ -57,28 +59,38 @@ BrickStoreWriter::~BrickStoreWriter() {
     }
 }
 
-void BrickStoreWriter::flush() {
+void BrickStoreWriter::writeAll(const std::byte* p, std::size_t size) {
     std::size_t done = 0;
-    while (done < buffer_.size()) {
-        const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
+    while (done < size) {
+        const ssize_t n = ::write(fd_, p + done, size - done);
         if (n < 0) {
             if (errno == EINTR) continue;
             throw StoreError("cannot write " + tmpPath_.string() + ": " + errnoText());
         }
         done += static_cast<std::size_t>(n);
     }
+}
+
+void BrickStoreWriter::flush() {
+    writeAll(buffer_.data(), buffer_.size());
     buffer_.clear();
+    // Start writeback as we go, so that the fsync at commit does not wait for the whole file.
+    const std::uint64_t written = offset_;  // the file now holds every appended byte
+    if (written - writebackStart_ >= kWritebackChunk) {
+        ::sync_file_range(fd_, static_cast<off_t>(writebackStart_),
+                          static_cast<off_t>(written - writebackStart_), SYNC_FILE_RANGE_WRITE);
+        writebackStart_ = written;
+    }
 }
 
 void BrickStoreWriter::append(const void* data, std::size_t size) {
     const auto* p = static_cast<const std::byte*>(data);
-    if (buffer_.size() + size > kWriteBuffer) flush();
-    if (size >= kWriteBuffer) {
-        buffer_.assign(p, p + size);
-        flush();
-    } else {
+    // Small blobs are coalesced; large ones (incompressible gradients) skip the extra copy.
+    if (buffer_.size() + size > kWriteBuffer || size >= kDirectWrite) flush();
+    if (size >= kDirectWrite)
+        writeAll(p, size);
+    else
         buffer_.insert(buffer_.end(), p, p + size);
-    }
     offset_ += size;
 }
 

@@ -31,12 +31,14 @@ public:
 private:
     void append(const void* data, std::size_t size);
     void flush();
+    void writeAll(const std::byte* data, std::size_t size);
 
     std::filesystem::path finalPath_;
     std::filesystem::path tmpPath_;
     int fd_ = -1;
     int brickSize_;
     std::uint64_t offset_ = 0;        // logical end of file, including buffered bytes
+    std::uint64_t writebackStart_ = 0;  // first byte not yet handed to writeback
     std::vector<std::byte> buffer_;   // coalesces small blobs into large writes
     std::vector<NodeRecord> nodes_;
     bool committed_ = false;

@@ -1,0 +1,339 @@
+/// @brief lightbox-ingest: DICOM folders, PACS studies and research volumes into brick stores.
+#include "app/IngestProgress.h"
+#include "app/NiftiExport.h"
+#include "dicom/DicomSeries.h"
+#include "labels/LabelFiles.h"
+#include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/brick/StoreVerifier.h"
+#include "octree/OctreeBuilder.h"
+#include "pacs/PacsClient.h"
+#include "volume/VolumeFiles.h"
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <malloc.h>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+using namespace lightbox;
+
+namespace {
+
+std::atomic<bool> interrupted{false};
+extern "C" void onSignal(int) { interrupted = true; }
+
+struct Interrupted : std::runtime_error {
+    Interrupted() : std::runtime_error("interrupted; no store was written") {}
+};
+
+std::string oneLine(std::string s) {
+    for (auto& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    return s;
+}
+
+/// "512M", "2G", "300000k" or plain MiB.
+std::uint64_t parseMemory(const std::string& text) {
+    std::size_t used = 0;
+    double v = 0;
+    try {
+        v = std::stod(text, &used);
+    } catch (...) {
+        throw volume::InputError("--memory-limit '" + text + "' is not a size such as 512M or 2G");
+    }
+    const std::string unit = text.substr(used);
+    double mult = 1 << 20;
+    if (unit == "k" || unit == "K") mult = 1 << 10;
+    else if (unit == "g" || unit == "G") mult = double(1 << 30);
+    else if (!unit.empty() && unit != "m" && unit != "M")
+        throw volume::InputError("--memory-limit '" + text + "' has an unknown unit");
+    if (!(v > 0)) throw volume::InputError("--memory-limit must be positive");
+    return static_cast<std::uint64_t>(v * mult);
+}
+
+struct BuildArgs {
+    std::string output;
+    std::string labels;
+    int brick = 32;
+    bool noGradients = false;
+    int zstdLevel = 1;
+    bool noShuffle = false;
+    std::string memoryLimit;
+    int threads = 0;
+    std::string progress = "auto";
+};
+
+void addBuildOptions(CLI::App& app, BuildArgs& a) {
+    app.add_option("-o,--output", a.output, "Brick store to write (e.g. ct.lbx)")->required();
+    app.add_option("--labels", a.labels, "Label map on the same grid (NRRD, NIfTI, DICOM-SEG)");
+    app.add_option("--brick", a.brick, "Brick size in voxels: 16, 32 or 64")
+        ->check(CLI::IsMember({16, 32, 64}));
+    app.add_flag("--no-gradients", a.noGradients, "Leave out the gradient channel");
+    app.add_option("--zstd-level", a.zstdLevel, "zstd level per blob")->check(CLI::Range(-7, 19));
+    app.add_flag("--no-shuffle", a.noShuffle, "Compress without the byte-shuffle filter");
+    app.add_option("--memory-limit", a.memoryLimit, "Bound on working memory, e.g. 512M or 2G");
+    app.add_option("--threads", a.threads, "Worker threads (default: all cores)");
+    app.add_option("--progress", a.progress, "auto | bar | json | none")
+        ->check(CLI::IsMember({"auto", "bar", "json", "none"}));
+}
+
+ingest::ProgressStyle progressStyle(const std::string& s) {
+    if (s == "bar") return ingest::ProgressStyle::Bar;
+    if (s == "json") return ingest::ProgressStyle::Json;
+    if (s == "none") return ingest::ProgressStyle::None;
+    return ingest::ProgressStyle::Auto;
+}
+
+bool looksLikeDicomFile(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    char buf[132] = {};
+    f.read(buf, sizeof buf);
+    return f.gcount() == 132 && std::string_view(buf + 128, 4) == "DICM";
+}
+
+std::unique_ptr<volume::VolumeSource> openInput(const fs::path& input,
+                                                const std::optional<std::string>& series,
+                                                bool resample) {
+    std::error_code ec;
+    if (!fs::exists(input, ec)) throw volume::InputError(input.string() + ": no such file or folder");
+    const std::string ext = volume::volumeExtension(input);
+    if (fs::is_directory(input) || ext == ".dcm" || ext == ".dicom" ||
+        (ext.empty() && looksLikeDicomFile(input)))
+        return dicom::openDicomSeries(input, {series, resample});
+    if (series) throw volume::InputError("--series applies to DICOM input only");
+    if (resample) throw volume::InputError("--resample applies to DICOM input only");
+    return volume::openVolumeFile(input);
+}
+
+double seconds(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestProgress& progress,
+               std::chrono::steady_clock::time_point t0) {
+    std::unique_ptr<volume::LabelSource> labels;
+    if (!a.labels.empty()) labels = labels::openLabelFile(a.labels, source.info().geometry);
+    const fs::path out = a.output;
+    if (out.has_parent_path() && !fs::is_directory(out.parent_path()))
+        throw volume::InputError("output folder " + out.parent_path().string() + " does not exist");
+    if (fs::is_directory(out)) throw volume::InputError(out.string() + " is a folder; give a file name");
+
+    octree::OctreeBuildOptions opt;
+    opt.brickSize = a.brick;
+    opt.gradients = !a.noGradients;
+    opt.encoding.zstdLevel = a.zstdLevel;
+    opt.encoding.shuffle = !a.noShuffle;
+    opt.threads = a.threads;
+    if (!a.memoryLimit.empty()) opt.memoryLimit = parseMemory(a.memoryLimit);
+    opt.createdBy = "lightbox-ingest " LIGHTBOX_VERSION;
+    opt.progress = [&](const octree::BuildProgress& p) {
+        if (interrupted) throw Interrupted();
+        progress.build(p);
+    };
+    const auto sum = octree::buildOctree(source, labels.get(), out, opt);
+    const double t = seconds(t0);
+    const auto& m = sum.metadata;
+    const auto& g = m.geometry;
+    const double ratio = sum.storeBytes ? double(sum.sourceBytes) / double(sum.storeBytes) : 0;
+    nlohmann::json done = {{"event", "done"},
+                           {"store", out.string()},
+                           {"dims", g.dims},
+                           {"spacing", g.spacing},
+                           {"dtype", brick::scalarTypeName(m.scalarType)},
+                           {"modality", m.modality},
+                           {"levels", brick::OctreeLayout(g.dims, m.brickSize).levelCount()},
+                           {"bricks", sum.bricks},
+                           {"constantBlobs", sum.constantBlobs},
+                           {"sourceBytes", sum.sourceBytes},
+                           {"storeBytes", sum.storeBytes},
+                           {"seconds", t}};
+    progress.finish(done.dump());
+    if (a.progress != "json") {
+        std::printf("store     %s  (%.1f MiB, %.2f:1 against the source voxels)\n", out.c_str(),
+                    double(sum.storeBytes) / (1 << 20), ratio);
+        std::printf("volume    %lld x %lld x %lld %s, spacing %.4g x %.4g x %.4g mm, %s%s\n",
+                    (long long)g.dims[0], (long long)g.dims[1], (long long)g.dims[2],
+                    std::string(brick::scalarTypeName(m.scalarType)).c_str(), g.spacing[0],
+                    g.spacing[1], g.spacing[2], m.modality.empty() ? "?" : m.modality.c_str(),
+                    m.units.empty() ? "" : (" (" + m.units + ")").c_str());
+        std::printf("values    %g .. %g%s\n", m.realValue(m.storedMin), m.realValue(m.storedMax),
+                    m.units.empty() ? "" : (" " + m.units).c_str());
+        std::printf("octree    %d levels of %d^3 bricks, %lld bricks, %lld constant blobs%s%s\n",
+                    done["levels"].get<int>(), m.brickSize, (long long)sum.bricks,
+                    (long long)sum.constantBlobs, m.hasGradient ? ", gradients" : "",
+                    m.hasLabels ? ", labels" : "");
+        std::printf("time      %.2f s, %.1f MB/s of source voxels\n", t,
+                    double(sum.sourceBytes) / 1e6 / t);
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    // Slices and blobs are large, short-lived and of few sizes: keeping them on the heap rather
+    // than in fresh mmaps saves a page fault and a zero-fill per 4 KiB.
+    ::mallopt(M_MMAP_THRESHOLD, 64 << 20);
+    ::mallopt(M_TRIM_THRESHOLD, 128 << 20);
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    CLI::App app{"lightbox-ingest: turns DICOM series, PACS studies and research volumes into "
+                 "Lightbox brick stores"};
+    app.require_subcommand(0, 1);
+
+    std::string input, series;
+    bool resample = false;
+    BuildArgs build;
+    app.add_option("input", input,
+                   "DICOM folder or file, NIfTI/NRRD/MHA/VDB file, or .raw with its .json sidecar");
+    app.add_option("--series", series, "SeriesInstanceUID to ingest (default: the largest volume)");
+    app.add_flag("--resample", resample,
+                 "Resample missing slices, uneven spacing or gantry tilt instead of refusing");
+    addBuildOptions(app, build);
+    // The build options are required only when ingesting, not for subcommands.
+    app.get_option("--output")->required(false);
+
+    auto* pacsCmd = app.add_subcommand("pacs", "Query a PACS (C-FIND), retrieve (C-GET/C-MOVE), ingest");
+    pacs::PacsEndpoint ep;
+    std::string study, pacsSeries, method = "get", keepFolder;
+    std::uint16_t storePort = 0;
+    pacsCmd->add_option("--host", ep.host, "PACS host")->required();
+    pacsCmd->add_option("--port", ep.port, "PACS DICOM port")->required();
+    pacsCmd->add_option("--aet", ep.callingAet, "Our AE title")->required();
+    pacsCmd->add_option("--called-aet", ep.calledAet, "The PACS AE title")->required();
+    pacsCmd->add_option("--study", study, "StudyInstanceUID")->required();
+    pacsCmd->add_option("--series", pacsSeries, "SeriesInstanceUID (default: the largest volume)");
+    pacsCmd->add_option("--method", method, "get (C-GET) or move (C-MOVE to our storage SCP)")
+        ->check(CLI::IsMember({"get", "move"}));
+    pacsCmd->add_option("--store-port", storePort, "Port of our storage SCP for C-MOVE");
+    pacsCmd->add_option("--timeout", ep.timeoutSeconds, "Network timeout in seconds");
+    pacsCmd->add_option("--keep", keepFolder, "Keep the retrieved DICOM files in this folder");
+    pacsCmd->add_flag("--resample", resample, "As for folder ingest");
+    addBuildOptions(*pacsCmd, build);
+
+    auto* infoCmd = app.add_subcommand("info", "Print a store's metadata as JSON");
+    std::string storePath;
+    infoCmd->add_option("store", storePath, "Brick store")->required();
+    auto* verifyCmd = app.add_subcommand("verify", "Check every checksum, aprons and the octree");
+    verifyCmd->add_option("store", storePath, "Brick store")->required();
+    auto* extractCmd = app.add_subcommand("extract", "Decode one level to NIfTI");
+    int level = 0;
+    std::string extractOut, channel = "scalar";
+    extractCmd->add_option("store", storePath, "Brick store")->required();
+    extractCmd->add_option("--level", level, "Octree level (0 = full resolution)");
+    extractCmd->add_option("-o,--output", extractOut, "NIfTI file to write (.nii)")->required();
+    extractCmd->add_option("--channel", channel, "scalar or label")
+        ->check(CLI::IsMember({"scalar", "label"}));
+    auto* seriesCmd = app.add_subcommand("series", "List the DICOM image series under a folder");
+    std::string scanPath;
+    seriesCmd->add_option("folder", scanPath, "DICOM folder or file")->required();
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        return app.exit(e);
+    }
+
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+        if (*infoCmd) {
+            brick::BrickStoreReader r(storePath);
+            auto j = brick::toJson(r.metadata());
+            j["file"] = {{"bytes", r.fileSize()}, {"nodes", r.nodes().size()}};
+            std::printf("%s\n", j.dump(2).c_str());
+            return 0;
+        }
+        if (*verifyCmd) {
+            brick::BrickStoreReader r(storePath);
+            ingest::IngestProgress progress(ingest::ProgressStyle::Auto);
+            const auto rep = brick::verifyStore(r, [&](std::size_t d, std::size_t t) {
+                progress.stage("verify", static_cast<std::int64_t>(d), static_cast<std::int64_t>(t));
+            });
+            for (const auto& p : rep.problems) std::fprintf(stderr, "%s\n", oneLine(p).c_str());
+            std::printf("%s\n", nlohmann::json({{"ok", rep.ok()},
+                                                {"nodes", rep.nodesChecked},
+                                                {"blobs", rep.blobsChecked},
+                                                {"problems", rep.problems.size()}})
+                                    .dump()
+                                    .c_str());
+            return rep.ok() ? 0 : 3;
+        }
+        if (*extractCmd) {
+            brick::BrickStoreReader r(storePath);
+            ingest::exportNifti(r, level,
+                                channel == "label" ? brick::Channel::Label : brick::Channel::Scalar,
+                                extractOut);
+            return 0;
+        }
+        if (*seriesCmd) {
+            nlohmann::json list = nlohmann::json::array();
+            for (const auto& s : dicom::scanDicomFolder(scanPath))
+                list.push_back({{"seriesUid", s.seriesUid},
+                                {"volumeId", s.volumeId},
+                                {"modality", s.modality},
+                                {"description", s.description},
+                                {"seriesNumber", s.seriesNumber},
+                                {"dims", s.dims},
+                                {"files", s.fileCount}});
+            std::printf("%s\n", list.dump(2).c_str());
+            return 0;
+        }
+        ingest::IngestProgress progress(progressStyle(build.progress));
+        if (*pacsCmd) {
+            if (build.output.empty()) throw volume::InputError("pacs needs -o STORE");
+            fs::path folder;
+            bool temporary = keepFolder.empty();
+            if (temporary) {
+                char tmpl[] = "/tmp/lightbox-pacs-XXXXXX";
+                if (!::mkdtemp(tmpl)) throw std::runtime_error("cannot create a temporary folder");
+                folder = tmpl;
+            } else {
+                folder = keepFolder;
+                fs::create_directories(folder);
+            }
+            struct Cleanup {
+                fs::path p;
+                bool on;
+                ~Cleanup() {
+                    std::error_code ec;
+                    if (on) fs::remove_all(p, ec);
+                }
+            } cleanup{folder, temporary};
+            pacs::RetrieveOptions ro;
+            ro.method = method == "move" ? pacs::RetrieveMethod::Move : pacs::RetrieveMethod::Get;
+            ro.storePort = storePort;
+            ro.progress = [&](std::size_t d, std::size_t t) {
+                if (interrupted) throw Interrupted();
+                progress.stage("retrieve", static_cast<std::int64_t>(d), static_cast<std::int64_t>(t));
+            };
+            std::optional<std::string> ser;
+            if (!pacsSeries.empty()) ser = pacsSeries;
+            const auto got = pacs::retrieve(ep, study, ser, folder, ro);
+            if (got.filesReceived == 0) throw volume::InputError("the PACS sent no instances");
+            auto source = dicom::openDicomSeries(folder, {ser, resample});
+            return buildStore(*source, build, progress, t0);
+        }
+        if (input.empty()) {
+            std::fprintf(stderr, "%s", app.help().c_str());
+            return 2;
+        }
+        if (build.output.empty()) throw volume::InputError("give the store to write with -o STORE");
+        std::optional<std::string> ser;
+        if (!series.empty()) ser = series;
+        auto source = openInput(input, ser, resample);
+        return buildStore(*source, build, progress, t0);
+    } catch (const Interrupted& e) {
+        std::fprintf(stderr, "lightbox-ingest: %s\n", e.what());
+        return 130;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "lightbox-ingest: error: %s\n", oneLine(e.what()).c_str());
+        return 1;
+    }
+}
