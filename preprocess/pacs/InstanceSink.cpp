@@ -32,15 +32,19 @@ bool InstanceSink::commitInstance(const fs::path& partial, const std::string& so
     // Only the header is needed: values over 4 KiB (pixel data) are left on disk.
     DcmFileFormat file;
     OFCondition cond = file.loadFile(partial.c_str(), EXS_Unknown, EGL_noChange, 4096);
-    OFString study, series;
+    OFString study, series, instance;
     if (cond.good()) {
         file.getDataset()->findAndGetOFString(DCM_StudyInstanceUID, study);
         file.getDataset()->findAndGetOFString(DCM_SeriesInstanceUID, series);
+        file.getDataset()->findAndGetOFString(DCM_SOPInstanceUID, instance);
     }
     std::string reason;
     if (cond.bad())
         reason = std::string("received instance ") + sopInstanceUid + " is not readable DICOM (" +
                  cond.text() + ")";
+    else if (instance.c_str() != sopInstanceUid)
+        reason = std::string("PACS announced instance ") + sopInstanceUid + " but sent " +
+                 instance.c_str();
     else if (study.c_str() != studyUid_)
         reason = std::string("PACS sent instance ") + sopInstanceUid + " of another study (" +
                  study.c_str() + ")";

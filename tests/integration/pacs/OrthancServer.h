@@ -7,13 +7,15 @@
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <signal.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
+#include <cstdlib>
 #include <chrono>
 #include <cstdint>
 #include <cstring>
@@ -69,10 +71,25 @@ inline bool looksLikeDicom(const std::filesystem::path& p) {
     return in.read(buf, sizeof buf) && std::memcmp(buf + 128, "DICM", 4) == 0;
 }
 
-/// Runs argv[0] (searched in PATH) with extra environment variables, stdout and stderr to
-/// logFile. Returns the pid.
+/// The full path of an executable: as given if it has a '/', else searched in PATH.
+inline std::string findExecutable(const std::string& name) {
+    if (name.find('/') != std::string::npos) return name;
+    const char* path = std::getenv("PATH");
+    std::stringstream dirs(path ? path : "/usr/bin:/bin");
+    for (std::string dir; std::getline(dirs, dir, ':');) {
+        const auto candidate = std::filesystem::path(dir.empty() ? "." : dir) / name;
+        if (::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    }
+    throw std::runtime_error(name + " not found in PATH");
+}
+
+/// Runs args[0] with extra environment variables, stdout and stderr appended to logFile, and
+/// returns the pid. The child gets SIGKILL if the thread that spawned it dies, so a test
+/// killed by ctest's timeout leaves no Orthanc behind (so spawn from a long-lived thread).
 inline pid_t spawnProcess(const std::vector<std::string>& args, const std::filesystem::path& logFile,
                           const std::map<std::string, std::string>& extraEnv = {}) {
+    // Everything the child needs is built before fork(): after it, only async-signal-safe calls.
+    const std::string exe = findExecutable(args.at(0));
     std::vector<std::string> env;
     for (char** e = environ; *e; ++e) {
         const std::string kv = *e;
@@ -84,18 +101,23 @@ inline pid_t spawnProcess(const std::vector<std::string>& args, const std::files
     argv.push_back(nullptr);
     for (const auto& e : env) envp.push_back(const_cast<char*>(e.c_str()));
     envp.push_back(nullptr);
+    const std::string log = logFile.string();
+    const pid_t parent = ::getpid();
 
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, logFile.c_str(),
-                                     O_WRONLY | O_CREAT | O_APPEND, 0644);
-    posix_spawn_file_actions_adddup2(&actions, STDOUT_FILENO, STDERR_FILENO);
-    pid_t pid = -1;
-    const int rc = posix_spawnp(&pid, argv[0], &actions, nullptr, argv.data(), envp.data());
-    posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0)
-        throw std::runtime_error("cannot start " + args[0] + ": " + std::strerror(rc));
+    const pid_t pid = ::fork();
+    if (pid < 0) throw std::runtime_error("cannot fork for " + args[0] + ": " + std::strerror(errno));
+    if (pid == 0) {
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (::getppid() != parent) ::_exit(127);  // the parent died before prctl
+        const int in = ::open("/dev/null", O_RDONLY);
+        const int out = ::open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        if (in < 0 || out < 0) ::_exit(126);
+        ::dup2(in, STDIN_FILENO);
+        ::dup2(out, STDOUT_FILENO);
+        ::dup2(out, STDERR_FILENO);
+        ::execve(exe.c_str(), argv.data(), envp.data());
+        ::_exit(127);
+    }
     return pid;
 }
 
