@@ -18,7 +18,9 @@ namespace fs = std::filesystem;
 
 InstanceSink::InstanceSink(fs::path folder, std::string studyUid,
                            std::optional<std::string> seriesUid)
-    : folder_(std::move(folder)), studyUid_(std::move(studyUid)), seriesUid_(std::move(seriesUid)) {}
+    : folder_(std::move(folder)),
+      studyUid_(std::move(studyUid)),
+      seriesUid_(std::move(seriesUid)) {}
 
 std::optional<fs::path> InstanceSink::beginInstance(const std::string& sopInstanceUid) {
     if (!isValidUid(sopInstanceUid)) {

@@ -211,7 +211,8 @@ bool MoveStorageScp::store(T_ASC_Association* assoc, unsigned char presId,
         }
         if (sink_.commitInstance(*partial, uid)) status = STATUS_Success;
     } else {
-        if (partial) sink_.discard(*partial, "receiving instance " + uid + " failed: " + cond.text());
+        if (partial)
+            sink_.discard(*partial, "receiving instance " + uid + " failed: " + cond.text());
         DIC_UL bytes = 0, pdvs = 0;
         cond = DIMSE_ignoreDataSet(assoc, DIMSE_NONBLOCKING, timeoutSeconds_, &bytes, &pdvs);
         if (cond.bad()) return false;

@@ -51,7 +51,8 @@ void requireUid(const std::string& uid, const char* what) {
 }
 
 bool isAscii(const std::string& s) {
-    return std::all_of(s.begin(), s.end(), [](char c) { return static_cast<unsigned char>(c) < 0x80; });
+    return std::all_of(s.begin(), s.end(),
+                       [](char c) { return static_cast<unsigned char>(c) < 0x80; });
 }
 
 std::vector<SeriesMatch> querySeries(PacsScu& scu, const std::string& studyUid,

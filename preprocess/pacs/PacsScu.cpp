@@ -39,7 +39,8 @@ bool validAet(const std::string& aet) {
     if (aet.empty() || aet.size() > 16 || aet.find_first_not_of(' ') == std::string::npos)
         return false;
     for (char c : aet)
-        if (c == '\\' || static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e)
+        if (c == '\\' || static_cast<unsigned char>(c) < 0x20 ||
+            static_cast<unsigned char>(c) > 0x7e)
             return false;
     return true;
 }
@@ -62,7 +63,8 @@ PacsScu::PacsScu(const PacsEndpoint& endpoint) : endpoint_(endpoint) {
     peerName_ = "PACS " + endpoint.calledAet + "@" + endpoint.host + ":" +
                 std::to_string(endpoint.port);
     if (endpoint.host.empty() || endpoint.host.size() > 57)
-        throw PacsError("PACS host name '" + endpoint.host + "' is empty or longer than 57 characters");
+        throw PacsError("PACS host name '" + endpoint.host +
+                        "' is empty or longer than 57 characters");
     if (endpoint.port == 0) throw PacsError(peerName_ + ": port 0 is not a valid PACS port");
     if (!validAet(endpoint.callingAet))
         throw PacsError("calling AE title '" + endpoint.callingAet +
@@ -93,7 +95,9 @@ PacsScu::~PacsScu() {
     if (isConnected()) abortAssociation();
 }
 
-void PacsScu::fail(const std::string& what) const { throw PacsError(oneLine(peerName_ + ": " + what)); }
+void PacsScu::fail(const std::string& what) const {
+    throw PacsError(oneLine(peerName_ + ": " + what));
+}
 
 void PacsScu::open(const std::vector<ProposedContext>& contexts, const std::string& service) {
     for (const auto& pc : contexts) {

@@ -86,7 +86,8 @@ inline std::string findExecutable(const std::string& name) {
 /// Runs args[0] with extra environment variables, stdout and stderr appended to logFile, and
 /// returns the pid. The child gets SIGKILL if the thread that spawned it dies, so a test
 /// killed by ctest's timeout leaves no Orthanc behind (so spawn from a long-lived thread).
-inline pid_t spawnProcess(const std::vector<std::string>& args, const std::filesystem::path& logFile,
+inline pid_t spawnProcess(const std::vector<std::string>& args,
+                          const std::filesystem::path& logFile,
                           const std::map<std::string, std::string>& extraEnv = {}) {
     // Everything the child needs is built before fork(): after it, only async-signal-safe calls.
     const std::string exe = findExecutable(args.at(0));
@@ -105,7 +106,8 @@ inline pid_t spawnProcess(const std::vector<std::string>& args, const std::files
     const pid_t parent = ::getpid();
 
     const pid_t pid = ::fork();
-    if (pid < 0) throw std::runtime_error("cannot fork for " + args[0] + ": " + std::strerror(errno));
+    if (pid < 0)
+        throw std::runtime_error("cannot fork for " + args[0] + ": " + std::strerror(errno));
     if (pid == 0) {
         ::prctl(PR_SET_PDEATHSIG, SIGKILL);
         if (::getppid() != parent) ::_exit(127);  // the parent died before prctl

@@ -306,7 +306,8 @@ TEST_F(PacsWithCompressed, CMoveKeepsJpegLsAsStored) {
     pacs::RetrieveOptions opt;
     opt.method = pacs::RetrieveMethod::Move;
     opt.storePort = movePort_;
-    const auto r = pacs::retrieve(endpointOf(*server_), facts.studyUid, facts.seriesUid, dest_, opt);
+    const auto r =
+        pacs::retrieve(endpointOf(*server_), facts.studyUid, facts.seriesUid, dest_, opt);
     EXPECT_EQ(r.filesReceived, 1u);
     expectSameInstances(dest_, source, 1);
 }
@@ -421,7 +422,8 @@ TEST_F(PacsErrors, UnknownStudyIsNotFound) {
     for (auto method : {pacs::RetrieveMethod::Get, pacs::RetrieveMethod::Move}) {
         pacs::RetrieveOptions opt;
         opt.method = method;
-        msg = pacsErrorOf([&] { pacs::retrieve(endpointOf(*server_), uid, std::nullopt, dest, opt); });
+        msg = pacsErrorOf(
+            [&] { pacs::retrieve(endpointOf(*server_), uid, std::nullopt, dest, opt); });
         EXPECT_TRUE(contains(msg, "no study " + uid)) << msg;
     }
     EXPECT_TRUE(fs::is_empty(dest));

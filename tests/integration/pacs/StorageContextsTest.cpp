@@ -62,7 +62,8 @@ TEST(StorageContexts, ReportedClassesComeFirstAndNonStorageUidsAreIgnored) {
 TEST(StorageContexts, TinyLimitKeepsUncompressedFirst) {
     const auto plan = planStorageContexts({}, 3);
     ASSERT_EQ(plan.size(), 3u);
-    for (const auto& pc : plan) EXPECT_EQ(pc.transferSyntaxes[0], UID_LittleEndianExplicitTransferSyntax);
+    for (const auto& pc : plan)
+        EXPECT_EQ(pc.transferSyntaxes[0], UID_LittleEndianExplicitTransferSyntax);
 }
 
 TEST(StorageContexts, UidValidation) {
