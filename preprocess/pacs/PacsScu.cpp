@@ -95,6 +95,12 @@ PacsScu::~PacsScu() {
     if (isConnected()) abortAssociation();
 }
 
+std::string PacsScu::describe(const OFCondition& cond) const {
+    if (cond == DIMSE_NODATAAVAILABLE || cond == DUL_READTIMEOUT)
+        return "no answer within " + std::to_string(endpoint_.timeoutSeconds) + " s";
+    return cond.text();
+}
+
 void PacsScu::fail(const std::string& what) const {
     throw PacsError(oneLine(peerName_ + ": " + what));
 }
@@ -159,7 +165,7 @@ std::vector<std::unique_ptr<DcmDataset>> PacsScu::find(DcmDataset& keys) {
         }
     }
     deleteAll(responses);
-    if (cond.bad()) fail("C-FIND failed: " + std::string(cond.text()));
+    if (cond.bad()) fail("C-FIND failed: " + describe(cond));
     if (finalStatus != STATUS_Success)
         fail("C-FIND failed with status " + hex4(finalStatus) + " (" +
              DU_cfindStatusString(static_cast<Uint16>(finalStatus)) + ")");
@@ -196,7 +202,7 @@ RetrieveSummary PacsScu::get(DcmDataset& keys, InstanceSink& sink, const Progres
     RetrieveSummary summary = summarize(responses);
     deleteAll(responses);
     if (cond.bad())
-        summary.error = "C-GET failed: " + std::string(cond.text());
+        summary.error = "C-GET failed: " + describe(cond);
     else if (summary.status == 0xffff)
         summary.error = "C-GET ended without a final response";
     return summary;
@@ -213,7 +219,7 @@ RetrieveSummary PacsScu::move(const std::string& destinationAet, DcmDataset& key
     RetrieveSummary summary = summarize(responses);
     deleteAll(responses);
     if (cond.bad())
-        summary.error = "C-MOVE failed: " + std::string(cond.text());
+        summary.error = "C-MOVE failed: " + describe(cond);
     else if (summary.status == 0xffff)
         summary.error = "C-MOVE ended without a final response";
     return summary;

@@ -67,6 +67,8 @@ protected:
 
 private:
     [[noreturn]] void fail(const std::string& what) const;
+    /// A condition's text, with timeouts said in plain words.
+    std::string describe(const OFCondition& cond) const;
     T_ASC_PresentationContextID contextFor(const char* abstractSyntax,
                                            const std::string& service) const;
     void report(std::size_t done, std::size_t total) const;

@@ -19,6 +19,12 @@ lightbox_add_gtest(pacs_storage_contexts_test
   LABELS pacs
   TIMEOUT 60)
 
+lightbox_add_gtest(pacs_stalled_peer_test
+  SOURCES StalledPeerTest.cpp
+  LIBS lightbox_pacs lightbox_test_orthanc DCMTK::dcmnet DCMTK::dcmdata DCMTK::oflog DCMTK::ofstd
+  LABELS pacs
+  TIMEOUT 60)
+
 lightbox_add_gtest(pacs_client_test
   SOURCES PacsClientTest.cpp
   LIBS lightbox_pacs lightbox_test_orthanc lightbox_test_dicom_facts
