@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <iostream>
 #include <chrono>
 #include <thread>
 
@@ -24,7 +25,8 @@ public:
     std::atomic<bool> gotRequest{false};
 
 protected:
-    OFCondition handleIncomingCommand(T_DIMSE_Message*, const DcmPresentationContextInfo&) override {
+    OFCondition handleIncomingCommand(T_DIMSE_Message*,
+                                      const DcmPresentationContextInfo&) override {
         gotRequest = true;
         std::this_thread::sleep_for(stall_);
         return DIMSE_BADCOMMANDTYPE;  // ends the association
@@ -48,7 +50,8 @@ TEST(PacsStalledPeer, CFindTimesOutInsteadOfHanging) {
     OFList<OFString> ts;
     ts.push_back(UID_LittleEndianExplicitTransferSyntax);
     ts.push_back(UID_LittleEndianImplicitTransferSyntax);
-    ASSERT_TRUE(scp.addPresentationContext(UID_FINDStudyRootQueryRetrieveInformationModel, ts).good());
+    ASSERT_TRUE(
+        scp.addPresentationContext(UID_FINDStudyRootQueryRetrieveInformationModel, ts).good());
     ASSERT_TRUE(scp.openListenPort().good());
     std::thread server([&] { scp.acceptAssociations(); });
 
