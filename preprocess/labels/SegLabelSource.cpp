@@ -277,6 +277,16 @@ std::unique_ptr<volume::LabelSource> openDicomSeg(const fs::path& path,
         out->file = std::move(file);
         return out;
     }
+    // DCMTK's own refusal of these is a bare "Invalid Value"; say what is wrong.
+    Sint32 declaredFrames = 0;
+    if (ds->findAndGetSint32(DCM_NumberOfFrames, declaredFrames).bad() || declaredFrames <= 0)
+        throw InputError(what + ": segmentation has no valid NumberOfFrames");
+    if (DcmSequenceOfItems* perFrame = nullptr;
+        ds->findAndGetSequence(DCM_PerFrameFunctionalGroupsSequence, perFrame).good() && perFrame &&
+        perFrame->card() != static_cast<unsigned long>(declaredFrames))
+        throw InputError(what + ": " + std::to_string(perFrame->card()) +
+                         " per-frame functional groups for NumberOfFrames " +
+                         std::to_string(declaredFrames));
     DcmSegmentation* raw = nullptr;
     if (OFCondition c = DcmSegmentation::loadDataset(*ds, raw); c.bad() || !raw)
         throw InputError(what + ": cannot read the segmentation: " + c.text());

@@ -70,9 +70,9 @@ std::unique_ptr<VolumeSource> openVdbVolume(const fs::path& path,
         if (!grid)
             throw InputError(what + (gridName ? ": no grid named \"" + *gridName + "\""
                                               : std::string(": no float grid in the file")));
-    } catch (const openvdb::Exception& e) {
-        throw InputError(what + ": cannot read OpenVDB file: " + e.what());
-    } catch (const std::ios_base::failure& e) {
+    } catch (const InputError&) {
+        throw;
+    } catch (const std::exception& e) {  // openvdb::Exception, iostream and allocation errors
         throw InputError(what + ": cannot read OpenVDB file: " + e.what());
     }
     const openvdb::CoordBBox bbox = grid->evalActiveVoxelBoundingBox();

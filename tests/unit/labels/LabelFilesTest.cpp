@@ -394,6 +394,21 @@ TEST(LabelVolume, ColourTableTextSidecarAndBadValues) {
     EXPECT_EQ(t.at(7).name, "Left-Thalamus");
     EXPECT_EQ(t.at(7).rgb, (std::array<std::uint8_t, 3>{0, 118, 14}));
     EXPECT_EQ(t.at(9).name, "label 9");  // present in the data, absent from the table
+    // Slicer segmentation keys in the NRRD header name and colour the ids.
+    {
+        std::ofstream o(dir / "slicer.nrrd", std::ios::binary);
+        o << "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 3 2\n"
+             "space: left-posterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,1)\n"
+             "space origin: (0,0,0)\nencoding: raw\nkinds: domain domain domain\n"
+             "Segment0_Name:=Thalamus\nSegment0_LabelValue:=7\nSegment0_Color:=0.2 0.4 1\n"
+             "Segment1_Name:=Cortex\nSegment1_LabelValue:=9\nSegment1_Color:=1 0 0\n\n";
+        o.write(reinterpret_cast<char*>(v.data()), 24);
+    }
+    auto slicer = labels::openLabelFile(dir / "slicer.nrrd", grid);
+    EXPECT_EQ(slicer->labelTable().size(), 2u);
+    EXPECT_EQ(slicer->labelTable().at(7).name, "Thalamus");
+    EXPECT_EQ(slicer->labelTable().at(7).rgb, (std::array<std::uint8_t, 3>{51, 102, 255}));
+    EXPECT_EQ(slicer->labelTable().at(9).name, "Cortex");
     // Negative values are not label ids.
     {
         std::ofstream o(dir / "neg.nrrd", std::ios::binary);
@@ -417,4 +432,34 @@ TEST(LabelVolume, ColourTableTextSidecarAndBadValues) {
     }
     expectInputError([&] { labels::openLabelFile(dir / "prob.nrrd", grid); }, "not a label id");
     fs::remove_all(dir);
+}
+
+TEST(DicomSeg, PydicomTruncatedLiverSegIsRefusedWithItsReason) {
+    // pydicom's liver_1frame files keep three per-frame groups but one frame of pixels and
+    // no NumberOfFrames: malformed, so refused (not decoded as if it were whole).
+    const auto ct = ctGeometry(segDir() / "ct-3slice");
+    const fs::path dir = test::dataDir() / "bad/pydicom-test-files/test_files";
+    for (const char* name : {"liver_1frame.dcm", "liver_expb_1frame.dcm"})
+        expectInputError([&] { labels::openLabelFile(dir / name, ct); }, "NumberOfFrames");
+}
+
+TEST(DicomSeg, EveryPydicomCornerCaseIsRefusedCleanly) {
+    const auto ct = ctGeometry(segDir() / "ct-3slice");
+    const fs::path dir = test::dataDir() / "bad/pydicom-test-files/test_files";
+    int refused = 0;
+    for (const auto& e : fs::recursive_directory_iterator(dir)) {
+        if (!e.is_regular_file()) continue;
+        const std::string name = e.path().filename().string();
+        SCOPED_TRACE(name);
+        try {
+            labels::openLabelFile(e.path(), ct);
+            ADD_FAILURE() << "accepted as a segmentation";
+        } catch (const volume::InputError& err) {
+            const std::string msg = err.what();
+            EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+            EXPECT_NE(msg.find(name), std::string::npos) << msg;
+            ++refused;
+        }
+    }
+    EXPECT_GT(refused, 60);
 }
