@@ -357,6 +357,60 @@ TEST_F(PacsWithCompressed, RetrieveErrorsOnStoredStudies) {
 }
 
 // ---------------------------------------------------------------------------------------
+// One study, three series: 3 CT slices, the same as one Legacy Converted Enhanced CT, a SEG.
+
+TEST(PacsWithMultiSeries, EachSeriesAndTheWholeStudyComeBack) {
+    const auto dir =
+        test::dataDir() / "dicom" / "ct-3slice-with-seg" / "segmentations" / "24x38x3";
+    const auto source = test::factsByInstance(dir);
+    std::map<std::string, SourceMap> bySeries;
+    for (const auto& [uid, v] : source) bySeries[v.second.seriesUid][uid] = v;
+    ASSERT_EQ(source.size(), 5u);
+    ASSERT_EQ(bySeries.size(), 3u);
+    const std::string studyUid = source.begin()->second.second.studyUid;
+    std::set<std::string> classes;
+    for (const auto& [uid, v] : source) classes.insert(v.second.sopClassUid);
+    ASSERT_TRUE(classes.count("1.2.840.10008.5.1.4.1.1.66.4")) << "SEG";
+    ASSERT_TRUE(classes.count("1.2.840.10008.5.1.4.1.1.2.2")) << "Legacy Converted Enhanced CT";
+
+    test::OrthancServer server;
+    const auto movePort = server.addModality(kOurAet);
+    ASSERT_NO_THROW(server.start());
+    ASSERT_EQ(server.storeFolder(dir), 5u) << "non-DICOM files (nrrd, png, jpg) are skipped";
+    const auto ep = endpointOf(server);
+
+    const auto series = pacs::findSeries(ep, studyUid);
+    ASSERT_EQ(series.size(), 3u);
+    for (const auto& s : series) {
+        ASSERT_TRUE(bySeries.count(s.seriesUid)) << s.seriesUid;
+        const auto& instances = bySeries[s.seriesUid];
+        EXPECT_EQ(s.instances, static_cast<long>(instances.size())) << s.seriesUid;
+        EXPECT_EQ(s.modality, instances.begin()->second.second.modality) << s.seriesUid;
+    }
+
+    // Each series alone, alternating C-GET and C-MOVE: only that series arrives.
+    int n = 0;
+    for (const auto& [seriesUid, instances] : bySeries) {
+        const auto dest = test::scratchDir("pacs-series-" + std::to_string(n));
+        pacs::RetrieveOptions opt;
+        opt.method = n++ % 2 ? pacs::RetrieveMethod::Move : pacs::RetrieveMethod::Get;
+        opt.storePort = movePort;
+        const auto r = pacs::retrieve(ep, studyUid, seriesUid, dest, opt);
+        EXPECT_EQ(r.filesReceived, instances.size());
+        EXPECT_EQ(r.seriesUids, std::vector<std::string>{seriesUid});
+        expectSameInstances(dest, instances, instances.size());
+        fs::remove_all(dest);
+    }
+    // The whole study by C-GET: every SOP class negotiated, all three series.
+    const auto dest = test::scratchDir("pacs-study");
+    const auto r = pacs::retrieve(ep, studyUid, std::nullopt, dest, {});
+    EXPECT_EQ(r.filesReceived, 5u);
+    EXPECT_EQ(std::set<std::string>(r.seriesUids.begin(), r.seriesUids.end()).size(), 3u);
+    expectSameInstances(dest, source, 5);
+    fs::remove_all(dest);
+}
+
+// ---------------------------------------------------------------------------------------
 // Errors: each one is a single-line PacsError, never a hang or a crash.
 
 class PacsErrors : public ::testing::Test {
