@@ -17,13 +17,16 @@
 #include <vtkNew.h>
 #include <vtkPointData.h>
 #include <vtkType.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <map>
 #include <sstream>
+#include <vector>
 
 namespace lightbox::volume {
 namespace fs = std::filesystem;
@@ -209,6 +212,54 @@ std::unique_ptr<VolumeSource> openNifti(const fs::path& path) {
     return std::make_unique<VtkVolumeSource>(std::move(info), img, reversed, path.string());
 }
 
+// MetaIO fills a short or truncated payload with whatever it has and reports nothing, so the
+// payload is checked here: its size, or for zlib data a complete inflate to the right length.
+void checkMetaImageData(const fs::path& path, std::map<std::string, std::string>& keys,
+                        std::uint64_t headerBytes, std::uint64_t expected) {
+    const std::string where = keys["ElementDataFile"];
+    fs::path data = path;
+    std::uint64_t offset = headerBytes;
+    if (where != "LOCAL") {
+        if (where.rfind("LIST", 0) == 0 || where.find('%') != std::string::npos) return;
+        data = path.parent_path() / where;
+        offset = 0;
+    }
+    std::error_code ec;
+    const std::uint64_t size = fs::file_size(data, ec);
+    if (ec || size < offset) throw InputError(path.string() + ": MetaImage data file missing");
+    const std::uint64_t available = size - offset;
+    const std::string compressed = keys["CompressedData"];
+    if (compressed != "True" && compressed != "true") {
+        if (available < expected)
+            throw InputError(path.string() + ": MetaImage data holds " + std::to_string(available) +
+                             " bytes, " + std::to_string(expected) + " needed (truncated file?)");
+        return;
+    }
+    std::ifstream in(data, std::ios::binary);
+    in.seekg(static_cast<std::streamoff>(offset));
+    z_stream zs{};
+    if (inflateInit(&zs) != Z_OK) throw InputError(path.string() + ": zlib init failed");
+    std::vector<unsigned char> src(1 << 16), dst(1 << 18);
+    int rc = Z_OK;
+    std::uint64_t produced = 0;
+    while (rc == Z_OK) {
+        if (zs.avail_in == 0) {
+            in.read(reinterpret_cast<char*>(src.data()), std::streamsize(src.size()));
+            zs.next_in = src.data();
+            zs.avail_in = static_cast<uInt>(in.gcount());
+            if (zs.avail_in == 0) break;
+        }
+        zs.next_out = dst.data();
+        zs.avail_out = static_cast<uInt>(dst.size());
+        rc = inflate(&zs, Z_NO_FLUSH);
+        produced += dst.size() - zs.avail_out;
+    }
+    inflateEnd(&zs);
+    if (rc != Z_STREAM_END || produced != expected)
+        throw InputError(path.string() + ": MetaImage compressed data is truncated or corrupt (" +
+                         std::to_string(produced) + " of " + std::to_string(expected) + " bytes)");
+}
+
 // MetaImage keys VTK's reader does not apply to the grid: TransformMatrix and Offset.
 std::unique_ptr<VolumeSource> openMetaImage(const fs::path& path) {
     std::ifstream in(path, std::ios::binary);
@@ -227,6 +278,7 @@ std::unique_ptr<VolumeSource> openMetaImage(const fs::path& path) {
         keys[key] = trim(line.substr(eq + 1));
         if (key == "ElementDataFile") break;
     }
+    const std::uint64_t headerBytes = in ? static_cast<std::uint64_t>(in.tellg()) : 0;
     if (!keys.count("ObjectType") && !keys.count("NDims"))
         throw InputError(path.string() + ": not a MetaImage header");
     if (keys.count("ElementNumberOfChannels") && keys["ElementNumberOfChannels"] != "1")
@@ -234,6 +286,9 @@ std::unique_ptr<VolumeSource> openMetaImage(const fs::path& path) {
                          " channels; only scalar volumes are supported");
     vtkNew<vtkMetaImageReader> reader;
     auto img = runReader(reader, path, "MetaImage");
+    vtkDataArray* scalars = img->GetPointData()->GetScalars();
+    checkMetaImageData(path, keys, headerBytes,
+                       std::uint64_t(scalars->GetNumberOfTuples()) * scalars->GetDataTypeSize());
     auto nums = [&](const char* k) {
         std::vector<double> v;
         if (auto it = keys.find(k); it != keys.end()) {

@@ -503,3 +503,33 @@ TEST(VtkVolume, WideTypesAreNarrowedExactlyAndDetachedMhdReads) {
                 }
     }
 }
+
+TEST(VtkVolume, TruncatedFilesAreRefusedNotHalfRead) {
+    Scratch s;
+    const fs::path niivue = test::dataDir() / "volumes/niivue";
+    const auto nii = test::gunzipFile(niivue / "aal.nii.gz");
+    const auto mha = test::readAll(niivue / "mha.mha");
+    const auto nrrd = test::readAll(niivue / "FLAIR.nrrd");
+    struct Cut {
+        std::string name;
+        const std::vector<unsigned char>* bytes;
+        double keep;
+    };
+    for (const Cut& c :
+         {Cut{"a.nii", &nii, 0.6}, Cut{"b.nii", &nii, 0.999}, Cut{"c.nii", &nii, 0.05},
+          Cut{"d.mha", &mha, 0.5}, Cut{"e.mha", &mha, 0.999}, Cut{"f.nrrd", &nrrd, 0.5},
+          Cut{"g.nrrd", &nrrd, 0.999}}) {
+        SCOPED_TRACE(c.name);
+        test::writeBytes(s.dir / c.name, c.bytes->data(), std::size_t(c.bytes->size() * c.keep));
+        // Opening may succeed only where reading is deferred; reading must then fail.
+        test::expectInputError(
+            [&] {
+                auto src = volume::openVolumeFile(s.dir / c.name);
+                const auto& g = src->info().geometry;
+                std::vector<unsigned char> all(std::size_t(g.voxelCount()) *
+                                               brick::bytesPerVoxel(src->info().scalarType));
+                src->readSlices(0, g.dims[2], all.data());
+            },
+            c.name);
+    }
+}
