@@ -92,7 +92,8 @@ MoveStorageScp::MoveStorageScp(std::string aet, std::uint16_t port, int timeoutS
 
 MoveStorageScp::~MoveStorageScp() { stop(); }
 
-void MoveStorageScp::stop() {
+void MoveStorageScp::stop(bool abortNow) {
+    if (abortNow) abort_ = true;
     stop_ = true;
     if (thread_.joinable()) thread_.join();
     if (network_) {
@@ -148,6 +149,10 @@ void MoveStorageScp::serve(T_ASC_Association* assoc) {
     using Clock = std::chrono::steady_clock;
     auto lastActivity = Clock::now();
     for (;;) {
+        if (abort_) {
+            ASC_abortAssociation(assoc);
+            return;
+        }
         T_DIMSE_Message msg;
         std::memset(&msg, 0, sizeof msg);
         T_ASC_PresentationContextID presId = 0;

@@ -29,8 +29,9 @@ public:
     MoveStorageScp& operator=(const MoveStorageScp&) = delete;
 
     std::uint16_t port() const { return port_; }
-    /// Ends the current association once it is idle, then the thread. Idempotent.
-    void stop();
+    /// Ends the current association once it is idle (or at the next command when abortNow),
+    /// then the thread. Idempotent.
+    void stop(bool abortNow = false);
 
 private:
     void run();
@@ -43,6 +44,7 @@ private:
     std::uint16_t port_ = 0;
     T_ASC_Network* network_ = nullptr;
     std::atomic<bool> stop_{false};
+    std::atomic<bool> abort_{false};
     std::thread thread_;
 };
 

@@ -209,6 +209,7 @@ RetrieveResult retrieve(const PacsEndpoint& endpoint, const std::string& studyUi
         PacsScu scu(endpoint);
         scu.open(contexts, "C-GET");
         summary = scu.get(keys, sink, options.progress, expected);
+        if (auto e = scu.takeCallbackException()) std::rethrow_exception(e);  // aborts
         scu.close();
     } else {
         destinationAet = options.moveDestinationAet.empty() ? endpoint.callingAet
@@ -218,6 +219,10 @@ RetrieveResult retrieve(const PacsEndpoint& endpoint, const std::string& studyUi
         PacsScu scu(endpoint);
         scu.open(modelContext(UID_MOVEStudyRootQueryRetrieveInformationModel), "C-MOVE");
         summary = scu.move(destinationAet, keys, options.progress, expected);
+        if (auto e = scu.takeCallbackException()) {
+            scp.stop(true);  // the PACS may still be sending: drop its association now
+            std::rethrow_exception(e);
+        }
         scu.close();
         scp.stop();
     }

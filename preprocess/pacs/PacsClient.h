@@ -59,6 +59,8 @@ struct RetrieveOptions {
     std::string moveDestinationAet;
     /// Called in the calling thread after each received instance and once at the end.
     /// total is the instance count the PACS announced (C-FIND or sub-operation counts).
+    /// It may throw to cancel: the retrieve stops at the next message, aborts its
+    /// associations and rethrows that exception unchanged.
     std::function<void(std::size_t done, std::size_t total)> progress;
 };
 

@@ -143,8 +143,13 @@ T_ASC_PresentationContextID PacsScu::contextFor(const char* abstractSyntax,
     return id;
 }
 
-void PacsScu::report(std::size_t done, std::size_t total) const {
-    if (progress_ && *progress_) (*progress_)(done, std::max(done, total));
+void PacsScu::report(std::size_t done, std::size_t total) {
+    if (!progress_ || !*progress_ || callbackException_) return;
+    try {
+        (*progress_)(done, std::max(done, total));
+    } catch (...) {
+        callbackException_ = std::current_exception();
+    }
 }
 
 std::vector<std::unique_ptr<DcmDataset>> PacsScu::find(DcmDataset& keys) {
@@ -239,6 +244,8 @@ OFCondition PacsScu::handleSTORERequestFile(T_ASC_PresentationContextID* presID,
     }
     if (!sink_->commitInstance(*partial, uid)) return EC_IllegalParameter;
     report(sink_->received(), expectedTotal_);
+    // A failed C-STORE ends DcmSCU's C-GET loop: the way to honour a throwing callback.
+    if (callbackException_) return EC_IllegalCall;
     return cond;
 }
 
@@ -265,6 +272,7 @@ OFCondition PacsScu::handleMOVEResponse(T_ASC_PresentationContextID presID,
         const std::size_t announced = done + response->m_numberOfRemainingSubops;
         if (announced > expectedTotal_) expectedTotal_ = announced;
         report(done, expectedTotal_);
+        if (callbackException_) waitForNextResponse = OFFalse;
     }
     return cond;
 }

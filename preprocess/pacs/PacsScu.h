@@ -8,9 +8,11 @@
 #include "dcmtk/dcmnet/scu.h"
 
 #include <cstddef>
+#include <exception>
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace lightbox::pacs {
@@ -53,6 +55,11 @@ public:
     /// Releases the association (aborts it if release fails).
     void close();
 
+    /// What the progress callback threw, if it did. The exception is caught before it can
+    /// unwind through DCMTK; the C-GET or C-MOVE then stops at the next message and the
+    /// caller rethrows this after cleaning up (the association is aborted, not released).
+    std::exception_ptr takeCallbackException() { return std::exchange(callbackException_, {}); }
+
     /// "PACS ORTHANC@127.0.0.1:4242", the prefix of every error.
     const std::string& peerName() const { return peerName_; }
 
@@ -71,7 +78,7 @@ private:
     std::string describe(const OFCondition& cond) const;
     T_ASC_PresentationContextID contextFor(const char* abstractSyntax,
                                            const std::string& service) const;
-    void report(std::size_t done, std::size_t total) const;
+    void report(std::size_t done, std::size_t total);
 
     PacsEndpoint endpoint_;
     std::string peerName_;
@@ -79,6 +86,7 @@ private:
     InstanceSink* sink_ = nullptr;
     const Progress* progress_ = nullptr;
     std::size_t expectedTotal_ = 0;
+    std::exception_ptr callbackException_;
 };
 
 /// Once per process: sets TCP_NODELAY=1 in the environment unless the user set it (DCMTK

@@ -88,6 +88,26 @@ void expectSameInstances(const fs::path& dest, const SourceMap& source, std::siz
     EXPECT_EQ(files, count);
 }
 
+struct Cancelled {};
+
+/// Retrieves with a progress callback that throws Cancelled at the 10th instance: the same
+/// exception must come back out (not a PacsError, no hang), with part of the files and no
+/// partial file left.
+void expectCancellable(const pacs::PacsEndpoint& ep, const std::string& studyUid,
+                       pacs::RetrieveOptions opt, const fs::path& dest) {
+    opt.progress = [](std::size_t done, std::size_t) {
+        if (done >= 10) throw Cancelled{};
+    };
+    EXPECT_THROW(pacs::retrieve(ep, studyUid, std::nullopt, dest, opt), Cancelled);
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dest)) {
+        EXPECT_EQ(e.path().extension(), ".dcm") << e.path();
+        ++files;
+    }
+    EXPECT_GE(files, 10u);
+    EXPECT_LT(files, 275u);
+}
+
 struct ProgressLog {
     std::vector<std::pair<std::size_t, std::size_t>> calls;
     std::thread::id thread = std::this_thread::get_id();
@@ -206,9 +226,11 @@ TEST_F(PacsWithCt, CFindFindsTheStudyAndItsSeries) {
 }
 
 TEST_F(PacsWithCt, CGetRetrievesTheSeriesUnchanged) {
-    ProgressLog progress;
     pacs::RetrieveOptions opt;
     opt.method = pacs::RetrieveMethod::Get;
+    expectCancellable(endpointOf(*server_), studyUid_, opt, dest_);
+    // Retrying into the same folder completes it.
+    ProgressLog progress;
     opt.progress = progress.callback();
     const auto r = pacs::retrieve(endpointOf(*server_), studyUid_, seriesUid_, dest_, opt);
     EXPECT_EQ(r.filesReceived, 275u);
@@ -239,7 +261,10 @@ TEST_F(PacsWithCt, CMoveRetrievesTheStudyUnchanged) {
         std::size_t kept = 0;
         for (const auto& e : fs::directory_iterator(dest_)) kept += e.path().extension() == ".dcm";
         EXPECT_LT(kept, 275u);
+        fs::remove_all(dest_);
+        fs::create_directories(dest_);
     }
+    expectCancellable(endpointOf(*server_), studyUid_, opt, dest_);
     // Retrying into the same folder completes it.
     ProgressLog progress;
     opt.progress = progress.callback();
