@@ -10,6 +10,8 @@
 #include "volume/VolumeFiles.h"
 
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
 #include <atomic>
@@ -56,6 +58,14 @@ std::uint64_t parseMemory(const std::string& text) {
         throw volume::InputError("--memory-limit '" + text + "' has an unknown unit");
     if (!(v > 0)) throw volume::InputError("--memory-limit must be positive");
     return static_cast<std::uint64_t>(v * mult);
+}
+
+/// Resident set size of this process now, from /proc/self/statm.
+std::uint64_t residentBytes() {
+    std::ifstream f("/proc/self/statm");
+    std::uint64_t pages = 0, resident = 0;
+    f >> pages >> resident;
+    return resident * static_cast<std::uint64_t>(::sysconf(_SC_PAGESIZE));
 }
 
 struct BuildArgs {
@@ -131,7 +141,15 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
     opt.encoding.zstdLevel = a.zstdLevel;
     opt.encoding.shuffle = !a.noShuffle;
     opt.threads = a.threads;
-    if (!a.memoryLimit.empty()) opt.memoryLimit = parseMemory(a.memoryLimit);
+    if (!a.memoryLimit.empty()) {
+        // The limit is on the whole process: what the program already holds (libraries, DICOM
+        // dictionary, the source's index) is not the builder's to spend.
+        const std::uint64_t limit = parseMemory(a.memoryLimit), held = residentBytes();
+        if (limit <= held + (4u << 20))
+            throw volume::InputError("--memory-limit " + a.memoryLimit + " is below what the program " +
+                                     "already holds (" + std::to_string(held >> 20) + " MiB)");
+        opt.memoryLimit = limit - held;
+    }
     opt.createdBy = "lightbox-ingest " LIGHTBOX_VERSION;
     opt.progress = [&](const octree::BuildProgress& p) {
         if (interrupted) throw Interrupted();
@@ -182,6 +200,8 @@ int main(int argc, char** argv) {
     // than in fresh mmaps saves a page fault and a zero-fill per 4 KiB.
     ::mallopt(M_MMAP_THRESHOLD, 64 << 20);
     ::mallopt(M_TRIM_THRESHOLD, 128 << 20);
+    // stdout carries summaries and --progress json; logs go to stderr.
+    spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
     CLI::App app{"lightbox-ingest: turns DICOM series, PACS studies and research volumes into "

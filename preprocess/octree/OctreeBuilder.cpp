@@ -505,7 +505,9 @@ std::uint64_t estimateWorkingMemory(const Index3& dims, ScalarType type, bool la
     const std::uint64_t g = n + 2 * kSobelRadius;
     // Per thread: float field, three Sobel passes, gradients, packed and compressed blobs.
     const std::uint64_t scratch = 4 * g * g * g * 6 + n * n * n * (12 + 4 + 2 * 8);
-    return total + static_cast<std::uint64_t>(threads) * scratch;
+    // The writer's coalescing buffer, and blobs finished out of order waiting for their turn.
+    const std::uint64_t writer = (8u << 20) + static_cast<std::uint64_t>(threads) * 4 * n * n * n * 8;
+    return total + static_cast<std::uint64_t>(threads) * scratch + writer;
 }
 
 BuildSummary buildOctree(volume::VolumeSource& source, volume::LabelSource* labels,

@@ -115,6 +115,7 @@ TEST_F(IngestCli, RawSidecarGeometryAndVoxelsRoundTrip) {
     // An oblique direction: columns are the unit i, j, k axes.
     const double c = std::cos(0.3), s = std::sin(0.3);
     std::ostringstream dir;
+    dir.precision(17);
     dir << ",\"direction\":[" << c << "," << -s << ",0," << s << "," << c << ",0,0,0,1]";
     const auto raw = writeRaw("oblique", {67, 45, 38}, {0.5, 0.7, 1.5}, dir.str());
     const auto store = dir_ / "oblique.lbx";
@@ -174,10 +175,10 @@ TEST_F(IngestCli, KilledIngestLeavesNoValidStoreAndARerunSucceeds) {
 }
 
 TEST_F(IngestCli, PeakMemoryStaysUnderTheLimitForAVolumeFourTimesLarger) {
-    const brick::Index3 d{256, 256, 2048};  // 256 MiB of int16
+    const brick::Index3 d{256, 256, 4096};  // 512 MiB of int16
     const auto raw = writeRaw("huge", d);
     const auto store = dir_ / "huge.lbx";
-    const long limitMiB = 64;
+    const long limitMiB = 128;  // the whole process: about 50 MiB of it are the libraries
     auto r = runProcess({ingest(), raw.string(), "-o", store.string(), "--memory-limit",
                          std::to_string(limitMiB) + "M", "--progress", "none"}, dir_);
     ASSERT_EQ(r.exitCode, 0) << r.err;
