@@ -39,7 +39,8 @@ struct BrickSet {
     std::string channel;
     std::size_t elementSize = 0;
     std::size_t brickBytes = 0;
-    std::vector<Bytes> bricks;  // non-uniform bricks only (the store keeps uniform ones as Constant)
+    // Non-uniform bricks only: the store keeps uniform ones as Constant records.
+    std::vector<Bytes> bricks;
     std::int64_t uniform = 0;
 };
 
@@ -81,8 +82,8 @@ BrickSet cutScalarBricks(volume::VolumeSource& source, int B, std::vector<Bytes>
                     const std::int64_t sz = clampIndex(bz * B - 1 + z, dims[2]) - z0;
                     for (int y = 0; y < n; ++y) {
                         const std::int64_t sy = clampIndex(by * B - 1 + y, dims[1]);
-                        const std::byte* row =
-                            slab.data() + std::size_t(sz) * sliceBytes + std::size_t(sy * dims[0]) * bpv;
+                        const std::byte* row = slab.data() + std::size_t(sz) * sliceBytes +
+                                               std::size_t(sy * dims[0]) * bpv;
                         for (int x = 0; x < n; ++x, out += bpv) {
                             const std::int64_t sx = clampIndex(bx * B - 1 + x, dims[0]);
                             std::memcpy(out, row + std::size_t(sx) * bpv, bpv);
@@ -90,8 +91,10 @@ BrickSet cutScalarBricks(volume::VolumeSource& source, int B, std::vector<Bytes>
                     }
                 }
                 if (allBricks) allBricks->push_back(b);
-                if (isUniform(b, bpv)) ++set.uniform;
-                else set.bricks.push_back(std::move(b));
+                if (isUniform(b, bpv))
+                    ++set.uniform;
+                else
+                    set.bricks.push_back(std::move(b));
             }
     }
     return set;
@@ -200,9 +203,8 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
                     };
                     c.decompress = [&st](const std::byte* in, std::size_t n, std::byte* out,
                                          std::size_t raw) {
-                        const std::size_t d =
-                            zstdCheck(ZSTD_decompressDCtx(st.dctx.get(), out, raw, in, n),
-                                      "zstd decompress");
+                        const std::size_t d = zstdCheck(
+                            ZSTD_decompressDCtx(st.dctx.get(), out, raw, in, n), "zstd decompress");
                         check(d == raw, "zstd decoded the wrong size");
                     };
                 } else {
@@ -216,8 +218,9 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
                     ZSTD_DDict* dd = st.ddicts.back().get();
                     c.compress = [&st, cd](const std::byte* in, std::size_t n, std::byte* out,
                                            std::size_t cap) {
-                        return zstdCheck(ZSTD_compress_usingCDict(st.cctx.get(), out, cap, in, n, cd),
-                                         "zstd dict compress");
+                        return zstdCheck(
+                            ZSTD_compress_usingCDict(st.cctx.get(), out, cap, in, n, cd),
+                            "zstd dict compress");
                     };
                     c.decompress = [&st, dd](const std::byte* in, std::size_t n, std::byte* out,
                                              std::size_t raw) {
@@ -236,9 +239,10 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
         int clevel;
         int shuffle;
     };
-    for (const BloscCase& b : {BloscCase{"zstd", 1, BLOSC_SHUFFLE}, BloscCase{"zstd", 5, BLOSC_SHUFFLE},
-                               BloscCase{"zstd", 1, BLOSC_BITSHUFFLE}, BloscCase{"lz4", 5, BLOSC_SHUFFLE},
-                               BloscCase{"lz4", 9, BLOSC_SHUFFLE}, BloscCase{"lz4", 5, BLOSC_BITSHUFFLE}}) {
+    for (const BloscCase& b :
+         {BloscCase{"zstd", 1, BLOSC_SHUFFLE}, BloscCase{"zstd", 5, BLOSC_SHUFFLE},
+          BloscCase{"zstd", 1, BLOSC_BITSHUFFLE}, BloscCase{"lz4", 5, BLOSC_SHUFFLE},
+          BloscCase{"lz4", 9, BLOSC_SHUFFLE}, BloscCase{"lz4", 5, BLOSC_BITSHUFFLE}}) {
         CodecSpec c;
         c.family = std::string("blosc-") + b.compressor;
         c.level = b.clevel;
@@ -273,7 +277,8 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
             check(r > 0, "LZ4_compress_default failed");
             return std::size_t(r);
         };
-        const auto lz4dec = [](const std::byte* in, std::size_t n, std::byte* out, std::size_t raw) {
+        const auto lz4dec = [](const std::byte* in, std::size_t n, std::byte* out,
+                               std::size_t raw) {
             const int r = LZ4_decompress_safe(reinterpret_cast<const char*>(in),
                                               reinterpret_cast<char*>(out), int(n), int(raw));
             check(r == int(raw), "LZ4_decompress_safe failed");
@@ -286,10 +291,9 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
         hc.level = LZ4HC_CLEVEL_DEFAULT;
         hc.name = "lz4hc " + std::to_string(LZ4HC_CLEVEL_DEFAULT) + sfx;
         hc.compress = [&st](const std::byte* in, std::size_t n, std::byte* out, std::size_t cap) {
-            const int r = LZ4_compress_HC_extStateHC(st.lz4hcState.data(),
-                                                     reinterpret_cast<const char*>(in),
-                                                     reinterpret_cast<char*>(out), int(n), int(cap),
-                                                     LZ4HC_CLEVEL_DEFAULT);
+            const int r = LZ4_compress_HC_extStateHC(
+                st.lz4hcState.data(), reinterpret_cast<const char*>(in),
+                reinterpret_cast<char*>(out), int(n), int(cap), LZ4HC_CLEVEL_DEFAULT);
             check(r > 0, "LZ4_compress_HC failed");
             return std::size_t(r);
         };
@@ -303,17 +307,17 @@ std::vector<CodecSpec> makeCodecs(CodecState& st, const Bytes& dictPlain, const 
         lzo.bound = [](std::size_t n) { return n + n / 16 + 64 + 3; };
         lzo.compress = [&st](const std::byte* in, std::size_t n, std::byte* out, std::size_t) {
             lzo_uint outLen = 0;
-            const int r = lzo1x_1_compress(reinterpret_cast<const unsigned char*>(in), n,
-                                           reinterpret_cast<unsigned char*>(out), &outLen,
-                                           st.lzoWork.data());
+            const int r =
+                lzo1x_1_compress(reinterpret_cast<const unsigned char*>(in), n,
+                                 reinterpret_cast<unsigned char*>(out), &outLen, st.lzoWork.data());
             check(r == LZO_E_OK, "lzo1x_1_compress failed");
             return std::size_t(outLen);
         };
         lzo.decompress = [](const std::byte* in, std::size_t n, std::byte* out, std::size_t raw) {
             lzo_uint outLen = raw;
-            const int r = lzo1x_decompress_safe(reinterpret_cast<const unsigned char*>(in), n,
-                                                reinterpret_cast<unsigned char*>(out), &outLen,
-                                                nullptr);
+            const int r =
+                lzo1x_decompress_safe(reinterpret_cast<const unsigned char*>(in), n,
+                                      reinterpret_cast<unsigned char*>(out), &outLen, nullptr);
             check(r == LZO_E_OK && outLen == raw, "lzo1x_decompress_safe failed");
         };
         codecs.push_back(lzo);
@@ -331,7 +335,8 @@ std::vector<Result> runChannel(const BrickSet& set, std::size_t trainStride, std
         (i % trainStride == trainStride / 2 ? train : eval).push_back(&set.bricks[i]);
     if (maxBricks > 0 && eval.size() > maxBricks) {
         std::vector<const Bytes*> picked;
-        for (std::size_t k = 0; k < maxBricks; ++k) picked.push_back(eval[k * eval.size() / maxBricks]);
+        for (std::size_t k = 0; k < maxBricks; ++k)
+            picked.push_back(eval[k * eval.size() / maxBricks]);
         eval.swap(picked);
     }
     check(!eval.empty() && !train.empty(), set.channel + ": too few non-uniform bricks");
@@ -357,7 +362,8 @@ std::vector<Result> runChannel(const BrickSet& set, std::size_t trainStride, std
     std::vector<Bytes> compressed(eval.size());
     std::vector<std::size_t> sizes(eval.size());
     Bytes filtered(raw), decoded(raw), decodedAll(raw * eval.size());
-    std::fprintf(stderr, "%s: %zu bricks evaluated, %zu trained on, %lld uniform left out; "
+    std::fprintf(stderr,
+                 "%s: %zu bricks evaluated, %zu trained on, %lld uniform left out; "
                  "dictionaries %zu + %zu bytes in %.1f s\n",
                  set.channel.c_str(), eval.size(), train.size(), (long long)set.uniform,
                  dictPlain.size(), dictShuffled.size(), trainSeconds);
@@ -412,15 +418,15 @@ std::vector<Result> runChannel(const BrickSet& set, std::size_t trainStride, std
                              double(r.rawBytes) / 1e6 / decodeSeconds);
         }
     }
-    report[set.channel] = {{"elementSize", set.elementSize},
-                           {"brickBytes", set.brickBytes},
-                           {"nonUniformBricks", set.bricks.size()},
-                           {"uniformBricks", set.uniform},
-                           {"evaluatedBricks", eval.size()},
-                           {"trainingBricks", train.size()},
-                           {"dictionaryBytes", {{"plain", dictPlain.size()},
-                                                {"shuffled", dictShuffled.size()}}},
-                           {"dictionaryTrainSeconds", trainSeconds}};
+    report[set.channel] = {
+        {"elementSize", set.elementSize},
+        {"brickBytes", set.brickBytes},
+        {"nonUniformBricks", set.bricks.size()},
+        {"uniformBricks", set.uniform},
+        {"evaluatedBricks", eval.size()},
+        {"trainingBricks", train.size()},
+        {"dictionaryBytes", {{"plain", dictPlain.size()}, {"shuffled", dictShuffled.size()}}},
+        {"dictionaryTrainSeconds", trainSeconds}};
     return results;
 }
 
@@ -469,13 +475,15 @@ int main(int argc, char** argv) {
                    "its gradient channel");
     app.add_option("--csv", csvPath, "CSV to write");
     app.add_option("--json", jsonPath, "JSON run summary to write");
-    app.add_option("--max-bricks", maxBricks, "Evaluated bricks per channel, evenly spread (0: all)");
+    app.add_option("--max-bricks", maxBricks,
+                   "Evaluated bricks per channel, evenly spread (0: all)");
     app.add_option("--train-stride", trainStride, "Every n-th brick trains the dictionary")
         ->check(CLI::Range(2, 1000));
     app.add_option("--dict-size", dictCapacity, "Dictionary capacity in bytes");
     app.add_option("--rounds", rounds, "Timed passes per codec (median reported)")
         ->check(CLI::Range(1, 20));
-    app.add_option("--slow-seconds", slowSeconds, "A codec whose first pass takes longer runs once");
+    app.add_option("--slow-seconds", slowSeconds,
+                   "A codec whose first pass takes longer runs once");
     CLI11_PARSE(app, argc, argv);
 
     try {
@@ -524,8 +532,9 @@ int main(int argc, char** argv) {
         report["lz4Version"] = LZ4_versionString();
         report["lzoVersion"] = LZO_VERSION_STRING;
         report["rounds"] = rounds;
-        report["timing"] = "thread CPU time (CLOCK_THREAD_CPUTIME_ID), single thread; MB = 1e6 "
-                           "bytes of raw brick samples (apron included)";
+        report["timing"] =
+            "thread CPU time (CLOCK_THREAD_CPUTIME_ID), single thread; MB = 1e6 "
+            "bytes of raw brick samples (apron included)";
 
         std::ofstream csv(csvPath);
         check(bool(csv), csvPath + ": cannot write");
@@ -552,14 +561,14 @@ int main(int argc, char** argv) {
                 const double c = mbps(r.rawBytes, r.compressSeconds);
                 const double d = mbps(r.rawBytes, r.decompressSeconds);
                 char line[512];
-                std::snprintf(line, sizeof line,
-                              "%s,%s,%s,%d,%d,%d,%zu,%llu,%llu,%zu,%.4f,%.2f,%.2f,%.4f,%.4f,%.4f,%zu\n",
-                              set.channel.c_str(), csvField(r.spec.name).c_str(),
-                              r.spec.family.c_str(), r.spec.level, int(r.spec.shuffle),
-                              int(r.spec.dict), std::size_t(r.rawBytes / set.brickBytes),
-                              (unsigned long long)r.rawBytes,
-                              (unsigned long long)r.compressedBytes, r.spec.dictBytes, ratio, c,
-                              d, c / bc, d / bd, ratio / br, r.compressSeconds.size());
+                std::snprintf(
+                    line, sizeof line,
+                    "%s,%s,%s,%d,%d,%d,%zu,%llu,%llu,%zu,%.4f,%.2f,%.2f,%.4f,%.4f,%.4f,%zu\n",
+                    set.channel.c_str(), csvField(r.spec.name).c_str(), r.spec.family.c_str(),
+                    r.spec.level, int(r.spec.shuffle), int(r.spec.dict),
+                    std::size_t(r.rawBytes / set.brickBytes), (unsigned long long)r.rawBytes,
+                    (unsigned long long)r.compressedBytes, r.spec.dictBytes, ratio, c, d, c / bc,
+                    d / bd, ratio / br, r.compressSeconds.size());
                 csv << line;
             }
         }

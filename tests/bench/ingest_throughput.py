@@ -35,24 +35,27 @@ def run(cmd, **kw):
 
 
 def timed(cmd):
-    """Wall seconds and peak RSS (KiB) of cmd, from GNU time -v."""
+    """Wall seconds, CPU seconds (user + sys) and peak RSS (KiB) of cmd, from GNU time -v."""
     p = run(["/usr/bin/time", "-v"] + [str(c) for c in cmd])
     wall = re.search(r"Elapsed \(wall clock\) time.*: (?:(\d+):)?(\d+):([\d.]+)", p.stderr)
+    user = float(re.search(r"User time \(seconds\): ([\d.]+)", p.stderr).group(1))
+    system = float(re.search(r"System time \(seconds\): ([\d.]+)", p.stderr).group(1))
     rss = re.search(r"Maximum resident set size \(kbytes\): (\d+)", p.stderr)
     h, m, s = wall.groups()
-    return (int(h or 0) * 3600 + int(m) * 60 + float(s)), int(rss.group(1))
+    return (int(h or 0) * 3600 + int(m) * 60 + float(s)), user + system, int(rss.group(1))
 
 
 def nifti_to_raw(nii, raw):
-    """NIfTI-1 int16 from `lightbox-ingest extract` -> raw + JSON sidecar (voxels copied as is)."""
+    """NIfTI-1 (u)int16 from `lightbox-ingest extract` -> raw + JSON sidecar, voxels as they are."""
     with open(nii, "rb") as f:
         hdr = f.read(352)
         dim = struct.unpack_from("<8h", hdr, 40)
         datatype = struct.unpack_from("<h", hdr, 70)[0]
         pixdim = struct.unpack_from("<8f", hdr, 76)
         vox_offset = int(struct.unpack_from("<f", hdr, 108)[0])
-        if struct.unpack_from("<i", hdr, 0)[0] != 348 or datatype != 4:
-            sys.exit(f"ingest_throughput: {nii} is not little-endian int16 NIfTI-1")
+        dtypes = {4: "int16", 512: "uint16"}  # NIfTI DT_INT16, DT_UINT16
+        if struct.unpack_from("<i", hdr, 0)[0] != 348 or datatype not in dtypes:
+            sys.exit(f"ingest_throughput: {nii} is not little-endian 16-bit NIfTI-1")
         f.seek(vox_offset)
         with open(raw, "wb") as out:
             shutil.copyfileobj(f, out, 1 << 24)
@@ -60,7 +63,7 @@ def nifti_to_raw(nii, raw):
     if raw.stat().st_size != 2 * dims[0] * dims[1] * dims[2]:
         sys.exit(f"ingest_throughput: {nii} holds the wrong number of voxels")
     raw.with_suffix(".json").write_text(json.dumps(
-        {"dims": dims, "spacing": [float(p) for p in pixdim[1:4]], "dtype": "int16",
+        {"dims": dims, "spacing": [float(p) for p in pixdim[1:4]], "dtype": dtypes[datatype],
          "origin": [0, 0, 0]}))
     return dims
 
@@ -87,28 +90,32 @@ def chart(rows, png):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
     names = list(dict.fromkeys(r["dataset"] for r in rows))
-    width = 0.25
+    width = 0.2
+    xs = range(len(names))
     for i, grad in enumerate([True, False]):
         sub = [next(r for r in rows if r["dataset"] == n and r["gradients"] == grad) for n in names]
-        xs = range(len(names))
-        ax[0].bar([x + (i - 0.5) * width for x in xs], [r["ingest_mbps"] for r in sub], width,
-                  label="lightbox-ingest" + (" (gradients)" if grad else " --no-gradients"))
-        ax[1].bar([x + (i - 0.5) * width for x in xs], [r["t_zstd_over_t_ingest"] for r in sub],
-                  width, label="gradients" if grad else "--no-gradients")
-        ax[1].axhline(TARGETS[grad], ls="--", color="C%d" % i, lw=1)
+        tag = "gradients" if grad else "--no-gradients"
+        ax[0].bar([x + (i - 1) * width for x in xs], [r["ingest_mbps"] for r in sub], width,
+                  label="lightbox-ingest, " + tag, color=f"C{i}")
+        ax[1].bar([x + (2 * i - 1.5) * width for x in xs],
+                  [r["t_zstd_over_t_ingest"] for r in sub], width, color=f"C{i}",
+                  label=f"wall, {tag}")
+        ax[1].bar([x + (2 * i - 0.5) * width for x in xs],
+                  [r.get("cpu_zstd_over_cpu_ingest", 0) for r in sub], width, color=f"C{i}",
+                  alpha=0.45, hatch="//", label=f"CPU (user+sys), {tag}")
+        ax[1].axhline(TARGETS[grad], ls="--", color=f"C{i}", lw=1)
     zs = [statistics.median([r["zstd_mbps"] for r in rows if r["dataset"] == n]) for n in names]
-    ax[0].bar([x + 1.5 * width for x in range(len(names))], zs, width, label="zstd -1 -T0",
-              color="gray")
+    ax[0].bar([x + width for x in xs], zs, width, label="zstd -1 -T0", color="gray")
     for a in ax:
-        a.set_xticks(range(len(names)))
+        a.set_xticks(list(xs))
         a.set_xticklabels(names)
         a.legend(fontsize=8)
-    ax[0].set_ylabel("MB/s of source voxels (median)")
-    ax[0].set_title("Throughput")
-    ax[1].set_ylabel("t_zstd / t_ingest (same run)")
-    ax[1].set_title("Ingest speed relative to zstd -1 -T0 (dashed: targets)")
+    ax[0].set_ylabel("MB/s of source voxels (median wall time)")
+    ax[0].set_title("End-to-end throughput, same run")
+    ax[1].set_ylabel("t_zstd / t_ingest")
+    ax[1].set_title("Ingest relative to zstd -1 -T0 (dashed: targets)")
     fig.tight_layout()
     fig.savefig(png, dpi=110)
 
@@ -123,7 +130,12 @@ def main():
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--synthetic-dims", type=int, nargs=3, default=[512, 512, 1024])
     ap.add_argument("--threads", type=int, default=0, help="--threads for lightbox-ingest (0: all)")
+    ap.add_argument("--chart-only", action="store_true",
+                    help="redraw ingest.png from an existing ingest.json")
     a = ap.parse_args()
+    if a.chart_only:
+        chart(json.loads((a.out / "ingest.json").read_text())["rows"], a.out / "ingest.png")
+        return
     ingest = a.bin / "lightbox-ingest"
     if not ingest.exists():
         sys.exit(f"ingest_throughput: {ingest} not found; build the lightbox-ingest target")
@@ -146,35 +158,43 @@ def main():
                 cmd.append("--no-gradients")
             if a.threads:
                 cmd += ["--threads", str(a.threads)]
-            ti, tz, ri, rz = [], [], [], []
+            ti, tz, ci, cz, ri, rz = [], [], [], [], [], []
             for _ in range(a.runs):
-                t, r = timed(cmd)
+                t, c, r = timed(cmd)
                 ti.append(t)
+                ci.append(c)
                 ri.append(r)
-                t, r = timed(["zstd", "-1", "-T0", "-q", "-f", raw, "-o", zst])
+                t, c, r = timed(["zstd", "-1", "-T0", "-q", "-f", raw, "-o", zst])
                 tz.append(t)
+                cz.append(c)
                 rz.append(r)
             mi, mz = statistics.median(ti), statistics.median(tz)
+            mci, mcz = statistics.median(ci), statistics.median(cz)
             row = {"dataset": name, "dims": "x".join(map(str, dims)), "gradients": grad,
                    "source_bytes": source, "runs": a.runs,
                    "ingest_s": mi, "zstd_s": mz,
                    "ingest_mbps": source / 1e6 / mi, "zstd_mbps": source / 1e6 / mz,
                    "t_zstd_over_t_ingest": mz / mi, "target": TARGETS[grad],
+                   "ingest_cpu_s": mci, "zstd_cpu_s": mcz, "cpu_zstd_over_cpu_ingest": mcz / mci,
                    "ingest_peak_rss_mib": max(ri) / 1024, "zstd_peak_rss_mib": max(rz) / 1024,
                    "store_bytes": store.stat().st_size, "zstd_bytes": zst.stat().st_size,
                    "store_ratio": source / store.stat().st_size,
                    "zstd_ratio": source / zst.stat().st_size,
-                   "ingest_s_all": ti, "zstd_s_all": tz}
+                   "ingest_s_all": ti, "zstd_s_all": tz, "ingest_cpu_s_all": ci,
+                   "zstd_cpu_s_all": cz}
             rows.append(row)
             print(f"{name:20s} gradients={grad!s:5s} ingest {row['ingest_mbps']:7.1f} MB/s "
-                  f"zstd {row['zstd_mbps']:7.1f} MB/s  t_zstd/t_ingest {row['t_zstd_over_t_ingest']:.3f}"
-                  f" (target {TARGETS[grad]})  RSS {row['ingest_peak_rss_mib']:.0f} MiB"
-                  f"  ratio store {row['store_ratio']:.2f} zstd {row['zstd_ratio']:.2f}", flush=True)
+                  f"zstd {row['zstd_mbps']:7.1f} MB/s  "
+                  f"t_zstd/t_ingest {row['t_zstd_over_t_ingest']:.3f} (target {TARGETS[grad]}) "
+                  f"cpu ratio {row['cpu_zstd_over_cpu_ingest']:.3f}  "
+                  f"RSS {row['ingest_peak_rss_mib']:.0f} MiB  "
+                  f"ratio store {row['store_ratio']:.2f} zstd {row['zstd_ratio']:.2f}", flush=True)
             store.unlink()
             zst.unlink()
 
     cols = ["dataset", "dims", "gradients", "source_bytes", "runs", "ingest_s", "zstd_s",
-            "ingest_mbps", "zstd_mbps", "t_zstd_over_t_ingest", "target", "ingest_peak_rss_mib",
+            "ingest_mbps", "zstd_mbps", "t_zstd_over_t_ingest", "target", "ingest_cpu_s",
+            "zstd_cpu_s", "cpu_zstd_over_cpu_ingest", "ingest_peak_rss_mib",
             "zstd_peak_rss_mib", "store_bytes", "zstd_bytes", "store_ratio", "zstd_ratio"]
     with open(a.out / "ingest.csv", "w") as f:
         f.write(",".join(cols) + "\n")

@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""@brief Writes a synthetic CT-like int16 volume (body ellipse, lungs, spine, ribs, noise) as raw + JSON.
+"""@brief Writes a synthetic CT-like int16 volume (body, lungs, spine, ribs, noise) as raw + JSON.
 
 Slab by slab, so memory stays bounded whatever the size. Values are HU (stored = HU): air -1000,
 fat -100, soft tissue 40, lungs -850, bone 400..1200, -1024 outside the scan's circular field of
