@@ -5,14 +5,14 @@
 #include "lightbox/brick/BrickStoreReader.h"
 #include "volume/VolumeFiles.h"
 
-#include <CLI/CLI.hpp>
 #include <blosc.h>
 #include <lz4.h>
 #include <lz4hc.h>
 #include <lzo/lzo1x.h>
-#include <nlohmann/json.hpp>
 #include <zdict.h>
 #include <zstd.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
