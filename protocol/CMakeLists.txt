@@ -1,1 +1,2 @@
 add_subdirectory(brick)
+add_subdirectory(display)

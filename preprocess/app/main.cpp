@@ -74,6 +74,7 @@ struct BuildArgs {
     int brick = 32;
     bool noGradients = false;
     int zstdLevel = 1;
+    int gradientZstdLevel = -5;
     bool noShuffle = false;
     std::string memoryLimit;
     int threads = 0;
@@ -87,6 +88,9 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
         ->check(CLI::IsMember({16, 32, 64}));
     app.add_flag("--no-gradients", a.noGradients, "Leave out the gradient channel");
     app.add_option("--zstd-level", a.zstdLevel, "zstd level per blob")->check(CLI::Range(-7, 19));
+    app.add_option("--gradient-zstd-level", a.gradientZstdLevel,
+                   "zstd level for the gradient channel (default: -5, the fast mode)")
+        ->check(CLI::Range(-7, 19));
     app.add_flag("--no-shuffle", a.noShuffle, "Compress without the byte-shuffle filter");
     app.add_option("--memory-limit", a.memoryLimit, "Bound on working memory, e.g. 512M or 2G");
     app.add_option("--threads", a.threads, "Worker threads (default: all cores)");
@@ -140,6 +144,7 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
     opt.gradients = !a.noGradients;
     opt.encoding.zstdLevel = a.zstdLevel;
     opt.encoding.shuffle = !a.noShuffle;
+    opt.gradientEncoding.zstdLevel = a.gradientZstdLevel;
     opt.threads = a.threads;
     if (!a.memoryLimit.empty()) {
         // The limit is on the whole process: what the program already holds (libraries, DICOM
@@ -202,11 +207,14 @@ int main(int argc, char** argv) {
     ::mallopt(M_TRIM_THRESHOLD, 128 << 20);
     // stdout carries summaries and --progress json; logs go to stderr.
     spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
+    spdlog::set_level(spdlog::level::warn);
     std::signal(SIGINT, onSignal);
     std::signal(SIGTERM, onSignal);
     CLI::App app{"lightbox-ingest: turns DICOM series, PACS studies and research volumes into "
                  "Lightbox brick stores"};
     app.require_subcommand(0, 1);
+    bool verbose = false;
+    app.add_flag("-v,--verbose", verbose, "Log what the readers find (to stderr)");
 
     std::string input, series;
     bool resample = false;
@@ -261,6 +269,7 @@ int main(int argc, char** argv) {
         return app.exit(e);
     }
 
+    if (verbose) spdlog::set_level(spdlog::level::info);
     const auto t0 = std::chrono::steady_clock::now();
     try {
         if (*infoCmd) {

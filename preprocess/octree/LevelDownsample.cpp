@@ -18,12 +18,12 @@ T loadAt(const std::byte* p, std::int64_t i) {
 
 template <typename T>
 void downsampleTyped(const std::byte* a, const std::byte* b, std::int64_t nx, std::int64_t ny,
-                     std::byte* out) {
-    const std::int64_t ox = (nx + 1) / 2, oy = (ny + 1) / 2;
+                     std::byte* out, std::int64_t rowBegin, std::int64_t rowEnd) {
+    const std::int64_t ox = (nx + 1) / 2, oy = rowEnd < 0 ? (ny + 1) / 2 : rowEnd;
     const std::byte* slices[2] = {a, b};
     const int ns = b ? 2 : 1;
     auto* o = reinterpret_cast<T*>(out);
-    for (std::int64_t y = 0; y < oy; ++y) {
+    for (std::int64_t y = rowBegin; y < oy; ++y) {
         const std::int64_t y0 = 2 * y, y1 = std::min(2 * y + 1, ny - 1);
         const int ny2 = y1 > y0 ? 2 : 1;
         for (std::int64_t x = 0; x < ox; ++x) {
@@ -55,12 +55,13 @@ void downsampleTyped(const std::byte* a, const std::byte* b, std::int64_t nx, st
 }  // namespace
 
 void downsampleScalarSlice(ScalarType type, const std::byte* a, const std::byte* b,
-                           std::int64_t nx, std::int64_t ny, std::byte* out) {
+                           std::int64_t nx, std::int64_t ny, std::byte* out, std::int64_t rowBegin,
+                           std::int64_t rowEnd) {
     switch (type) {
-    case ScalarType::UInt8: downsampleTyped<std::uint8_t>(a, b, nx, ny, out); break;
-    case ScalarType::Int16: downsampleTyped<std::int16_t>(a, b, nx, ny, out); break;
-    case ScalarType::UInt16: downsampleTyped<std::uint16_t>(a, b, nx, ny, out); break;
-    case ScalarType::Float32: downsampleTyped<float>(a, b, nx, ny, out); break;
+    case ScalarType::UInt8: downsampleTyped<std::uint8_t>(a, b, nx, ny, out, rowBegin, rowEnd); break;
+    case ScalarType::Int16: downsampleTyped<std::int16_t>(a, b, nx, ny, out, rowBegin, rowEnd); break;
+    case ScalarType::UInt16: downsampleTyped<std::uint16_t>(a, b, nx, ny, out, rowBegin, rowEnd); break;
+    case ScalarType::Float32: downsampleTyped<float>(a, b, nx, ny, out, rowBegin, rowEnd); break;
     }
 }
 

@@ -6,6 +6,7 @@
 
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <tbb/task_group.h>
 
@@ -25,9 +26,11 @@ using namespace lightbox::brick;
 
 namespace {
 
+/// One z-slice of a level. Buffers are left uninitialised: every byte is written before use,
+/// and zero-filling 512 KiB per slice showed up in profiles.
 struct Slice {
-    std::vector<std::byte> scalar;
-    std::vector<std::uint16_t> label;
+    std::unique_ptr<std::byte[]> scalar;
+    std::unique_ptr<std::uint16_t[]> label;
 };
 using SliceRef = std::shared_ptr<const Slice>;
 
@@ -77,40 +80,70 @@ double fineBinValue(ScalarType t, std::uint32_t bin) {
     return 0;
 }
 
-inline double loadStored(ScalarType t, const std::byte* p) {
-    switch (t) {
-    case ScalarType::UInt8: return *reinterpret_cast<const std::uint8_t*>(p);
-    case ScalarType::Int16: {
-        std::int16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case ScalarType::UInt16: {
-        std::uint16_t v;
-        std::memcpy(&v, p, 2);
-        return v;
-    }
-    case ScalarType::Float32: {
-        float v;
-        std::memcpy(&v, p, 4);
-        return v;
-    }
-    }
-    return 0;
-}
-
 template <typename T>
 void gatherFloat(const std::vector<SliceRef>& slab, int slabFirst, std::int64_t nx,
                  const std::vector<std::int64_t>& xs, const std::vector<std::int64_t>& ys, int nz,
                  float* out) {
     for (int z = 0; z < nz; ++z) {
-        const auto* s = reinterpret_cast<const T*>(slab[slabFirst + z]->scalar.data());
+        const auto* s = reinterpret_cast<const T*>(slab[slabFirst + z]->scalar.get());
         for (std::size_t y = 0; y < ys.size(); ++y) {
             const T* row = s + ys[y] * nx;
             for (std::size_t x = 0; x < xs.size(); ++x) *out++ = static_cast<float>(row[xs[x]]);
         }
     }
 }
+
+/// Gathers a brick's scalar samples with their apron, and takes their range and (at level 0)
+/// the histogram of its interior, in the source type: one pass, no per-voxel type dispatch.
+struct ScalarPass {
+    const std::vector<SliceRef>& slab;
+    const Index3& dims;
+    const std::vector<std::int64_t>& xs;
+    const std::vector<std::int64_t>& ys;
+    int n, B;
+    std::array<std::uint32_t, 3> brick;
+    std::vector<std::uint64_t>* histogram;
+    double lo = 0, hi = 0;
+
+    template <typename T>
+    void run(std::byte* outBytes) {
+        T* out = reinterpret_cast<T*>(outBytes);
+        T vmin = std::numeric_limits<T>::max(), vmax = std::numeric_limits<T>::lowest();
+        const bool contiguous = xs.back() - xs.front() == n - 1;
+        for (int z = 0; z < n; ++z) {
+            const T* sl = reinterpret_cast<const T*>(slab[z + kSobelRadius]->scalar.get());
+            for (int y = 0; y < n; ++y, out += n) {
+                const T* row = sl + ys[y] * dims[0];
+                if (contiguous)
+                    std::memcpy(out, row + xs[0], sizeof(T) * static_cast<std::size_t>(n));
+                else
+                    for (int x = 0; x < n; ++x) out[x] = row[xs[x]];
+                for (int x = 0; x < n; ++x) {
+                    vmin = std::min(vmin, out[x]);
+                    vmax = std::max(vmax, out[x]);
+                }
+                // Each voxel is counted once: by the brick whose interior holds it.
+                if (histogram && z >= 1 && z <= B && y >= 1 && y <= B &&
+                    std::int64_t{brick[2]} * B + z - 1 < dims[2] &&
+                    std::int64_t{brick[1]} * B + y - 1 < dims[1]) {
+                    const int xe = static_cast<int>(
+                        std::min<std::int64_t>(B, dims[0] - std::int64_t{brick[0]} * B));
+                    auto& h = *histogram;
+                    for (int x = 1; x <= xe; ++x) {
+                        if constexpr (std::is_same_v<T, float>)
+                            ++h[fineBin(ScalarType::Float32, reinterpret_cast<const std::byte*>(out + x))];
+                        else if constexpr (std::is_same_v<T, std::int16_t>)
+                            ++h[static_cast<std::uint32_t>(out[x] + 32768)];
+                        else
+                            ++h[out[x]];
+                    }
+                }
+            }
+        }
+        lo = static_cast<double>(vmin);
+        hi = static_cast<double>(vmax);
+    }
+};
 
 struct Scratch {
     std::vector<std::byte> scalar;
@@ -190,13 +223,19 @@ void Builder::pushSlice(int level, SliceRef slice) {
             const Slice* b = z % 2 == 0 ? nullptr : slice.get();
             const auto& nd = levels_[level + 1].geometry.dims;
             auto down = std::make_shared<Slice>();
-            down->scalar.resize(static_cast<std::size_t>(nd[0] * nd[1]) * bpv_);
-            downsampleScalarSlice(info_.scalarType, a->scalar.data(), b ? b->scalar.data() : nullptr,
-                                  dims[0], dims[1], down->scalar.data());
+            down->scalar.reset(new std::byte[static_cast<std::size_t>(nd[0] * nd[1]) * bpv_]);
+            // Split by output rows: on the main thread this reduction is the pipeline's serial part.
+            arena_->execute([&] {
+                tbb::parallel_for(tbb::blocked_range<std::int64_t>(0, nd[1], 32), [&](const auto& r) {
+                    downsampleScalarSlice(info_.scalarType, a->scalar.get(),
+                                          b ? b->scalar.get() : nullptr, dims[0], dims[1],
+                                          down->scalar.get(), r.begin(), r.end());
+                });
+            });
             if (labels_) {
-                down->label.resize(static_cast<std::size_t>(nd[0] * nd[1]));
-                downsampleLabelSlice(a->label.data(), b ? b->label.data() : nullptr, dims[0],
-                                     dims[1], down->label.data());
+                down->label.reset(new std::uint16_t[static_cast<std::size_t>(nd[0] * nd[1])]);
+                downsampleLabelSlice(a->label.get(), b ? b->label.get() : nullptr, dims[0],
+                                     dims[1], down->label.get());
             }
             st.pendingEven.reset();
             pushSlice(level + 1, std::move(down));
@@ -292,36 +331,17 @@ BrickResult Builder::buildBrick(int level, const std::vector<SliceRef>& slab, st
     // Scalar channel at source precision; the apron replicates the volume edge.
     const std::size_t voxels = static_cast<std::size_t>(n) * n * n;
     s.scalar.resize(voxels * bpv_);
-    std::byte* out = s.scalar.data();
-    for (int z = 0; z < n; ++z) {
-        const std::byte* sl = slab[z + kSobelRadius]->scalar.data();
-        for (int y = 0; y < n; ++y) {
-            const std::byte* row = sl + ys[y] * dims[0] * bpv_;
-            for (int x = 0; x < n; ++x, out += bpv_) std::memcpy(out, row + xs[x] * bpv_, bpv_);
-        }
+    auto& hist = histograms_.local();
+    if (hist.empty()) hist.assign(65536, 0);
+    ScalarPass pass{slab, dims, xs, ys, n, B, {bx, by, bz}, level == 0 ? &hist : nullptr};
+    switch (info_.scalarType) {
+    case ScalarType::UInt8: pass.run<std::uint8_t>(s.scalar.data()); break;
+    case ScalarType::Int16: pass.run<std::int16_t>(s.scalar.data()); break;
+    case ScalarType::UInt16: pass.run<std::uint16_t>(s.scalar.data()); break;
+    case ScalarType::Float32: pass.run<float>(s.scalar.data()); break;
     }
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (std::size_t i = 0; i < voxels; ++i) {
-        const double v = loadStored(info_.scalarType, s.scalar.data() + i * bpv_);
-        lo = std::min(lo, v);
-        hi = std::max(hi, v);
-    }
-    r.node.minValue = lo;
-    r.node.maxValue = hi;
-    if (level == 0) {
-        // Each voxel is counted once: by the brick whose interior holds it.
-        auto& h = histograms_.local();
-        if (h.empty()) h.assign(65536, 0);
-        for (int z = 1; z <= B; ++z) {
-            if (std::int64_t{bz} * B + z - 1 >= dims[2]) break;
-            for (int y = 1; y <= B; ++y) {
-                if (std::int64_t{by} * B + y - 1 >= dims[1]) break;
-                const std::byte* p = s.scalar.data() + ((std::size_t(z) * n + y) * n + 1) * bpv_;
-                const int xe = static_cast<int>(std::min<std::int64_t>(B, dims[0] - std::int64_t{bx} * B));
-                for (int x = 0; x < xe; ++x) ++h[fineBin(info_.scalarType, p + x * bpv_)];
-            }
-        }
-    }
+    r.node.minValue = pass.lo;
+    r.node.maxValue = pass.hi;
     r.blobs[0] = encodeBlob(s.scalar, bpv_, opt_.encoding);
 
     if (opt_.gradients) {
@@ -346,14 +366,14 @@ BrickResult Builder::buildBrick(int level, const std::vector<SliceRef>& slab, st
                       s.gradient);
         s.packed.resize(voxels * 4);
         r.node.gradientMax = encodeGradients(s.gradient, s.packed);
-        r.blobs[1] = encodeBlob(std::as_bytes(std::span(s.packed)), 4, opt_.encoding);
+        r.blobs[1] = encodeBlob(std::as_bytes(std::span(s.packed)), 4, opt_.gradientEncoding);
     }
 
     if (labels_) {
         s.label.resize(voxels);
         std::uint16_t* lo16 = s.label.data();
         for (int z = 0; z < n; ++z) {
-            const std::uint16_t* sl = slab[z + kSobelRadius]->label.data();
+            const std::uint16_t* sl = slab[z + kSobelRadius]->label.get();
             for (int y = 0; y < n; ++y)
                 for (int x = 0; x < n; ++x) *lo16++ = sl[ys[y] * dims[0] + xs[x]];
         }
@@ -376,7 +396,8 @@ BuildSummary Builder::run() {
         throw volume::InputError("rescale slope must be finite and non-zero");
     const int threads = opt_.threads > 0 ? opt_.threads
                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    arena_ = std::make_unique<tbb::task_arena>(threads);
+    // No slot reserved for this thread: it reads and downsamples while all workers build bricks.
+    arena_ = std::make_unique<tbb::task_arena>(threads, 0);
 
     if (opt_.memoryLimit > 0) {
         while (rowsInFlight_ > 1 &&
@@ -403,14 +424,14 @@ BuildSummary Builder::run() {
     try {
         for (std::int64_t z = 0; z < g0.dims[2]; ++z) {
             auto slice = std::make_shared<Slice>();
-            slice->scalar.resize(sliceVoxels * bpv_);
-            src_.readSlices(z, 1, slice->scalar.data());
+            slice->scalar.reset(new std::byte[sliceVoxels * bpv_]);
+            src_.readSlices(z, 1, slice->scalar.get());
             if (labels_) {
-                slice->label.resize(sliceVoxels);
-                labels_->readSlices(z, 1, slice->label.data());
+                slice->label.reset(new std::uint16_t[sliceVoxels]);
+                labels_->readSlices(z, 1, slice->label.get());
             }
             if (info_.scalarType == ScalarType::Float32) {
-                const float* f = reinterpret_cast<const float*>(slice->scalar.data());
+                const float* f = reinterpret_cast<const float*>(slice->scalar.get());
                 for (std::size_t i = 0; i < sliceVoxels; ++i)
                     if (!std::isfinite(f[i]))
                         throw volume::InputError("volume holds NaN or infinite values (slice " +

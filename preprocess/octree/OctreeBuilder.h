@@ -21,7 +21,10 @@ struct BuildProgress {
 struct OctreeBuildOptions {
     int brickSize = 32;
     bool gradients = true;
-    brick::BlobEncoding encoding;
+    brick::BlobEncoding encoding;  ///< scalar and label channels
+    /// Gradients are mostly noise that zstd barely shrinks (1.18:1 at level 1); its fastest level
+    /// keeps 0.91x of that ratio at 6.7x the speed (docs/benchmarks/README.md).
+    brick::BlobEncoding gradientEncoding{-5, false};
     /// Bound on the builder's working memory in bytes (0: no bound). Slabs in flight are
     /// reduced to fit; a volume whose minimal slab does not fit is refused.
     std::uint64_t memoryLimit = 0;

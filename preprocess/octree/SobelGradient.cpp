@@ -77,8 +77,11 @@ inline int magnitudeCode(float m2) {
     std::memcpy(&bits, &m2, 4);
     const int exponent = static_cast<int>(bits >> 23) - 127;
     const float l2 = static_cast<float>(exponent) + kMantissaLog2.v[(bits >> 13) & 1023];
-    return static_cast<int>(std::floor(static_cast<float>(kGradientLogZero) +
-                                       static_cast<float>(kGradientStepsPerOctave / 2) * l2 + 0.5f));
+    // Round half up by truncating a positive number: codes start at -136 for m2 = 1e-30, and
+    // std::floor is a libm call per voxel where SSE4.1 is not assumed.
+    const float x = static_cast<float>(kGradientLogZero) +
+                    static_cast<float>(kGradientStepsPerOctave / 2) * l2;
+    return static_cast<int>(x + 256.5f) - 256;
 }
 }  // namespace
 

@@ -10,7 +10,7 @@ work=$(mktemp -d /tmp/lightbox-fuzz-XXXXXX)
 trap 'rm -rf "$work"' EXIT
 
 CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DLIGHTBOX_BUILD_FUZZ=ON \
-  -DLIGHTBOX_BUILD_TESTS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+  -DLIGHTBOX_BUILD_TESTS=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$build" --target fuzz_store_reader >/dev/null
 
 mkdir -p "$work/corpus"

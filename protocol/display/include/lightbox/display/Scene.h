@@ -1,0 +1,85 @@
+/// @brief The scene a render node draws: placement, camera, mode, transfer function, clipping,
+/// quality. Schema and defaults: protocol/display/SCENE.md.
+#pragma once
+
+#include "lightbox/display/DisplayModel.h"
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace lightbox::display {
+
+enum class RenderMode { Dvr, Mip, Xray, Iso, Labels };
+
+std::string_view renderModeName(RenderMode mode);
+
+/// One control point of a piecewise-linear transfer function over real scalar values.
+struct TfPoint {
+    double value = 0;
+    std::array<double, 4> rgba{0, 0, 0, 0};
+};
+
+/// Either a preset name (config/presets/<name>.json) or inline points; points win.
+struct TransferFunctionSpec {
+    std::string preset;
+    std::vector<TfPoint> points;
+};
+
+struct WindowLevel {
+    double center = 0;
+    double width = 1;
+};
+
+/// Keeps the half-space dot(normal, p) + offset >= 0 of world mm.
+struct ClipPlane {
+    Vec3 normal{0, 0, 1};
+    double offset = 0;
+};
+
+struct Quality {
+    double stepVoxels = 0.5;         ///< step in voxels of the level sampled
+    double lodBias = 0;              ///< added to the LOD level the display rule gives
+    double earlyTermination = 0.99;  ///< stop compositing once opacity reaches this
+};
+
+/// Phong terms; the light is a headlight along the view ray.
+struct Shading {
+    double ambient = 0.25, diffuse = 0.65, specular = 0.3, shininess = 24;
+};
+
+struct IsoSurface {
+    double value = 300;
+    std::array<double, 3> color{0.9, 0.85, 0.78};
+};
+
+struct LabelStyle {
+    std::uint32_t id = 0;
+    std::array<double, 4> rgba{1, 1, 1, 1};
+    bool visible = true;
+};
+
+struct Scene {
+    RenderMode mode = RenderMode::Dvr;
+    std::optional<Camera> camera;  ///< used by mono and stereo displays
+    Mat4 model;                    ///< volume patient LPS mm -> world mm
+    TransferFunctionSpec transferFunction{"ct-soft-tissue", {}};
+    std::optional<WindowLevel> window;  ///< grey mapping of MIP/X-ray; absent: image range
+    std::vector<ClipPlane> clipPlanes;
+    Quality quality;
+    Shading shading;
+    IsoSurface iso;
+    std::vector<LabelStyle> labels;  ///< overrides of the store's label table
+};
+
+Camera parseCamera(const nlohmann::json& j, const std::string& source);
+Scene parseScene(const nlohmann::json& j, const std::string& source);
+Scene parseSceneText(const std::string& text, const std::string& source);
+Scene loadScene(const std::filesystem::path& path);
+/// Transfer-function points from a preset file's JSON ({"name", "points": [...]}).
+std::vector<TfPoint> parseTransferFunctionPoints(const nlohmann::json& j,
+                                                 const std::string& source);
+
+}  // namespace lightbox::display
