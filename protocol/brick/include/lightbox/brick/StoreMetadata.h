@@ -18,7 +18,8 @@ struct LabelInfo {
 };
 
 /// How the gradient channel is quantised; see FORMAT.md.
-inline constexpr const char* kGradientEncoding = "snorm8x4:unit-direction-ijk,sqrt-magnitude";
+inline constexpr const char* kGradientEncoding =
+    "snorm8x4:xyz=unit-direction-ijk*127,w=64+4*log2(magnitude)";
 
 struct StoreMetadata {
     VolumeGeometry geometry;
