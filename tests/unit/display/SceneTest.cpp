@@ -1,0 +1,115 @@
+/// @brief Scene JSON: the contract scene parses unchanged, defaults hold, bad input is refused.
+#include "lightbox/display/Scene.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+using namespace lightbox::display;
+
+namespace {
+
+// Verbatim from issue 3: scripts rely on it.
+const char* kContractScene =
+    R"({"mode":"xray", "camera":{"type":"pinhole","eye":[64,64,-400],"look_at":[64,64,64],)"
+    R"("up":[0,-1,0],"fov_y_deg":20}, "model":{"matrix":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})";
+
+std::string errorOf(const std::string& text) {
+    try {
+        parseSceneText(text, "scene.json");
+    } catch (const ConfigError& e) {
+        return e.what();
+    }
+    return "";
+}
+
+}  // namespace
+
+TEST(Scene, ContractSceneParses) {
+    const Scene s = parseSceneText(kContractScene, "contract");
+    EXPECT_EQ(s.mode, RenderMode::Xray);
+    ASSERT_TRUE(s.camera.has_value());
+    EXPECT_EQ(s.camera->type, CameraType::Pinhole);
+    EXPECT_DOUBLE_EQ(s.camera->eye.z, -400);
+    EXPECT_DOUBLE_EQ(s.camera->lookAt.x, 64);
+    EXPECT_DOUBLE_EQ(s.camera->up.y, -1);
+    EXPECT_DOUBLE_EQ(s.camera->fovYDeg, 20);
+    const Mat4 identity;
+    EXPECT_EQ(s.model.m, identity.m);
+}
+
+TEST(Scene, OmittedFieldsTakeDocumentedDefaults) {
+    const Scene s = parseSceneText("{}", "empty");
+    EXPECT_EQ(s.mode, RenderMode::Dvr);
+    EXPECT_FALSE(s.camera.has_value());
+    EXPECT_EQ(s.transferFunction.preset, "ct-soft-tissue");
+    EXPECT_FALSE(s.window.has_value());
+    EXPECT_TRUE(s.clipPlanes.empty());
+    EXPECT_DOUBLE_EQ(s.quality.stepVoxels, 0.5);
+    EXPECT_DOUBLE_EQ(s.quality.lodBias, 0);
+    EXPECT_DOUBLE_EQ(s.quality.earlyTermination, 0.99);
+    EXPECT_DOUBLE_EQ(s.iso.value, 300);
+    const Camera c = parseCamera(nlohmann::json::parse("{}"), "cam");
+    EXPECT_EQ(c.type, CameraType::Pinhole);
+    EXPECT_DOUBLE_EQ(c.fovYDeg, 30);
+}
+
+TEST(Scene, FullSceneRoundsTrip) {
+    const Scene s = parseSceneText(R"({
+        "mode": "iso",
+        "camera": {"type": "orthographic", "eye": [0, 0, 500], "height_mm": 250},
+        "model": {"matrix": [0, -1, 0, 10, 1, 0, 0, 20, 0, 0, 1, 30, 0, 0, 0, 1]},
+        "transfer_function": {"points": [{"value": 0, "rgba": [0, 0, 0, 0]},
+                                         {"value": 100, "rgba": [1, 0.5, 0.25, 0.5]}]},
+        "window": {"center": 40, "width": 400},
+        "clip_planes": [{"normal": [0, 0, 2], "offset": 10}],
+        "quality": {"step_voxels": 0.25, "lod_bias": -1, "early_termination": 0.95},
+        "iso": {"value": 150, "color": [1, 0, 0]},
+        "labels": [{"id": 3, "rgba": [0, 1, 0, 1], "visible": false}]
+    })", "full");
+    EXPECT_EQ(s.mode, RenderMode::Iso);
+    EXPECT_EQ(s.camera->type, CameraType::Orthographic);
+    EXPECT_DOUBLE_EQ(s.camera->heightMm, 250);
+    EXPECT_DOUBLE_EQ(s.model.transformPoint({1, 0, 0}).y, 21);
+    ASSERT_EQ(s.transferFunction.points.size(), 2u);
+    EXPECT_DOUBLE_EQ(s.transferFunction.points[1].rgba[2], 0.25);
+    EXPECT_DOUBLE_EQ(s.window->width, 400);
+    // Plane normals are normalised with their offset, so offsets are distances in mm.
+    ASSERT_EQ(s.clipPlanes.size(), 1u);
+    EXPECT_DOUBLE_EQ(s.clipPlanes[0].normal.z, 1);
+    EXPECT_DOUBLE_EQ(s.clipPlanes[0].offset, 5);
+    EXPECT_DOUBLE_EQ(s.quality.lodBias, -1);
+    EXPECT_DOUBLE_EQ(s.iso.value, 150);
+    ASSERT_EQ(s.labels.size(), 1u);
+    EXPECT_FALSE(s.labels[0].visible);
+}
+
+TEST(Scene, BadScenesGiveOneLineErrors) {
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"{\"mode\": \"xray\"", "not valid JSON"},
+        {"{\"mode\": \"volume\"}", "mode must be"},
+        {"{\"mode\": 3}", "mode must be a string"},
+        {"{\"camera\": {\"eye\": [0, 0]}}", "camera.eye must be an array of 3"},
+        {"{\"camera\": {\"eye\": [0, 0, 5], \"look_at\": [0, 0, 5]}}", "must differ"},
+        {"{\"camera\": {\"up\": [0, 0, 1]}}", "camera.up must not be parallel"},
+        {"{\"camera\": {\"fov_y_deg\": 0}}", "fov_y_deg must lie"},
+        {"{\"model\": {\"matrix\": [1, 0, 0]}}", "model.matrix must be an array of 16"},
+        {"{\"model\": {\"matrix\": [0,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}}", "singular"},
+        {"{\"model\": {\"matrix\": [1,0,0,0, 0,1,0,0, 0,0,1,0, 1,0,0,1]}}", "affine"},
+        {"{\"transfer_function\": {\"points\": [{\"value\": 5, \"rgba\": [0, 0, 0, 0]},"
+         " {\"value\": 1, \"rgba\": [0, 0, 0, 1]}]}}", "must not decrease"},
+        {"{\"transfer_function\": {\"points\": [{\"value\": 5, \"rgba\": [0, 0, 0, 2]}]}}",
+         "rgba components"},
+        {"{\"transfer_function\": {\"preset\": \"../../etc/passwd\"}}", "bare preset name"},
+        {"{\"quality\": {\"step_voxels\": -1}}", "step_voxels must be positive"},
+        {"{\"quality\": {\"early_termination\": 0}}", "early_termination must lie"},
+        {"{\"clip_planes\": [{\"normal\": [0, 0, 0]}]}", "normal must be non-zero"},
+        {"{\"labels\": [{\"id\": 1.5}]}", "labels[0].id must be an integer"},
+        {"{\"modee\": \"dvr\"}", "modee is not a known field"},
+    };
+    for (const auto& [text, expected] : cases) {
+        const std::string e = errorOf(text);
+        EXPECT_NE(e.find("scene.json"), std::string::npos) << text << " -> " << e;
+        EXPECT_NE(e.find(expected), std::string::npos) << text << " -> " << e;
+        EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    }
+}
