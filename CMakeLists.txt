@@ -34,6 +34,9 @@ find_package(Threads REQUIRED)
 # One target per module; each folder's CMakeLists says what it may link.
 add_subdirectory(protocol)
 add_subdirectory(preprocess)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/rendernode/CMakeLists.txt)
+  add_subdirectory(rendernode)
+endif()
 
 if(LIGHTBOX_BUILD_TESTS)
   enable_testing()

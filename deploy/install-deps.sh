@@ -15,6 +15,8 @@ packages=(
   liblz4-dev liblzo2-dev lz4 python3 python3-matplotlib python3-numpy time
   # test peers: dcm2niix, a real PACS, fuzzing runtime
   dcm2niix orthanc clang libclang-rt-14-dev
+  # headless EGL + OpenGL 4.5 (libglvnd headers and dispatch, Mesa llvmpipe where no GPU)
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
 )
 
 missing=()

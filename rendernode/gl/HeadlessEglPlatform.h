@@ -1,0 +1,60 @@
+/// @brief The headless EGL platform: an OpenGL 4.5 core context with no window, on any GPU.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace lightbox::gl {
+
+/// What the context turned out to be: logged at start and reported to the cluster later.
+struct GlCapabilities {
+    std::string eglPlatform;  ///< "device" (EGL_EXT_platform_device) or "surfaceless" (Mesa)
+    std::string eglDevice;    ///< the device's DRM node or extension hint, if any
+    bool softwareDevice = false;
+    std::string eglVendor, eglVersion;
+    std::string vendor, renderer, version, glslVersion;  ///< glGetString
+    int major = 0, minor = 0;
+    bool coreProfile = false;
+    int max3DTextureSize = 0;
+    int maxTextureImageUnits = 0;
+    int maxShaderStorageBlockSize = 0;
+    int maxComputeInvocations = 0;
+    std::vector<std::string> extensions;  ///< GL extensions
+    bool hasExtension(const std::string& name) const;
+    /// "llvmpipe (LLVM 15.0.6, 256 bits) | Mesa | 4.5 (Core Profile) Mesa 22.3.6 | device"
+    std::string summary() const;
+};
+
+struct HeadlessEglOptions {
+    /// Prefer a hardware EGL device over Mesa's software one when both exist.
+    bool preferHardware = true;
+    int glMajor = 4, glMinor = 5;
+    /// A KHR_debug context (slower; for diagnosing driver errors).
+    bool debugContext = false;
+};
+
+/// Owns the EGL display and context and keeps the context current on the creating thread.
+/// Tries, in order: hardware devices of EGL_EXT_platform_device, EGL_MESA_platform_surfaceless,
+/// software devices. Throws GlError with one line saying what was tried when none gives a
+/// context. Nothing else in Lightbox touches EGL.
+class HeadlessEglPlatform {
+public:
+    explicit HeadlessEglPlatform(const HeadlessEglOptions& options = {});
+    ~HeadlessEglPlatform();
+    HeadlessEglPlatform(const HeadlessEglPlatform&) = delete;
+    HeadlessEglPlatform& operator=(const HeadlessEglPlatform&) = delete;
+
+    const GlCapabilities& capabilities() const { return caps_; }
+    /// Makes the context current on the calling thread (it is current on the creator already).
+    void makeCurrent() const;
+    /// Blocks until every GL command issued so far has completed.
+    void finish() const;
+
+private:
+    struct State;
+    std::unique_ptr<State> state_;
+    GlCapabilities caps_;
+};
+
+}  // namespace lightbox::gl

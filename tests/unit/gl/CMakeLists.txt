@@ -1,0 +1,10 @@
+# GL module tests: they need an EGL OpenGL 4.5 core context (Mesa llvmpipe here and in CI).
+lightbox_add_gtest(gl_test
+  SOURCES HeadlessEglPlatformTest.cpp ShaderLibraryTest.cpp ComputeProgramTest.cpp
+          BrickPoolTest.cpp
+  LIBS lightbox_gl lightbox_octree
+  LABELS gl TIMEOUT 300)
+lightbox_embed_shaders(gl_test FUNCTION lightbox::test::glTestShaders
+  FILES ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fill_image.comp
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_fetch.comp
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_probe.comp)

@@ -1,0 +1,73 @@
+/// @brief The headless EGL platform: a 4.5 core context, its capability report, clear failures.
+#include "gl/GlApi.h"
+#include "gl/GlError.h"
+#include "gl/HeadlessEglPlatform.h"
+
+#include <gtest/gtest.h>
+
+using namespace lightbox;
+
+TEST(HeadlessEglPlatform, CreatesAnOpenGl45CoreContextAndReportsIt) {
+    gl::HeadlessEglPlatform platform;
+    const auto& caps = platform.capabilities();
+    RecordProperty("gl", caps.summary());
+    EXPECT_GE(caps.major * 100 + caps.minor, 405) << caps.version;
+    EXPECT_TRUE(caps.coreProfile);
+    EXPECT_FALSE(caps.renderer.empty());
+    EXPECT_FALSE(caps.vendor.empty());
+    EXPECT_FALSE(caps.glslVersion.empty());
+    EXPECT_TRUE(caps.eglPlatform == "device" || caps.eglPlatform == "surfaceless")
+        << caps.eglPlatform;
+    // The report must be what the context itself says, not a cached guess.
+    GLint major = 0, minor = 0, profile = 0;
+    glGetIntegerv(GL_MAJOR_VERSION, &major);
+    glGetIntegerv(GL_MINOR_VERSION, &minor);
+    glGetIntegerv(GL_CONTEXT_PROFILE_MASK, &profile);
+    EXPECT_EQ(major, caps.major);
+    EXPECT_EQ(minor, caps.minor);
+    EXPECT_NE(profile & GL_CONTEXT_CORE_PROFILE_BIT, 0);
+    EXPECT_EQ(caps.renderer, reinterpret_cast<const char*>(glGetString(GL_RENDERER)));
+    EXPECT_NE(caps.version.find(std::to_string(caps.major) + "." + std::to_string(caps.minor)),
+              std::string::npos)
+        << caps.version;
+    // What the brick pool and the compute passes rely on.
+    EXPECT_GE(caps.max3DTextureSize, 2048);
+    EXPECT_GE(caps.maxComputeInvocations, 1024);
+    EXPECT_TRUE(caps.hasExtension("GL_ARB_compute_shader") || caps.major * 100 + caps.minor >= 403);
+    EXPECT_GT(caps.extensions.size(), 10u);
+    EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+}
+
+TEST(HeadlessEglPlatform, AnUnavailableVersionFailsWithOneClearLine) {
+    gl::HeadlessEglOptions o;
+    o.glMajor = 9;
+    o.glMinor = 9;
+    try {
+        gl::HeadlessEglPlatform platform(o);
+        FAIL() << "an OpenGL 9.9 context was created";
+    } catch (const gl::GlError& e) {
+        const std::string what = e.what();
+        EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+        EXPECT_NE(what.find("OpenGL 9.9 core"), std::string::npos) << what;
+    }
+}
+
+TEST(HeadlessEglPlatform, SoftwareFirstAndRecreationBothWork) {
+    std::string renderer;
+    {
+        gl::HeadlessEglPlatform first;
+        renderer = first.capabilities().renderer;
+    }
+    gl::HeadlessEglOptions o;
+    o.preferHardware = false;
+    gl::HeadlessEglPlatform second(o);
+    EXPECT_GE(second.capabilities().major * 100 + second.capabilities().minor, 405);
+    second.makeCurrent();
+    // The context is usable after the first platform was torn down.
+    GLuint buffer = 0;
+    glCreateBuffers(1, &buffer);
+    EXPECT_NE(buffer, 0u);
+    glDeleteBuffers(1, &buffer);
+    EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
+    EXPECT_FALSE(renderer.empty());
+}
