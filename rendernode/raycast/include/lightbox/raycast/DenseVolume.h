@@ -1,0 +1,41 @@
+/// @brief A whole level-0 volume in memory (real scalar values, optional labels), sampled
+/// trilinearly or nearest-neighbour. The CPU reference renders from it, so it holds the
+/// entire volume by design: use it for tests and reference images, not for large studies.
+#pragma once
+
+#include "lightbox/brick/VolumeGeometry.h"
+#include "lightbox/display/Vec3.h"
+
+#include <cstdint>
+#include <vector>
+
+namespace lightbox::brick {
+class BrickStoreReader;
+}
+
+namespace lightbox::raycast {
+
+using display::Vec3;
+
+struct DenseVolume {
+    brick::VolumeGeometry geometry;
+    std::vector<float> values;           ///< real values (slope * stored + intercept), x fastest
+    std::vector<std::uint16_t> labels;   ///< empty, or one id per voxel
+
+    float at(std::int64_t i, std::int64_t j, std::int64_t k) const;
+    std::uint16_t labelAt(std::int64_t i, std::int64_t j, std::int64_t k) const;
+};
+
+/// Trilinear sample at voxel coordinates (voxel centres at integers), clamp-to-edge outside,
+/// as a GL texture with CLAMP_TO_EDGE samples it.
+double sampleTrilinear(const DenseVolume& v, Vec3 p);
+/// Central differences of the trilinear field at +-0.5 voxel along i, j, k (per voxel).
+Vec3 gradientVoxel(const DenseVolume& v, Vec3 p);
+/// Label of the voxel whose cell holds p (nearest neighbour), 0 outside or without labels.
+std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p);
+
+/// Decodes every level-0 brick's scalar (and label, when asked and stored) channel into a
+/// dense volume of real values. Throws brick::StoreError on a corrupt store.
+DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels);
+
+}  // namespace lightbox::raycast

@@ -1,0 +1,19 @@
+/// @brief What a display can resolve at a depth: seed 003 eq. 3 and 5, and pinhole footprints.
+#pragma once
+
+#include "lightbox/display/DisplayModel.h"
+
+namespace lightbox::raycast {
+
+/// Eq. 3: the smallest voxel the light field reproduces at distance z (mm) from the screen,
+/// s(z) = s0 + 2|z| tan(Phi/2).
+double lightFieldVoxelSizeMm(const display::LightFieldDisplay& d, double z);
+
+/// Footprint in mm of one pixel at distance `distance` along a pinhole camera's axis.
+double pinholeFootprintMm(const display::Camera& c, int heightPx, double distance);
+
+/// Eq. 5: the coarsest level whose voxel (v0 * 2^l) is no larger than s, plus bias,
+/// clamped to [0, maxLevel].
+int lodLevel(double sMm, double v0Mm, int maxLevel, double bias = 0);
+
+}  // namespace lightbox::raycast

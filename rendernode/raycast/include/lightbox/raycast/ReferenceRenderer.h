@@ -1,0 +1,61 @@
+/// @brief CPU reference ray caster in double precision, no LOD: X-ray, MIP, DVR, iso, labels.
+/// Plain structs and one loop per mode, so each maps 1:1 onto a GLSL function.
+#pragma once
+
+#include "lightbox/display/Scene.h"
+#include "lightbox/raycast/DenseVolume.h"
+#include "lightbox/raycast/Ray.h"
+#include "lightbox/raycast/TransferFunction.h"
+
+#include <vector>
+
+namespace lightbox::raycast {
+
+/// Everything a ray needs, resolved once per frame (a GLSL uniform block later).
+struct RenderSetup {
+    display::RenderMode mode = display::RenderMode::Dvr;
+    display::Mat4 worldToVoxel;  ///< world mm -> voxel coordinates of level 0
+    display::Mat4 voxelToWorld;
+    double voxelMm = 1;   ///< smallest world length of a voxel edge: the reference step
+    double stepMm = 0.5;  ///< quality.stepVoxels * voxelMm
+    double earlyTermination = 0.99;
+    std::vector<display::ClipPlane> clipPlanes;  ///< world mm, display depth clip included
+    TransferFunction transferFunction;
+    display::Shading shading;
+    display::IsoSurface iso;
+    std::vector<display::LabelStyle> labels;  ///< index = label id; absent ids are hidden
+};
+
+/// Model matrix (patient -> world) composed with the volume geometry (voxel -> patient).
+/// Adds the light field's depth-range clip when the display has one.
+RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeometry& geometry,
+                            TransferFunction tf, const display::DisplayModel* displayModel);
+
+/// What one ray returns. value: X-ray line integral (units * mm), MIP maximum, iso value at
+/// the hit, or accumulated opacity for DVR/labels. depth: t (mm) of the iso hit or of the MIP
+/// maximum. hit: the ray met the (clipped) volume and, for iso, the surface.
+struct RayResult {
+    Rgba color;
+    double value = 0;
+    double depth = 0;
+    bool hit = false;
+};
+
+/// The part of the ray inside the volume box and every clip plane, in world t.
+Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
+
+RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
+
+struct RenderedImage {
+    int width = 0, height = 0;
+    std::vector<RayResult> pixels;  ///< row 0 at the top
+    const RayResult& at(int x, int y) const { return pixels[std::size_t(y) * width + x]; }
+};
+
+/// Renders image `image` of the display; lenticular panels trace one ray per subpixel and
+/// keep each ray's own channel. threads <= 0 uses the hardware concurrency.
+RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
+                          const display::DisplayModel& d, const display::Camera* sceneCamera,
+                          int image, int threads = 0);
+
+}  // namespace lightbox::raycast

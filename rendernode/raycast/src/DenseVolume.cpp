@@ -1,0 +1,129 @@
+/// @brief Dense level-0 sampling and decoding a brick store's finest level into memory.
+#include "lightbox/raycast/DenseVolume.h"
+
+#include "lightbox/brick/BrickStoreReader.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+namespace lightbox::raycast {
+
+namespace {
+
+std::size_t linearIndex(const brick::Index3& d, std::int64_t i, std::int64_t j, std::int64_t k) {
+    return static_cast<std::size_t>((k * d[1] + j) * d[0] + i);
+}
+
+std::int64_t clampIndex(std::int64_t i, std::int64_t n) {
+    return std::clamp<std::int64_t>(i, 0, n - 1);
+}
+
+template <typename T>
+double loadStored(const std::byte* p) {
+    T v;
+    std::memcpy(&v, p, sizeof(T));
+    return static_cast<double>(v);
+}
+
+}  // namespace
+
+float DenseVolume::at(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    const auto& d = geometry.dims;
+    return values[linearIndex(d, clampIndex(i, d[0]), clampIndex(j, d[1]), clampIndex(k, d[2]))];
+}
+
+std::uint16_t DenseVolume::labelAt(std::int64_t i, std::int64_t j, std::int64_t k) const {
+    const auto& d = geometry.dims;
+    if (labels.empty() || i < 0 || j < 0 || k < 0 || i >= d[0] || j >= d[1] || k >= d[2])
+        return 0;
+    return labels[linearIndex(d, i, j, k)];
+}
+
+double sampleTrilinear(const DenseVolume& v, Vec3 p) {
+    const auto& d = v.geometry.dims;
+    // Clamp to the outer voxel centres first: that is CLAMP_TO_EDGE, and it keeps floor()
+    // finite for far-away points.
+    const double x = std::clamp(p.x, 0.0, double(d[0] - 1));
+    const double y = std::clamp(p.y, 0.0, double(d[1] - 1));
+    const double z = std::clamp(p.z, 0.0, double(d[2] - 1));
+    const auto i = static_cast<std::int64_t>(std::floor(x));
+    const auto j = static_cast<std::int64_t>(std::floor(y));
+    const auto k = static_cast<std::int64_t>(std::floor(z));
+    const double fx = x - i, fy = y - j, fz = z - k;
+    auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
+    const double c00 = lerp(v.at(i, j, k), v.at(i + 1, j, k), fx);
+    const double c10 = lerp(v.at(i, j + 1, k), v.at(i + 1, j + 1, k), fx);
+    const double c01 = lerp(v.at(i, j, k + 1), v.at(i + 1, j, k + 1), fx);
+    const double c11 = lerp(v.at(i, j + 1, k + 1), v.at(i + 1, j + 1, k + 1), fx);
+    return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+}
+
+Vec3 gradientVoxel(const DenseVolume& v, Vec3 p) {
+    const double h = 0.5;
+    return {sampleTrilinear(v, p + Vec3{h, 0, 0}) - sampleTrilinear(v, p - Vec3{h, 0, 0}),
+            sampleTrilinear(v, p + Vec3{0, h, 0}) - sampleTrilinear(v, p - Vec3{0, h, 0}),
+            sampleTrilinear(v, p + Vec3{0, 0, h}) - sampleTrilinear(v, p - Vec3{0, 0, h})};
+}
+
+std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {
+    if (!(std::abs(p.x) < 1e15 && std::abs(p.y) < 1e15 && std::abs(p.z) < 1e15)) return 0;
+    return v.labelAt(static_cast<std::int64_t>(std::floor(p.x + 0.5)),
+                     static_cast<std::int64_t>(std::floor(p.y + 0.5)),
+                     static_cast<std::int64_t>(std::floor(p.z + 0.5)));
+}
+
+DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels) {
+    const auto& meta = store.metadata();
+    const int b = store.layout().brickSize();
+    const int side = b + 2 * int(brick::kApron);
+    DenseVolume out;
+    out.geometry = meta.geometry;
+    const auto& d = out.geometry.dims;
+    out.values.assign(static_cast<std::size_t>(d[0] * d[1] * d[2]), 0.0f);
+    const bool labels = withLabels && meta.hasLabels;
+    if (labels) out.labels.assign(out.values.size(), 0);
+    const std::size_t es = brick::channelElementSize(meta, brick::Channel::Scalar);
+    std::vector<std::byte> raw;
+    std::vector<std::byte> rawLabels;
+    for (std::uint32_t n = 0; n < store.nodes().size(); ++n) {
+        const auto& node = store.nodes()[n];
+        if (node.level != 0) continue;
+        raw.resize(store.layout().voxelsPerBrick() * es);
+        store.decode(n, brick::Channel::Scalar, raw);
+        const bool nodeLabels =
+            labels && node.channels[int(brick::Channel::Label)].codec != brick::Codec::Absent;
+        if (nodeLabels) {
+            rawLabels.resize(store.layout().voxelsPerBrick() * sizeof(std::uint16_t));
+            store.decode(n, brick::Channel::Label, rawLabels);
+        }
+        const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
+        const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
+        const std::int64_t z0 = std::int64_t(node.brick[2]) * b;
+        for (int k = 0; k < b && z0 + k < d[2]; ++k)
+            for (int j = 0; j < b && y0 + j < d[1]; ++j)
+                for (int i = 0; i < b && x0 + i < d[0]; ++i) {
+                    const std::size_t src = (std::size_t(k + 1) * side + std::size_t(j + 1)) *
+                                                side +
+                                            std::size_t(i + 1);
+                    const std::byte* p = raw.data() + src * es;
+                    double stored = 0;
+                    switch (meta.scalarType) {
+                    case brick::ScalarType::UInt8: stored = loadStored<std::uint8_t>(p); break;
+                    case brick::ScalarType::Int16: stored = loadStored<std::int16_t>(p); break;
+                    case brick::ScalarType::UInt16: stored = loadStored<std::uint16_t>(p); break;
+                    case brick::ScalarType::Float32: stored = loadStored<float>(p); break;
+                    }
+                    const std::size_t dst = linearIndex(d, x0 + i, y0 + j, z0 + k);
+                    out.values[dst] = static_cast<float>(meta.realValue(stored));
+                    if (nodeLabels) {
+                        std::uint16_t l;
+                        std::memcpy(&l, rawLabels.data() + src * 2, 2);
+                        out.labels[dst] = l;
+                    }
+                }
+    }
+    return out;
+}
+
+}  // namespace lightbox::raycast

@@ -1,0 +1,276 @@
+/// @brief The CPU reference ray caster: exact ray set-up, level-0 trilinear sampling, one
+/// compositing loop per mode (the GLSL caster mirrors each loop).
+#include "lightbox/raycast/ReferenceRenderer.h"
+
+#include "lightbox/raycast/RayGeneration.h"
+
+#include <algorithm>
+#include <cmath>
+#include <thread>
+
+namespace lightbox::raycast {
+
+using display::Mat4;
+
+namespace {
+
+Mat4 voxelToPatient(const brick::VolumeGeometry& g) {
+    Mat4 m;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) m.m[r * 4 + c] = g.direction[r * 3 + c] * g.spacing[c];
+        m.m[r * 4 + 3] = g.origin[r];
+    }
+    return m;
+}
+
+// Samples of the clipped segment: midpoints of n equal sub-intervals no longer than the step.
+struct Marching {
+    double t0 = 0, dt = 0;
+    long n = 0;
+};
+
+Marching marching(const Interval& iv, double stepMm) {
+    const double len = iv.t1 - iv.t0;
+    const double steps = std::ceil(len / stepMm);
+    Marching m;
+    m.t0 = iv.t0;
+    m.n = std::max(1L, static_cast<long>(std::min(steps, 1e9)));
+    m.dt = len / double(m.n);
+    return m;
+}
+
+Vec3 worldGradient(const RenderSetup& s, const DenseVolume& v, Vec3 pv) {
+    // d f / d world = J^T * d f / d voxel, with J the linear part of world -> voxel.
+    const Vec3 g = gradientVoxel(v, pv);
+    const auto& m = s.worldToVoxel.m;
+    return {m[0] * g.x + m[4] * g.y + m[8] * g.z, m[1] * g.x + m[5] * g.y + m[9] * g.z,
+            m[2] * g.x + m[6] * g.y + m[10] * g.z};
+}
+
+// Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
+Rgba shade(const display::Shading& sh, Rgba c, Vec3 gradient, Vec3 dir) {
+    const double g = length(gradient);
+    if (!(g > 1e-12)) return c;
+    const double ndl = std::abs(dot(gradient, dir)) / g;
+    const double spec = sh.specular * std::pow(ndl, sh.shininess);
+    const double k = sh.ambient + sh.diffuse * ndl;
+    return {c.r * k + spec, c.g * k + spec, c.b * k + spec, c.a};
+}
+
+RayResult traceXray(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Marching m) {
+    double sum = 0;
+    for (long k = 0; k < m.n; ++k) {
+        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        sum += sampleTrilinear(v, ov + dv * t);
+    }
+    RayResult r;
+    r.value = sum * m.dt;
+    r.color = {r.value, r.value, r.value, 1};
+    r.hit = true;
+    return r;
+}
+
+RayResult traceMip(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Marching m) {
+    double best = -std::numeric_limits<double>::infinity();
+    double bestT = m.t0;
+    for (long k = 0; k < m.n; ++k) {
+        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const double f = sampleTrilinear(v, ov + dv * t);
+        if (f > best) {
+            best = f;
+            bestT = t;
+        }
+    }
+    RayResult r;
+    r.value = best;
+    r.depth = bestT;
+    r.color = {best, best, best, 1};
+    r.hit = true;
+    return r;
+}
+
+RayResult traceIso(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
+                   Marching m) {
+    const double iso = s.iso.value;
+    RayResult r;
+    // The entry point itself counts: a ray starting inside the surface hits at once.
+    double tPrev = m.t0;
+    double fPrev = sampleTrilinear(v, ov + dv * tPrev);
+    double tHit = 0;
+    bool found = fPrev >= iso;
+    if (found) tHit = tPrev;
+    for (long k = 0; !found && k <= m.n; ++k) {
+        const double t = std::min(m.t0 + (double(k) + 0.5) * m.dt, m.t0 + m.n * m.dt);
+        const double f = sampleTrilinear(v, ov + dv * t);
+        if (f >= iso) {
+            // Bisection on the trilinear field between the bracketing samples.
+            double a = tPrev, b = t;
+            for (int it = 0; it < 48; ++it) {
+                const double mid = 0.5 * (a + b);
+                if (sampleTrilinear(v, ov + dv * mid) >= iso) b = mid;
+                else a = mid;
+            }
+            tHit = b;
+            found = true;
+        }
+        tPrev = t;
+        fPrev = f;
+    }
+    if (!found) return r;
+    const Vec3 pv = ov + dv * tHit;
+    const Rgba base{s.iso.color[0], s.iso.color[1], s.iso.color[2], 1};
+    r.color = shade(s.shading, base, worldGradient(s, v, pv), dir);
+    r.value = sampleTrilinear(v, pv);
+    r.depth = tHit;
+    r.hit = true;
+    return r;
+}
+
+RayResult traceDvr(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
+                   Marching m) {
+    // TF alpha is per reference step (one voxel); correct it for the actual step.
+    const double ratio = m.dt / s.voxelMm;
+    double cr = 0, cg = 0, cb = 0, a = 0;
+    for (long k = 0; k < m.n && a < s.earlyTermination; ++k) {
+        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const Vec3 pv = ov + dv * t;
+        const Rgba c = s.transferFunction.sample(sampleTrilinear(v, pv));
+        if (!(c.a > 0)) continue;
+        const double alpha = 1.0 - std::pow(1.0 - std::min(c.a, 1.0), ratio);
+        const Rgba lit = shade(s.shading, c, worldGradient(s, v, pv), dir);
+        const double w = (1.0 - a) * alpha;
+        cr += w * lit.r;
+        cg += w * lit.g;
+        cb += w * lit.b;
+        a += w;
+    }
+    RayResult r;
+    r.color = {cr, cg, cb, a};
+    r.value = a;
+    r.hit = true;
+    return r;
+}
+
+RayResult traceLabels(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
+                      Marching m) {
+    const double ratio = m.dt / s.voxelMm;
+    double cr = 0, cg = 0, cb = 0, a = 0;
+    double firstT = 0;
+    bool any = false;
+    for (long k = 0; k < m.n && a < s.earlyTermination; ++k) {
+        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const std::uint16_t id = sampleLabel(v, ov + dv * t);
+        if (id == 0 || id >= s.labels.size() || !s.labels[id].visible) continue;
+        const auto& c = s.labels[id].rgba;
+        if (!(c[3] > 0)) continue;
+        if (!any) firstT = t;
+        any = true;
+        const double alpha = 1.0 - std::pow(1.0 - std::min(c[3], 1.0), ratio);
+        const double w = (1.0 - a) * alpha;
+        cr += w * c[0];
+        cg += w * c[1];
+        cb += w * c[2];
+        a += w;
+    }
+    RayResult r;
+    r.color = {cr, cg, cb, a};
+    r.value = a;
+    r.depth = firstT;
+    r.hit = true;
+    return r;
+}
+
+}  // namespace
+
+RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeometry& geometry,
+                            TransferFunction tf, const display::DisplayModel* displayModel) {
+    RenderSetup s;
+    s.mode = scene.mode;
+    s.voxelToWorld = display::multiply(scene.model, voxelToPatient(geometry));
+    s.worldToVoxel = display::inverseAffine(s.voxelToWorld);
+    const auto& m = s.voxelToWorld.m;
+    s.voxelMm = std::min({length(Vec3{m[0], m[4], m[8]}), length(Vec3{m[1], m[5], m[9]}),
+                          length(Vec3{m[2], m[6], m[10]})});
+    s.stepMm = scene.quality.stepVoxels * s.voxelMm;
+    s.earlyTermination = scene.quality.earlyTermination;
+    s.clipPlanes = scene.clipPlanes;
+    if (displayModel && displayModel->kind == display::DisplayKind::LightField &&
+        displayModel->lightField.depthRangeMm > 0) {
+        const double r = displayModel->lightField.depthRangeMm;
+        s.clipPlanes.push_back({{0, 0, -1}, r});
+        s.clipPlanes.push_back({{0, 0, 1}, r});
+    }
+    s.transferFunction = std::move(tf);
+    s.shading = scene.shading;
+    s.iso = scene.iso;
+    for (const auto& l : scene.labels) {
+        if (l.id >= s.labels.size()) s.labels.resize(l.id + 1, {0, {0, 0, 0, 0}, false});
+        s.labels[l.id] = l;
+    }
+    return s;
+}
+
+Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
+    Interval iv{ray.tMin, ray.tMax};
+    for (const auto& p : s.clipPlanes) iv = clipToHalfSpace(ray.origin, ray.dir, p.normal,
+                                                            p.offset, iv);
+    const Vec3 ov = s.worldToVoxel.transformPoint(ray.origin);
+    const Vec3 dv = s.worldToVoxel.transformVector(ray.dir);
+    const auto& d = v.geometry.dims;
+    return clipToBox(ov, dv, {-0.5, -0.5, -0.5},
+                     {double(d[0]) - 0.5, double(d[1]) - 0.5, double(d[2]) - 0.5}, iv);
+}
+
+RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
+    const Interval iv = volumeInterval(s, v, ray);
+    if (iv.empty()) return {};
+    const Vec3 ov = s.worldToVoxel.transformPoint(ray.origin);
+    const Vec3 dv = s.worldToVoxel.transformVector(ray.dir);
+    const Marching m = marching(iv, s.stepMm);
+    switch (s.mode) {
+    case display::RenderMode::Xray: return traceXray(s, v, ov, dv, m);
+    case display::RenderMode::Mip: return traceMip(s, v, ov, dv, m);
+    case display::RenderMode::Iso: return traceIso(s, v, ov, dv, ray.dir, m);
+    case display::RenderMode::Dvr: return traceDvr(s, v, ov, dv, ray.dir, m);
+    case display::RenderMode::Labels: return traceLabels(s, v, ov, dv, m);
+    }
+    return {};
+}
+
+RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
+                          const display::DisplayModel& d, const display::Camera* sceneCamera,
+                          int image, int threads) {
+    RenderedImage out;
+    out.width = d.imageWidth();
+    out.height = d.imageHeight();
+    out.pixels.resize(std::size_t(out.width) * out.height);
+    const bool lenticular = d.kind == display::DisplayKind::Lenticular;
+    // Fail on a missing camera here, not inside a worker thread.
+    (void)displayRay(d, sceneCamera, image, 0, 0);
+    auto rows = [&](int y0, int y1) {
+        for (int y = y0; y < y1; ++y)
+            for (int x = 0; x < out.width; ++x) {
+                RayResult& px = out.pixels[std::size_t(y) * out.width + x];
+                if (!lenticular) {
+                    px = traceRay(s, v, displayRay(d, sceneCamera, image, x, y));
+                    continue;
+                }
+                // Each subpixel is its own ray; keep that ray's own channel.
+                const RayResult r = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 0));
+                const RayResult g = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 1));
+                const RayResult b = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 2));
+                px = g;
+                px.color = {r.color.r, g.color.g, b.color.b,
+                            std::max({r.color.a, g.color.a, b.color.a})};
+            }
+    };
+    int n = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    n = std::min(n, out.height);
+    std::vector<std::thread> pool;
+    for (int t = 0; t < n; ++t)
+        pool.emplace_back(rows, out.height * t / n, out.height * (t + 1) / n);
+    for (auto& t : pool) t.join();
+    return out;
+}
+
+}  // namespace lightbox::raycast
