@@ -66,9 +66,14 @@ void downsampleScalarSlice(ScalarType type, const std::byte* a, const std::byte*
 }
 
 std::uint16_t majorityLabel(const std::uint16_t* values, int n) {
-    std::uint16_t v[8];
-    std::copy(values, values + n, v);
-    std::sort(v, v + n);
+    // Insertion sort: at most 8 values, and std::sort's 16-element threshold trips -Warray-bounds.
+    std::uint16_t v[8] = {};
+    n = std::clamp(n, 1, 8);
+    for (int i = 0; i < n; ++i) {
+        int j = i;
+        for (; j > 0 && v[j - 1] > values[i]; --j) v[j] = v[j - 1];
+        v[j] = values[i];
+    }
     std::uint16_t best = v[0];
     int bestCount = 0;
     for (int i = 0; i < n;) {
