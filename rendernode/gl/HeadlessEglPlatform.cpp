@@ -77,6 +77,25 @@ bool GlCapabilities::hasExtension(const std::string& name) const {
     return std::find(extensions.begin(), extensions.end(), name) != extensions.end();
 }
 
+nlohmann::json toJson(const GlCapabilities& c) {
+    return {{"eglPlatform", c.eglPlatform},
+            {"eglDevice", c.eglDevice},
+            {"softwareDevice", c.softwareDevice},
+            {"eglVendor", c.eglVendor},
+            {"eglVersion", c.eglVersion},
+            {"vendor", c.vendor},
+            {"renderer", c.renderer},
+            {"version", c.version},
+            {"glslVersion", c.glslVersion},
+            {"glVersion", {c.major, c.minor}},
+            {"coreProfile", c.coreProfile},
+            {"max3DTextureSize", c.max3DTextureSize},
+            {"maxTextureImageUnits", c.maxTextureImageUnits},
+            {"maxShaderStorageBlockSize", c.maxShaderStorageBlockSize},
+            {"maxComputeInvocations", c.maxComputeInvocations},
+            {"extensionCount", c.extensions.size()}};
+}
+
 std::string GlCapabilities::summary() const {
     return renderer + " | " + vendor + " | " + version + " | " + eglPlatform +
            (eglDevice.empty() ? "" : " " + eglDevice);
@@ -186,7 +205,9 @@ std::string glString(GLenum name) {
 HeadlessEglPlatform::HeadlessEglPlatform(const HeadlessEglOptions& options)
     : state_(std::make_unique<State>()) {
     std::string tried;
-    for (Candidate& c : enumerateDisplays(options, tried)) {
+    auto displays = enumerateDisplays(options, tried);
+    const std::size_t candidates = displays.size();
+    for (Candidate& c : displays) {
         const std::string label = c.platform + (c.device.empty() ? "" : " " + c.device);
         if (c.display == EGL_NO_DISPLAY) {
             tried += " " + label + ": no display (" + eglErrorName(eglGetError()) + ");";
@@ -222,7 +243,10 @@ HeadlessEglPlatform::HeadlessEglPlatform(const HeadlessEglOptions& options)
         if (!tried.empty() && tried.back() == ';') tried.pop_back();
         throw GlError("no headless OpenGL " + std::to_string(options.glMajor) + "." +
                       std::to_string(options.glMinor) +
-                      " core context:" + (tried.empty() ? " no EGL display" : tried));
+                      " core context:" + (tried.empty() ? " no EGL display" : tried) +
+                      (candidates == 0 ? " (no EGL driver found: install libegl-mesa0 or a GPU "
+                                         "driver)"
+                                       : ""));
     }
 
     caps_.vendor = glString(GL_VENDOR);

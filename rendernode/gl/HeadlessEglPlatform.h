@@ -1,6 +1,8 @@
 /// @brief The headless EGL platform: an OpenGL 4.5 core context with no window, on any GPU.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,6 +27,9 @@ struct GlCapabilities {
     /// "llvmpipe (LLVM 15.0.6, 256 bits) | Mesa | 4.5 (Core Profile) Mesa 22.3.6 | device"
     std::string summary() const;
 };
+
+/// The capability report as JSON (extensions as a count), for logs and the cluster's registry.
+nlohmann::json toJson(const GlCapabilities& caps);
 
 struct HeadlessEglOptions {
     /// Prefer a hardware EGL device over Mesa's software one when both exist.

@@ -5,6 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+
 using namespace lightbox;
 
 TEST(HeadlessEglPlatform, CreatesAnOpenGl45CoreContextAndReportsIt) {
@@ -35,6 +40,10 @@ TEST(HeadlessEglPlatform, CreatesAnOpenGl45CoreContextAndReportsIt) {
     EXPECT_GE(caps.maxComputeInvocations, 1024);
     EXPECT_TRUE(caps.hasExtension("GL_ARB_compute_shader") || caps.major * 100 + caps.minor >= 403);
     EXPECT_GT(caps.extensions.size(), 10u);
+    const auto j = gl::toJson(caps);
+    EXPECT_EQ(j.at("renderer"), caps.renderer);
+    EXPECT_EQ(j.at("glVersion"), nlohmann::json::array({caps.major, caps.minor}));
+    EXPECT_EQ(j.at("extensionCount"), caps.extensions.size());
     EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
 }
 
@@ -70,4 +79,41 @@ TEST(HeadlessEglPlatform, SoftwareFirstAndRecreationBothWork) {
     glDeleteBuffers(1, &buffer);
     EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
     EXPECT_FALSE(renderer.empty());
+}
+
+// Run in a child process: libglvnd reads its vendor list once per process.
+TEST(HeadlessEglPlatform, NoEglDriverFailsWithOneClearLine) {
+    if (std::getenv("LIGHTBOX_GL_TEST_CHILD")) {
+        try {
+            gl::HeadlessEglPlatform platform;
+            std::printf("CHILD-MADE-A-CONTEXT\n");
+        } catch (const gl::GlError& e) {
+            std::printf("CHILD-ERROR[%s]\n", e.what());
+        }
+        std::fflush(stdout);
+        std::_Exit(0);
+    }
+    std::array<char, 4096> self{};
+    const auto n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
+    ASSERT_GT(n, 0);
+    // glvnd loads only the EGL vendors listed here; a missing file means none at all.
+    const std::string cmd =
+        "LIGHTBOX_GL_TEST_CHILD=1 "
+        "__EGL_VENDOR_LIBRARY_FILENAMES=/nonexistent/egl_vendor.json '" +
+        std::string(self.data()) +
+        "' --gtest_filter=HeadlessEglPlatform.NoEglDriverFailsWithOneClearLine";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    std::array<char, 512> buf{};
+    while (std::fgets(buf.data(), static_cast<int>(buf.size()), p)) out += buf.data();
+    ::pclose(p);
+    const auto start = out.find("CHILD-ERROR[");
+    ASSERT_NE(start, std::string::npos) << out;
+    const auto end = out.find("]\n", start);
+    ASSERT_NE(end, std::string::npos) << out;
+    const std::string what = out.substr(start + 12, end - start - 12);
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    EXPECT_TRUE(what.starts_with("no headless OpenGL 4.5 core context:")) << what;
+    EXPECT_NE(what.find("no EGL driver found"), std::string::npos) << what;
 }
