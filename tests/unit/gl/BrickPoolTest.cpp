@@ -14,6 +14,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 
 using namespace lightbox;
@@ -319,6 +320,67 @@ TEST_F(BrickPoolTest, TrilinearSamplesAcrossASharedFaceMatchTheCpuReference) {
         RecordProperty("worst_error_over_tolerance_" + std::string(brick::scalarTypeName(type)),
                        std::to_string(worstRatio));
     }
+}
+
+TEST_F(BrickPoolTest, LabelsAreSampledNearestNeighbourAcrossBricks) {
+    const auto lib = test::glTestLibrary();
+    const gl::ComputeProgram probe(lib, "pool_label_probe.comp");
+    test::MemoryVolume vol(makeInfo({64, 40, 20}, ScalarType::UInt8),
+                           [](int x, int y, int z) { return x; });
+    const auto labelOf = [](int x, int y, int z) {
+        return static_cast<std::uint16_t>((x * 3 + y * 5 + z * 7) % 11 + (x >= 32 ? 100 : 0));
+    };
+    test::MemoryLabels labels(vol.info().geometry, labelOf, {{1, {"a", {1, 2, 3}}}});
+    brick::BrickStoreReader reader(build(vol, &labels, false, "labels.lbx"));
+    gl::BrickPoolOptions opt;
+    opt.labels = true;
+    opt.slotGrid = {2, 2, 2};
+    gl::BrickPool pool(reader.metadata(), opt);
+    // Level 0 is 2x2x1 bricks; each gets a slot.
+    std::map<std::array<int, 3>, int> slotOf;
+    for (std::uint32_t bx = 0; bx < 2; ++bx)
+        for (std::uint32_t by = 0; by < 2; ++by) {
+            const auto node = reader.findNode(0, bx, by, 0);
+            ASSERT_TRUE(node);
+            const int slot = *pool.allocate();
+            pool.upload(slot, reader, *node);
+            slotOf[{static_cast<int>(bx), static_cast<int>(by), 0}] = slot;
+        }
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> ux(-0.49, 63.49), uy(-0.49, 39.49), uz(-0.49, 19.49);
+    std::vector<float> in;
+    std::vector<std::uint16_t> expected;
+    while (expected.size() < 4000) {
+        const std::array<double, 3> v{ux(rng), uy(rng), uz(rng)};
+        // Skip points within float rounding of a half-voxel boundary: either answer is right.
+        bool ambiguous = false;
+        for (double c : v) ambiguous |= std::abs(c - std::floor(c) - 0.5) < 1e-3;
+        if (ambiguous) continue;
+        // Any brick whose sample range covers the point may answer, its neighbour via the apron.
+        std::array<int, 3> b{};
+        for (int a = 0; a < 2; ++a) {
+            const int own = std::clamp(static_cast<int>(std::floor(v[a] / 32)), 0, 1);
+            const bool nearFace = std::abs(v[a] - 31.5) < 1.0;
+            b[a] = nearFace && (rng() & 1) ? 1 - own : own;
+        }
+        const auto vi = [&](int a) { return static_cast<int>(std::floor(v[a] + 0.5)); };
+        expected.push_back(labelOf(vi(0), vi(1), vi(2)));
+        in.push_back(static_cast<float>(v[0] - 32.0 * b[0] + 1.0));
+        in.push_back(static_cast<float>(v[1] - 32.0 * b[1] + 1.0));
+        in.push_back(static_cast<float>(v[2] + 1.0));
+        in.push_back(static_cast<float>(slotOf[{b[0], b[1], 0}]));
+    }
+    gl::Buffer inBuf(in.size() * 4, in.data()), outBuf(expected.size() * 4);
+    pool.bind();
+    inBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 1);
+    outBuf.bindBase(GL_SHADER_STORAGE_BUFFER, 2);
+    probe.set("probeCount", static_cast<int>(expected.size()));
+    probe.dispatchCovering({static_cast<int>(expected.size()), 1, 1});
+    std::vector<std::uint32_t> got(expected.size());
+    outBuf.read(0, std::as_writable_bytes(std::span(got)));
+    int mismatches = 0;
+    for (std::size_t i = 0; i < got.size(); ++i) mismatches += got[i] != expected[i];
+    EXPECT_EQ(mismatches, 0);
 }
 
 TEST_F(BrickPoolTest, SlotsAreAllocatedReleasedAndBounded) {

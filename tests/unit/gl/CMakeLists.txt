@@ -7,4 +7,5 @@ lightbox_add_gtest(gl_test
 lightbox_embed_shaders(gl_test FUNCTION lightbox::test::glTestShaders
   FILES ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fill_image.comp
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_fetch.comp
-        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_probe.comp)
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_probe.comp
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_label_probe.comp)
