@@ -27,6 +27,41 @@ ScalarAtlasFormat scalarAtlasFormat(ScalarType type) {
     throw GlError("brick pool: unknown scalar type");
 }
 
+std::uint64_t bytesPerSlot(const brick::StoreMetadata& m, bool gradient, bool labels) {
+    const std::uint64_t edge = static_cast<std::uint64_t>(m.brickSize) + 2 * brick::kApron;
+    const std::uint64_t perSample =
+        brick::bytesPerVoxel(m.scalarType) + (gradient ? 4u : 0u) + (labels ? 2u : 0u);
+    return edge * edge * edge * perSample;
+}
+
+std::array<int, 3> slotGridForBudget(const brick::StoreMetadata& m, bool gradient, bool labels,
+                                     std::uint64_t budgetBytes, int max3DTextureSize) {
+    const std::uint64_t perSlot = bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo);
+    const std::uint64_t fixed = sizeof(layout::PoolHeader);
+    const std::uint64_t n = budgetBytes > fixed ? (budgetBytes - fixed) / perSlot : 0;
+    const int perAxis = max3DTextureSize / (m.brickSize + 2 * static_cast<int>(brick::kApron));
+    if (n < 1 || perAxis < 1)
+        throw GlError("brick pool: a budget of " + std::to_string(budgetBytes) +
+                      " bytes holds no brick of " + std::to_string(perSlot) + " bytes");
+    // At most 64^3 (gy, gz) pairs: exhaustive search is cheap and finds the true best grid.
+    std::array<int, 3> best{1, 1, 1};
+    std::uint64_t bestCount = 1;
+    int bestSpread = 0;
+    for (int gz = 1; gz <= perAxis && static_cast<std::uint64_t>(gz) <= n; ++gz)
+        for (int gy = 1; gy <= perAxis && static_cast<std::uint64_t>(gy) * gz <= n; ++gy) {
+            const auto gx = static_cast<int>(std::min<std::uint64_t>(
+                static_cast<std::uint64_t>(perAxis), n / (static_cast<std::uint64_t>(gy) * gz)));
+            const std::uint64_t count = static_cast<std::uint64_t>(gx) * gy * gz;
+            const int spread = std::max({gx, gy, gz}) - std::min({gx, gy, gz});
+            if (count > bestCount || (count == bestCount && spread < bestSpread)) {
+                best = {gx, gy, gz};
+                bestCount = count;
+                bestSpread = spread;
+            }
+        }
+    return best;
+}
+
 BrickPool::BrickPool(const brick::StoreMetadata& m, const BrickPoolOptions& o)
     : scalarType_(m.scalarType),
       scalarFormat_(scalarAtlasFormat(m.scalarType)),
@@ -209,10 +244,9 @@ void BrickPool::bind() const {
 std::uint64_t BrickPool::gpuBytes() const {
     const std::uint64_t texels =
         static_cast<std::uint64_t>(header_.atlasSize.x) * header_.atlasSize.y * header_.atlasSize.z;
-    std::uint64_t b = texels * brick::bytesPerVoxel(scalarType_);
-    if (gradient_.id()) b += texels * 4;
-    if (labels_.id()) b += texels * 2;
-    return b + infoBuffer_.size();
+    const std::uint64_t perSample =
+        brick::bytesPerVoxel(scalarType_) + (gradient_.id() ? 4u : 0u) + (labels_.id() ? 2u : 0u);
+    return texels * perSample + infoBuffer_.size();
 }
 
 }  // namespace lightbox::gl

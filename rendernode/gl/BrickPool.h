@@ -33,6 +33,15 @@ struct ScalarAtlasFormat {
 };
 ScalarAtlasFormat scalarAtlasFormat(brick::ScalarType type);
 
+/// GPU bytes one slot takes in the atlases of a pool holding these channels.
+std::uint64_t bytesPerSlot(const brick::StoreMetadata& metadata, bool gradient, bool labels);
+
+/// The slot grid with the most slots whose atlases and info buffer fit `budgetBytes`, with no
+/// axis over `max3DTextureSize` texels (the most cubic of equals). Throws GlError when not even
+/// one slot fits.
+std::array<int, 3> slotGridForBudget(const brick::StoreMetadata& metadata, bool gradient,
+                                     bool labels, std::uint64_t budgetBytes, int max3DTextureSize);
+
 /// Fixed-capacity pool of brick slots in 3D texture atlases: scalar (format above), gradient
 /// (GL_RGBA8_SNORM, the store's snorm8x4 unchanged) and label (GL_R16UI). Each slot holds the
 /// (B+2)^3 samples of one brick, apron included. A std430 storage buffer (PoolHeader, then one

@@ -419,3 +419,38 @@ TEST_F(BrickPoolTest, SlotsAreAllocatedReleasedAndBounded) {
     }
     EXPECT_EQ(pool.gpuBytes(), 3u * 34 * 2 * 34 * 34 + 48 + 6 * 48);
 }
+
+TEST_F(BrickPoolTest, BudgetSizedPoolsFitTheirBudgetWithTheMostSlots) {
+    test::MemoryVolume vol(makeInfo({40, 40, 40}, ScalarType::Int16),
+                           [](int x, int y, int z) { return x - y + z; });
+    brick::BrickStoreReader reader(build(vol, nullptr, true, "budget.lbx"));
+    const auto& m = reader.metadata();
+    // int16 + gradient: 34^3 * (2 + 4) bytes per slot, plus its 48-byte info record.
+    const std::uint64_t perSlot = 34ull * 34 * 34 * 6;
+    EXPECT_EQ(gl::bytesPerSlot(m, true, false), perSlot);
+    const int maxSize = platform_.capabilities().max3DTextureSize;
+    const int perAxis = maxSize / 34;
+    for (std::uint64_t slots : {1ull, 7ull, 61ull, 119ull, 1000ull}) {
+        const std::uint64_t budget = slots * (perSlot + 48) + 48 + 1000;
+        const auto grid = gl::slotGridForBudget(m, true, false, budget, maxSize);
+        const std::uint64_t count = static_cast<std::uint64_t>(grid[0]) * grid[1] * grid[2];
+        // The best count any grid within the texture limit reaches, by brute force over all.
+        std::uint64_t best = 0;
+        for (int x = 1; x <= perAxis; ++x)
+            for (int y = 1; y <= perAxis; ++y)
+                for (int z = 1; z <= perAxis; ++z) {
+                    const std::uint64_t c = static_cast<std::uint64_t>(x) * y * z;
+                    if (c <= slots) best = std::max(best, c);
+                }
+        EXPECT_EQ(count, best) << slots;
+        for (int a = 0; a < 3; ++a) EXPECT_LE(grid[a], perAxis);
+        if (slots > 200) continue;  // keep the GPU allocations of the test small
+        gl::BrickPoolOptions opt;
+        opt.slotGrid = grid;
+        opt.gradient = true;
+        gl::BrickPool pool(m, opt);
+        EXPECT_LE(pool.gpuBytes(), budget);
+        EXPECT_EQ(static_cast<std::uint64_t>(pool.capacity()), count);
+    }
+    EXPECT_THROW(gl::slotGridForBudget(m, true, false, perSlot, maxSize), gl::GlError);
+}
