@@ -182,8 +182,25 @@ RayResult traceLabels(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 
 
 }  // namespace
 
+std::vector<display::LabelStyle> labelStyles(const std::vector<brick::LabelInfo>& table,
+                                             const std::vector<display::LabelStyle>& overrides) {
+    std::vector<display::LabelStyle> out;
+    auto slot = [&](std::uint32_t id) -> display::LabelStyle& {
+        if (id >= out.size()) out.resize(id + 1, {0, {0, 0, 0, 0}, false});
+        out[id].id = id;
+        return out[id];
+    };
+    for (const auto& l : table) {
+        if (l.id == 0) continue;
+        slot(l.id) = {l.id, {l.rgb[0] / 255.0, l.rgb[1] / 255.0, l.rgb[2] / 255.0, 1}, true};
+    }
+    for (const auto& l : overrides) slot(l.id) = l;
+    return out;
+}
+
 RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeometry& geometry,
-                            TransferFunction tf, const display::DisplayModel* displayModel) {
+                            TransferFunction tf, const display::DisplayModel* displayModel,
+                            const std::vector<brick::LabelInfo>* storeLabels) {
     RenderSetup s;
     s.mode = scene.mode;
     s.voxelToWorld = display::multiply(scene.model, voxelToPatient(geometry));
@@ -203,10 +220,8 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
     s.transferFunction = std::move(tf);
     s.shading = scene.shading;
     s.iso = scene.iso;
-    for (const auto& l : scene.labels) {
-        if (l.id >= s.labels.size()) s.labels.resize(l.id + 1, {0, {0, 0, 0, 0}, false});
-        s.labels[l.id] = l;
-    }
+    s.labels = labelStyles(storeLabels ? *storeLabels : std::vector<brick::LabelInfo>{},
+                           scene.labels);
     return s;
 }
 

@@ -62,6 +62,43 @@ Case lightFieldCase() {
     return c;
 }
 
+Case orthographicCase() {
+    Case c = pinholeCase();
+    c.camera->type = display::CameraType::Orthographic;
+    c.camera->heightMm = 130;
+    return c;
+}
+
+Case stereoCase() {
+    Case c = pinholeCase();
+    c.displayModel = display::loadDisplay(kConfig / "displays/stereo-1080p.json");
+    c.displayModel.stereo.width = 128;
+    c.displayModel.stereo.height = 96;
+    c.images = {0, 1};
+    return c;
+}
+
+Case quiltCase() {
+    Case c;
+    c.displayModel = display::loadDisplay(kConfig / "displays/quilt-45.json");
+    c.displayModel.quilt.viewWidth = 160;
+    c.displayModel.quilt.viewHeight = 90;
+    c.images = {0, 22, 44};
+    c.centre = {0, 0, 0};
+    return c;
+}
+
+Case lenticularCase() {
+    Case c;
+    c.displayModel = display::loadDisplay(kConfig / "displays/lenticular-9view.json");
+    // A 320x180 crop of the panel (same optics); every subpixel still gets its own view.
+    c.displayModel.lenticular.width = 320;
+    c.displayModel.lenticular.height = 180;
+    c.images = {0};
+    c.centre = {0, 0, 0};
+    return c;
+}
+
 display::Scene sceneFor(display::RenderMode mode, const test::PlacedVolume& v) {
     display::Scene s;
     s.mode = mode;
@@ -179,6 +216,10 @@ void checkIso(const Case& c) {
 
 TEST(AnalyticRender, XrayOfGaussiansPinhole) { checkXray(pinholeCase()); }
 TEST(AnalyticRender, XrayOfGaussiansMcopProjectors) { checkXray(lightFieldCase()); }
+TEST(AnalyticRender, XrayOfGaussiansOrthographic) { checkXray(orthographicCase()); }
+TEST(AnalyticRender, XrayOfGaussiansStereoPair) { checkXray(stereoCase()); }
+TEST(AnalyticRender, XrayOfGaussiansQuiltViews) { checkXray(quiltCase()); }
+TEST(AnalyticRender, XrayOfGaussiansLenticularSubpixels) { checkXray(lenticularCase()); }
 TEST(AnalyticRender, MipOfGaussianPinhole) { checkMip(pinholeCase()); }
 TEST(AnalyticRender, MipOfGaussianMcopProjectors) { checkMip(lightFieldCase()); }
 TEST(AnalyticRender, IsoSphereDepthPinhole) { checkIso(pinholeCase()); }

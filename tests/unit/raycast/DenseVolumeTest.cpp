@@ -5,6 +5,7 @@
 
 #include "lightbox/brick/BrickStoreReader.h"
 #include "lightbox/raycast/DenseVolume.h"
+#include "lightbox/raycast/ReferenceRenderer.h"
 #include "octree/OctreeBuilder.h"
 
 #include <gtest/gtest.h>
@@ -59,5 +60,56 @@ TEST(DenseVolume, Level0OfABrickStoreEqualsTheSource) {
             for (int x = 0; x < 37; ++x)
                 if (v.at(x, y, z) != float(0.5 * source.at(x, y, z) - 1000)) ++mismatches;
     EXPECT_EQ(mismatches, 0u);
+    std::filesystem::remove_all(dir);
+}
+
+TEST(DenseVolume, LabelsOfABrickStoreRenderWithTheirTableColours) {
+    volume::VolumeInfo info;
+    info.geometry.dims = {20, 18, 17};
+    info.scalarType = brick::ScalarType::UInt8;
+    info.sourceFormat = "memory";
+    test::MemoryVolume source(info, [](int x, int, int) { return double(x); });
+    // Label 3 fills x >= 10, label 7 a small block inside it; 0 elsewhere.
+    auto labelOf = [](int x, int y, int z) -> std::uint16_t {
+        if (x >= 14 && y >= 5 && y < 9 && z >= 5 && z < 9) return 7;
+        return x >= 10 ? 3 : 0;
+    };
+    volume::LabelTable table;
+    table[3] = {"liver", {200, 100, 50}};
+    table[7] = {"tumour", {0, 255, 0}};
+    test::MemoryLabels labels(info.geometry, labelOf, table);
+    const auto dir = test::scratchDir("raycast-labels");
+    octree::OctreeBuildOptions options;
+    options.brickSize = 16;
+    options.gradients = false;
+    options.threads = 1;
+    octree::buildOctree(source, &labels, dir / "l.lbx", options);
+    const brick::BrickStoreReader reader(dir / "l.lbx");
+    const DenseVolume v = loadLevel0(reader, true);
+    ASSERT_EQ(v.labels.size(), v.values.size());
+    std::size_t mismatches = 0;
+    for (int z = 0; z < 17; ++z)
+        for (int y = 0; y < 18; ++y)
+            for (int x = 0; x < 20; ++x) mismatches += v.labelAt(x, y, z) != labelOf(x, y, z);
+    EXPECT_EQ(mismatches, 0u);
+
+    display::Scene scene;
+    scene.mode = display::RenderMode::Labels;
+    const RenderSetup s =
+        makeRenderSetup(scene, v.geometry, {}, nullptr, &reader.metadata().labels);
+    // Along +x at y = z = 2 the first label met is 3, opaque: its table colour.
+    RayResult r = traceRay(s, v, {{-5, 2, 2}, {1, 0, 0}, 0, kInfinity});
+    EXPECT_NEAR(r.color.r, 200 / 255.0, 1e-3);
+    EXPECT_NEAR(r.color.g, 100 / 255.0, 1e-3);
+    // From the -x side at y = z = 6 the tumour (7) is met first: green.
+    r = traceRay(s, v, {{30, 6, 6}, {-1, 0, 0}, 0, kInfinity});
+    EXPECT_NEAR(r.color.g, 1, 1e-3);
+    EXPECT_NEAR(r.color.r, 0, 1e-3);
+    // A scene override hides the tumour: the liver shows through.
+    scene.labels = {{7, {0, 1, 0, 1}, false}};
+    const RenderSetup hidden =
+        makeRenderSetup(scene, v.geometry, {}, nullptr, &reader.metadata().labels);
+    r = traceRay(hidden, v, {{30, 6, 6}, {-1, 0, 0}, 0, kInfinity});
+    EXPECT_NEAR(r.color.r, 200 / 255.0, 1e-3);
     std::filesystem::remove_all(dir);
 }

@@ -2,6 +2,7 @@
 /// Plain structs and one loop per mode, so each maps 1:1 onto a GLSL function.
 #pragma once
 
+#include "lightbox/brick/StoreMetadata.h"
 #include "lightbox/display/Scene.h"
 #include "lightbox/raycast/DenseVolume.h"
 #include "lightbox/raycast/Ray.h"
@@ -26,10 +27,17 @@ struct RenderSetup {
     std::vector<display::LabelStyle> labels;  ///< index = label id; absent ids are hidden
 };
 
+/// Per-id label styles: the store's table (opaque, visible; id 0 is background and hidden),
+/// then the scene's overrides. Index = label id.
+std::vector<display::LabelStyle> labelStyles(const std::vector<brick::LabelInfo>& table,
+                                             const std::vector<display::LabelStyle>& overrides);
+
 /// Model matrix (patient -> world) composed with the volume geometry (voxel -> patient).
-/// Adds the light field's depth-range clip when the display has one.
+/// Adds the light field's depth-range clip when the display has one. Labels come from
+/// storeLabels (when given) overridden by the scene's.
 RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeometry& geometry,
-                            TransferFunction tf, const display::DisplayModel* displayModel);
+                            TransferFunction tf, const display::DisplayModel* displayModel,
+                            const std::vector<brick::LabelInfo>* storeLabels = nullptr);
 
 /// What one ray returns. value: X-ray line integral (units * mm), MIP maximum, iso value at
 /// the hit, or accumulated opacity for DVR/labels. depth: t (mm) of the iso hit or of the MIP
