@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <deque>
 #include <sstream>
 
 namespace lightbox::gl {
@@ -63,6 +64,7 @@ std::string str(const char* s) {
 struct HeadlessEglPlatform::State {
     EGLDisplay display = EGL_NO_DISPLAY;
     EGLContext context = EGL_NO_CONTEXT;
+    std::deque<std::string> debugMessages;
     // Here rather than in the platform's destructor: a constructor that throws after the
     // context exists must still release it.
     ~State() {
@@ -196,6 +198,50 @@ std::vector<Candidate> enumerateDisplays(const HeadlessEglOptions& o, std::strin
     return order;
 }
 
+const char* debugTypeName(GLenum type) {
+    switch (type) {
+        case GL_DEBUG_TYPE_ERROR:
+            return "error";
+        case GL_DEBUG_TYPE_DEPRECATED_BEHAVIOR:
+            return "deprecated";
+        case GL_DEBUG_TYPE_UNDEFINED_BEHAVIOR:
+            return "undefined-behaviour";
+        case GL_DEBUG_TYPE_PORTABILITY:
+            return "portability";
+        case GL_DEBUG_TYPE_PERFORMANCE:
+            return "performance";
+        default:
+            return "other";
+    }
+}
+
+const char* debugSeverityName(GLenum severity) {
+    switch (severity) {
+        case GL_DEBUG_SEVERITY_HIGH:
+            return "high";
+        case GL_DEBUG_SEVERITY_MEDIUM:
+            return "medium";
+        case GL_DEBUG_SEVERITY_LOW:
+            return "low";
+        default:
+            return "note";
+    }
+}
+
+void APIENTRY onDebugMessage(GLenum, GLenum type, GLuint, GLenum severity, GLsizei length,
+                             const GLchar* message, const void* user) {
+    auto& queue = *static_cast<std::deque<std::string>*>(const_cast<void*>(user));
+    std::string text = std::string(debugTypeName(type)) + " " + debugSeverityName(severity) + ": " +
+                       (length >= 0 ? std::string(message, static_cast<std::size_t>(length))
+                                    : std::string(message));
+    if (type == GL_DEBUG_TYPE_ERROR || severity == GL_DEBUG_SEVERITY_HIGH)
+        spdlog::warn("gl debug: {}", text);
+    else
+        spdlog::debug("gl debug: {}", text);
+    queue.push_back(std::move(text));
+    if (queue.size() > 256) queue.pop_front();
+}
+
 std::string glString(GLenum name) {
     return str(reinterpret_cast<const char*>(glGetString(name)));
 }
@@ -274,6 +320,14 @@ HeadlessEglPlatform::HeadlessEglPlatform(const HeadlessEglOptions& options)
         throw GlError("EGL gave OpenGL " + caps_.version + ", not " +
                       std::to_string(options.glMajor) + "." + std::to_string(options.glMinor) +
                       " core");
+    if (options.debugContext) {
+        // Synchronous, so a message arrives on the thread and inside the call that caused it.
+        glEnable(GL_DEBUG_OUTPUT);
+        glEnable(GL_DEBUG_OUTPUT_SYNCHRONOUS);
+        glDebugMessageCallback(onDebugMessage, &state_->debugMessages);
+        glDebugMessageControl(GL_DONT_CARE, GL_DONT_CARE, GL_DONT_CARE, 0, nullptr, GL_TRUE);
+        checkGlError("enabling GL debug output");
+    }
     spdlog::info("gl: {}", caps_.summary());
 }
 
@@ -286,6 +340,12 @@ void HeadlessEglPlatform::makeCurrent() const {
 
 void HeadlessEglPlatform::finish() const {
     glFinish();
+}
+
+std::vector<std::string> HeadlessEglPlatform::takeDebugMessages() {
+    std::vector<std::string> out(state_->debugMessages.begin(), state_->debugMessages.end());
+    state_->debugMessages.clear();
+    return out;
 }
 
 }  // namespace lightbox::gl

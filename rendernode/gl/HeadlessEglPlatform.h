@@ -35,7 +35,7 @@ struct HeadlessEglOptions {
     /// Prefer a hardware EGL device over Mesa's software one when both exist.
     bool preferHardware = true;
     int glMajor = 4, glMinor = 5;
-    /// A KHR_debug context (slower; for diagnosing driver errors).
+    /// A KHR_debug context whose messages are logged and kept (slower; for diagnosing drivers).
     bool debugContext = false;
 };
 
@@ -55,6 +55,9 @@ public:
     void makeCurrent() const;
     /// Blocks until every GL command issued so far has completed.
     void finish() const;
+    /// The driver's KHR_debug messages since the last call (debug contexts only; the newest
+    /// 256 are kept), each as "<type> <severity>: <text>".
+    std::vector<std::string> takeDebugMessages();
 
 private:
     struct State;

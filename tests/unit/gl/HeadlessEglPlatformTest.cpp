@@ -81,6 +81,23 @@ TEST(HeadlessEglPlatform, SoftwareFirstAndRecreationBothWork) {
     EXPECT_FALSE(renderer.empty());
 }
 
+TEST(HeadlessEglPlatform, DebugContextsCollectDriverMessages) {
+    gl::HeadlessEglOptions o;
+    o.debugContext = true;
+    gl::HeadlessEglPlatform platform(o);
+    GLint flags = 0;
+    glGetIntegerv(GL_CONTEXT_FLAGS, &flags);
+    EXPECT_NE(flags & GL_CONTEXT_FLAG_DEBUG_BIT, 0);
+    platform.takeDebugMessages();
+    // A name glGenTextures never made cannot be bound in a core context.
+    glBindTexture(GL_TEXTURE_3D, 987654);
+    EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_INVALID_OPERATION));
+    const auto messages = platform.takeDebugMessages();
+    ASSERT_FALSE(messages.empty());
+    EXPECT_TRUE(messages.back().starts_with("error ")) << messages.back();
+    EXPECT_TRUE(platform.takeDebugMessages().empty());
+}
+
 // Run in a child process: libglvnd reads its vendor list once per process.
 TEST(HeadlessEglPlatform, NoEglDriverFailsWithOneClearLine) {
     if (std::getenv("LIGHTBOX_GL_TEST_CHILD")) {
