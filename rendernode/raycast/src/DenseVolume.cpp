@@ -66,6 +66,30 @@ Vec3 gradientVoxel(const DenseVolume& v, Vec3 p) {
             sampleTrilinear(v, p + Vec3{0, 0, h}) - sampleTrilinear(v, p - Vec3{0, 0, h})};
 }
 
+Vec3 sampleStoredGradient(const DenseVolume& v, Vec3 p) {
+    if (v.gradients.empty()) return {0, 0, 0};
+    const auto& d = v.geometry.dims;
+    const double x = std::clamp(p.x, 0.0, double(d[0] - 1));
+    const double y = std::clamp(p.y, 0.0, double(d[1] - 1));
+    const double z = std::clamp(p.z, 0.0, double(d[2] - 1));
+    const auto i = static_cast<std::int64_t>(std::floor(x));
+    const auto j = static_cast<std::int64_t>(std::floor(y));
+    const auto k = static_cast<std::int64_t>(std::floor(z));
+    const double f[3] = {x - i, y - j, z - k};
+    Vec3 sum{0, 0, 0};
+    for (int c = 0; c < 8; ++c) {
+        const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+        const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
+        const auto& g = v.gradients[linearIndex(d, clampIndex(i + dx, d[0]),
+                                                clampIndex(j + dy, d[1]),
+                                                clampIndex(k + dz, d[2]))];
+        // Flat samples (w <= 0) carry no direction.
+        if (g[3] <= 0) continue;
+        sum = sum + Vec3{g[0] / 127.0, g[1] / 127.0, g[2] / 127.0} * w;
+    }
+    return sum;
+}
+
 std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {
     if (!(std::abs(p.x) < 1e15 && std::abs(p.y) < 1e15 && std::abs(p.z) < 1e15)) return 0;
     return v.labelAt(static_cast<std::int64_t>(std::floor(p.x + 0.5)),
@@ -73,7 +97,8 @@ std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {
                      static_cast<std::int64_t>(std::floor(p.z + 0.5)));
 }
 
-DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels) {
+DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
+                       bool withGradients) {
     const auto& meta = store.metadata();
     const int b = store.layout().brickSize();
     const int side = b + 2 * int(brick::kApron);
@@ -83,6 +108,9 @@ DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels) {
     out.values.assign(static_cast<std::size_t>(d[0] * d[1] * d[2]), 0.0f);
     const bool labels = withLabels && meta.hasLabels;
     if (labels) out.labels.assign(out.values.size(), 0);
+    const bool gradients = withGradients && meta.hasGradient;
+    if (gradients) out.gradients.assign(out.values.size(), {0, 0, 0, 0});
+    std::vector<std::byte> rawGradients;
     const std::size_t es = brick::channelElementSize(meta, brick::Channel::Scalar);
     std::vector<std::byte> raw;
     std::vector<std::byte> rawLabels;
@@ -96,6 +124,12 @@ DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels) {
         if (nodeLabels) {
             rawLabels.resize(store.layout().voxelsPerBrick() * sizeof(std::uint16_t));
             store.decode(n, brick::Channel::Label, rawLabels);
+        }
+        const auto gradientCodec = node.channels[int(brick::Channel::Gradient)].codec;
+        const bool nodeGradients = gradients && gradientCodec != brick::Codec::Absent;
+        if (nodeGradients) {
+            rawGradients.resize(store.layout().voxelsPerBrick() * 4);
+            store.decode(n, brick::Channel::Gradient, rawGradients);
         }
         const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
         const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
@@ -116,6 +150,8 @@ DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels) {
                     }
                     const std::size_t dst = linearIndex(d, x0 + i, y0 + j, z0 + k);
                     out.values[dst] = static_cast<float>(meta.realValue(stored));
+                    if (nodeGradients)
+                        std::memcpy(out.gradients[dst].data(), rawGradients.data() + src * 4, 4);
                     if (nodeLabels) {
                         std::uint16_t l;
                         std::memcpy(&l, rawLabels.data() + src * 2, 2);

@@ -40,6 +40,8 @@ Marching marching(const Interval& iv, double stepMm) {
 }
 
 Vec3 worldGradient(const RenderSetup& s, const DenseVolume& v, Vec3 pv) {
+    if (s.storedGradients && !v.gradients.empty())
+        return s.axisGradientToWorld.transformVector(sampleStoredGradient(v, pv));
     // d f / d world = J^T * d f / d voxel, with J the linear part of world -> voxel.
     const Vec3 g = gradientVoxel(v, pv);
     const auto& m = s.worldToVoxel.m;
@@ -219,6 +221,12 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
     }
     s.transferFunction = std::move(tf);
     s.shading = scene.shading;
+    Mat4 axes;  // D: columns are the unit voxel axes in patient space
+    for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) axes.m[r * 4 + c] = geometry.direction[r * 3 + c];
+    Mat4 linear = display::multiply(scene.model, axes);
+    linear.m[3] = linear.m[7] = linear.m[11] = 0;
+    s.axisGradientToWorld = display::transposeLinear(display::inverseAffine(linear));
     s.iso = scene.iso;
     s.labels = labelStyles(storeLabels ? *storeLabels : std::vector<brick::LabelInfo>{},
                            scene.labels);

@@ -113,3 +113,75 @@ TEST(DenseVolume, LabelsOfABrickStoreRenderWithTheirTableColours) {
     EXPECT_NEAR(r.color.r, 200 / 255.0, 1e-3);
     std::filesystem::remove_all(dir);
 }
+
+TEST(DenseVolume, StoredGradientsShadeLikeTheAnalyticGradient) {
+    // A linear field a . p in patient mm on a rotated, anisotropic grid, placed by a rotated
+    // model: its world gradient is M^-T a = M a for a rotation M. The store's Sobel gradients,
+    // decoded and mapped to world, must point the same way (quantised to about 0.5 degree).
+    const Vec3 a{0.8, -0.3, 0.5};
+    volume::VolumeInfo info;
+    info.geometry.dims = {40, 36, 30};
+    info.geometry.spacing = {0.7, 1.0, 1.4};
+    info.geometry.origin = {-12, 4, 9};
+    const double c = std::cos(0.4), s = std::sin(0.4);
+    info.geometry.direction = {c, -s, 0, s, c, 0, 0, 0, 1};
+    info.scalarType = brick::ScalarType::Float32;
+    info.sourceFormat = "memory";
+    test::MemoryVolume source(info, [&](int x, int y, int z) {
+        const auto p = info.geometry.voxelToPatient({double(x), double(y), double(z)});
+        return a.x * p[0] + a.y * p[1] + a.z * p[2];
+    });
+    const auto dir = test::scratchDir("raycast-gradients");
+    octree::OctreeBuildOptions options;
+    options.brickSize = 16;
+    options.gradients = true;
+    options.threads = 1;
+    octree::buildOctree(source, nullptr, dir / "g.lbx", options);
+    const brick::BrickStoreReader reader(dir / "g.lbx");
+    const DenseVolume v = loadLevel0(reader, false, true);
+    ASSERT_EQ(v.gradients.size(), v.values.size());
+
+    display::Scene scene;
+    scene.model.m = {0.6, 0, 0.8, 5, 0, 1, 0, -3, -0.8, 0, 0.6, 2, 0, 0, 0, 1};  // rotation
+    const RenderSetup setup = makeRenderSetup(scene, v.geometry, {}, nullptr);
+    const Vec3 expected = normalize(scene.model.transformVector(a));
+    double worst = 0;
+    for (Vec3 p : {Vec3{10, 10, 10}, Vec3{20.5, 17.25, 12.75}, Vec3{30, 25, 20}, Vec3{5, 30, 7}}) {
+        const Vec3 g = setup.axisGradientToWorld.transformVector(sampleStoredGradient(v, p));
+        const double angle = std::acos(std::min(1.0, dot(normalize(g), expected))) * 180 / M_PI;
+        worst = std::max(worst, angle);
+        // Central differences of the trilinear field, mapped with world -> voxel, agree too.
+        const Vec3 gv = gradientVoxel(v, p);
+        const auto& m = setup.worldToVoxel.m;
+        const Vec3 gw{m[0] * gv.x + m[4] * gv.y + m[8] * gv.z,
+                      m[1] * gv.x + m[5] * gv.y + m[9] * gv.z,
+                      m[2] * gv.x + m[6] * gv.y + m[10] * gv.z};
+        EXPECT_NEAR(dot(normalize(gw), expected), 1, 1e-9);
+        EXPECT_NEAR(length(gw), length(a), 1e-4);
+    }
+    EXPECT_LT(worst, 1.0);
+
+    // Through the renderer: an iso plane lit by the headlight has the closed-form Phong colour
+    // c (ka + kd |n.d|) + ks |n.d|^shininess, with stored and with computed gradients.
+    const auto pc = v.geometry.voxelToPatient({20, 18, 15});
+    const Vec3 hitPoint = scene.model.transformPoint({pc[0], pc[1], pc[2]});
+    scene.mode = display::RenderMode::Iso;
+    scene.iso.value = a.x * pc[0] + a.y * pc[1] + a.z * pc[2];
+    scene.quality.stepVoxels = 0.25;
+    const Vec3 side = normalize(cross(expected, {0, 1, 0}));
+    const Vec3 d = normalize(expected + side * 0.6);
+    const Ray ray{hitPoint - d * 100, d, 0, kInfinity};
+    const double ndl = std::abs(dot(expected, d));
+    const auto& sh = scene.shading;
+    const double colour = scene.iso.color[0] * (sh.ambient + sh.diffuse * ndl) +
+                          sh.specular * std::pow(ndl, sh.shininess);
+    for (bool stored : {true, false}) {
+        RenderSetup iso = makeRenderSetup(scene, v.geometry, {}, nullptr);
+        iso.storedGradients = stored;
+        const RayResult r = traceRay(iso, v, ray);
+        ASSERT_TRUE(r.hit);
+        EXPECT_NEAR(r.depth, 100, 1e-3);
+        EXPECT_NEAR(r.color.r, colour, stored ? 0.01 : 1e-6) << stored;
+    }
+    std::filesystem::remove_all(dir);
+}

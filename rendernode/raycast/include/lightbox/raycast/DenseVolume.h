@@ -6,6 +6,7 @@
 #include "lightbox/brick/VolumeGeometry.h"
 #include "lightbox/display/Vec3.h"
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -21,6 +22,9 @@ struct DenseVolume {
     brick::VolumeGeometry geometry;
     std::vector<float> values;           ///< real values (slope * stored + intercept), x fastest
     std::vector<std::uint16_t> labels;   ///< empty, or one id per voxel
+    /// Empty, or the store's gradient channel as stored (snorm8x4, FORMAT.md): x, y, z the
+    /// unit direction * 127 along the voxel axes i, j, k (per mm), w the log magnitude.
+    std::vector<std::array<std::int8_t, 4>> gradients;
 
     float at(std::int64_t i, std::int64_t j, std::int64_t k) const;
     std::uint16_t labelAt(std::int64_t i, std::int64_t j, std::int64_t k) const;
@@ -31,11 +35,17 @@ struct DenseVolume {
 double sampleTrilinear(const DenseVolume& v, Vec3 p);
 /// Central differences of the trilinear field at +-0.5 voxel along i, j, k (per voxel).
 Vec3 gradientVoxel(const DenseVolume& v, Vec3 p);
+/// The stored gradient direction at p, filtered as an RGBA8_SNORM texture is: the raw
+/// components (/127) interpolated trilinearly, clamp-to-edge. Components are derivatives per
+/// mm along the voxel axes i, j, k; (0, 0, 0) without a gradient channel or on flat samples.
+Vec3 sampleStoredGradient(const DenseVolume& v, Vec3 p);
 /// Label of the voxel whose cell holds p (nearest neighbour), 0 outside or without labels.
 std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p);
 
-/// Decodes every level-0 brick's scalar (and label, when asked and stored) channel into a
-/// dense volume of real values. Throws brick::StoreError on a corrupt store.
-DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels);
+/// Decodes every level-0 brick's scalar channel (and label and gradient channels, when asked
+/// and stored) into a dense volume of real values. Throws brick::StoreError on a corrupt
+/// store.
+DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
+                       bool withGradients = false);
 
 }  // namespace lightbox::raycast

@@ -23,6 +23,11 @@ struct RenderSetup {
     std::vector<display::ClipPlane> clipPlanes;  ///< world mm, display depth clip included
     TransferFunction transferFunction;
     display::Shading shading;
+    /// Shade from the volume's stored (Sobel) gradients when it has them, as the GPU does;
+    /// otherwise from central differences of the trilinear field.
+    bool storedGradients = true;
+    /// Maps stored gradients (per mm along the voxel axes) to world: (model * D)^-T.
+    display::Mat4 axisGradientToWorld;
     display::IsoSurface iso;
     std::vector<display::LabelStyle> labels;  ///< index = label id; absent ids are hidden
 };
