@@ -3,6 +3,7 @@
 #include "AnalyticVolume.h"
 
 #include "lightbox/raycast/RayGeneration.h"
+#include "lightbox/raycast/TransferFunction.h"
 
 #include <gtest/gtest.h>
 
@@ -174,4 +175,57 @@ TEST(RendererStability, LabelsAreNearestNeighbour) {
     r = traceRay(s, v, {{10, 0, 0}, {-1, 0, 0}, 0, kInfinity});
     EXPECT_NEAR(r.color.g, 1, 1e-9);
     EXPECT_NEAR(r.color.r, 0, 1e-9);
+}
+
+TEST(RendererStability, EveryShippedDisplayInEveryModeRendersFiniteImages) {
+    const std::filesystem::path config(LIGHTBOX_CONFIG_DIR);
+    // A CT-like volume: air around a soft-tissue ball with a bone shell and a label inside.
+    DenseVolume v;
+    v.geometry.dims = {24, 22, 20};
+    v.geometry.spacing = {2, 2, 2.5};
+    v.geometry.origin = {-23, -21, -23.75};
+    for (int k = 0; k < 20; ++k)
+        for (int j = 0; j < 22; ++j)
+            for (int i = 0; i < 24; ++i) {
+                const double r = std::hypot(i - 11.5, j - 10.5, (k - 9.5) * 1.25);
+                v.values.push_back(r < 7 ? 40.f : (r < 9 ? 900.f : -1000.f));
+                v.labels.push_back(r < 4 ? 1 : 0);
+            }
+    display::Camera cam;
+    cam.eye = {0, 0, 300};
+    const TransferFunction tf = loadPreset(config / "presets", "ct-bone");
+    int images = 0;
+    for (const auto& e : std::filesystem::directory_iterator(config / "displays")) {
+        display::DisplayModel d = display::loadDisplay(e.path());
+        // Shrink the images (the ray models do not depend on their size).
+        d.mono.width = d.mono.height = 16;
+        d.stereo.width = d.stereo.height = 16;
+        d.lightField.projectorWidth = 32;
+        d.lightField.projectorHeight = 24;
+        d.lenticular.width = 48;
+        d.lenticular.height = 27;
+        d.quilt.viewWidth = 16;
+        d.quilt.viewHeight = 9;
+        for (auto mode : {display::RenderMode::Xray, display::RenderMode::Mip,
+                          display::RenderMode::Dvr, display::RenderMode::Iso,
+                          display::RenderMode::Labels}) {
+            display::Scene scene;
+            scene.mode = mode;
+            scene.labels = {{1, {1, 0, 0, 0.5}, true}};
+            const RenderSetup s = makeRenderSetup(scene, v.geometry, tf, &d);
+            for (int image : {0, d.imageCount() - 1}) {
+                const RenderedImage img = renderImage(s, v, d, &cam, image, 2);
+                int hits = 0;
+                for (const RayResult& r : img.pixels) {
+                    expectFinite(r);
+                    EXPECT_GE(r.color.a, 0);
+                    EXPECT_LE(r.color.a, 1 + 1e-12);
+                    hits += r.hit;
+                }
+                EXPECT_GT(hits, 0) << e.path() << " mode " << int(mode);
+                ++images;
+            }
+        }
+    }
+    EXPECT_GE(images, 5 * 5 * 2);
 }
