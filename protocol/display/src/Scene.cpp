@@ -80,7 +80,8 @@ std::vector<TfPoint> parseTransferFunctionPoints(const nlohmann::json& j,
 Scene parseScene(const nlohmann::json& j, const std::string& source) {
     const JsonReader r(j, source, "");
     r.allowOnly({"name", "description", "mode", "camera", "model", "transfer_function",
-                 "window", "clip_planes", "quality", "shading", "iso", "labels"});
+                 "window", "clip_planes", "quality", "shading", "iso", "labels",
+                 "boundary_enhancement", "view_dependent_transparency"});
     Scene s;
     const std::string mode = r.string("mode", "dvr");
     if (mode == "dvr")
@@ -163,6 +164,20 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
         s.shading.specular = h.number("specular", s.shading.specular);
         s.shading.shininess = h.positive("shininess", s.shading.shininess);
     }
+
+    auto modulation = [&](const char* key, OpacityModulation& m) {
+        if (!r.has(key)) return;
+        const JsonReader b = r.child(key);
+        b.allowOnly({"kc", "ks", "ke", "gradient_scale"});
+        m.enabled = true;
+        m.kc = b.number("kc", m.kc);
+        m.ks = b.number("ks", m.ks);
+        m.ke = b.positive("ke", m.ke);
+        m.gradientScale = b.positive("gradient_scale", m.gradientScale);
+        if (m.kc < 0 || m.ks < 0) b.fail("kc", "and ks must be >= 0");
+    };
+    modulation("boundary_enhancement", s.boundaryEnhancement);
+    modulation("view_dependent_transparency", s.viewDependentTransparency);
 
     if (r.has("iso")) {
         const JsonReader i = r.child("iso");

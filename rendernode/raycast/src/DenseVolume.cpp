@@ -77,6 +77,7 @@ Vec3 sampleStoredGradient(const DenseVolume& v, Vec3 p) {
     const auto k = static_cast<std::int64_t>(std::floor(z));
     const double f[3] = {x - i, y - j, z - k};
     Vec3 sum{0, 0, 0};
+    double wSum = 0, weight = 0;
     for (int c = 0; c < 8; ++c) {
         const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
         const double w = (dx ? f[0] : 1 - f[0]) * (dy ? f[1] : 1 - f[1]) * (dz ? f[2] : 1 - f[2]);
@@ -86,8 +87,14 @@ Vec3 sampleStoredGradient(const DenseVolume& v, Vec3 p) {
         // Flat samples (w <= 0) carry no direction.
         if (g[3] <= 0) continue;
         sum = sum + Vec3{g[0] / 127.0, g[1] / 127.0, g[2] / 127.0} * w;
+        wSum += w * g[3];
+        weight += w;
     }
-    return sum;
+    if (!(weight > 0)) return {0, 0, 0};
+    // |g| = 2^((w - 64) / 4) units per mm (FORMAT.md), from the filtered log magnitude.
+    const double magnitude = std::exp2((wSum / weight - 64.0) / 4.0);
+    const double len = length(sum);
+    return len > 0 ? sum * (magnitude / len) : Vec3{0, 0, 0};
 }
 
 std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {

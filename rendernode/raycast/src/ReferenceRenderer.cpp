@@ -138,8 +138,22 @@ RayResult traceDvr(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
         const Vec3 pv = ov + dv * t;
         const Rgba c = s.transferFunction.sample(sampleTrilinear(v, pv));
         if (!(c.a > 0)) continue;
-        const double alpha = 1.0 - std::pow(1.0 - std::min(c.a, 1.0), ratio);
-        const Rgba lit = shade(s.shading, c, worldGradient(s, v, pv), dir);
+        const Vec3 grad = worldGradient(s, v, pv);
+        double alpha0 = c.a;
+        // Modulations act on the per-voxel opacity, before the step correction.
+        if (s.boundaryEnhancement.enabled) {
+            const auto& m = s.boundaryEnhancement;
+            const double x = std::min(1.0, length(grad) / m.gradientScale);
+            alpha0 *= m.kc + m.ks * std::pow(x, m.ke);
+        }
+        if (s.viewDependentTransparency.enabled) {
+            const auto& m = s.viewDependentTransparency;
+            const double g = length(grad);
+            const double facing = g > 1e-12 ? std::abs(dot(grad, dir)) / g : 0.0;
+            alpha0 *= m.kc + m.ks * std::pow(1.0 - facing, m.ke);
+        }
+        const double alpha = 1.0 - std::pow(1.0 - std::clamp(alpha0, 0.0, 1.0), ratio);
+        const Rgba lit = shade(s.shading, c, grad, dir);
         const double w = (1.0 - a) * alpha;
         cr += w * lit.r;
         cg += w * lit.g;
@@ -221,6 +235,8 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
     }
     s.transferFunction = std::move(tf);
     s.shading = scene.shading;
+    s.boundaryEnhancement = scene.boundaryEnhancement;
+    s.viewDependentTransparency = scene.viewDependentTransparency;
     Mat4 axes;  // D: columns are the unit voxel axes in patient space
     for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) axes.m[r * 4 + c] = geometry.direction[r * 3 + c];

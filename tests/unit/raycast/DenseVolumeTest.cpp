@@ -150,6 +150,7 @@ TEST(DenseVolume, StoredGradientsShadeLikeTheAnalyticGradient) {
         const Vec3 g = setup.axisGradientToWorld.transformVector(sampleStoredGradient(v, p));
         const double angle = std::acos(std::min(1.0, dot(normalize(g), expected))) * 180 / M_PI;
         worst = std::max(worst, angle);
+        EXPECT_NEAR(length(g), length(a), 0.1 * length(a));  // log magnitude within 9%
         // Central differences of the trilinear field, mapped with world -> voxel, agree too.
         const Vec3 gv = gradientVoxel(v, p);
         const auto& m = setup.worldToVoxel.m;

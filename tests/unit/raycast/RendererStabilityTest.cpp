@@ -229,3 +229,51 @@ TEST(RendererStability, EveryShippedDisplayInEveryModeRendersFiniteImages) {
     }
     EXPECT_GE(images, 5 * 5 * 2);
 }
+
+TEST(OpacityModulation, BoundaryEnhancementAndViewDependentTransparencyClosedForm) {
+    // f = 10 x (mm): the gradient is 10 units/mm along x everywhere away from the x faces. A
+    // ray in the xy plane at angle theta from y sees |n . v| = sin(theta) at every sample, so
+    // alpha0' = a * factor and total opacity = 1 - (1 - alpha0')^(L / voxel), L = 120 / cos.
+    DenseVolume v;
+    v.geometry.dims = {120, 120, 8};
+    for (int k = 0; k < 8; ++k)
+        for (int j = 0; j < 120; ++j)
+            for (int i = 0; i < 120; ++i) v.values.push_back(float(10 * i));
+    const double a = 0.02;
+    const TransferFunction tf({{0, {0.5, 0.5, 0.5, a}}, {2000, {0.5, 0.5, 0.5, a}}});
+    const double theta = 30 * M_PI / 180;
+    const Vec3 d{std::sin(theta), std::cos(theta), 0};
+    const Ray ray{Vec3{20, -0.5, 3.5} - d * 10, d, 0, kInfinity};
+    const double length = 120 / std::cos(theta);
+
+    auto opacity = [&](const display::Scene& scene) {
+        const RenderSetup s = makeRenderSetup(scene, v.geometry, tf, nullptr);
+        return traceRay(s, v, ray).color.a;
+    };
+    auto expected = [&](double factor) { return 1 - std::pow(1 - a * factor, length); };
+    display::Scene scene;
+    scene.mode = display::RenderMode::Dvr;
+    scene.quality.earlyTermination = 1;
+    scene.quality.stepVoxels = 0.37;
+    EXPECT_NEAR(opacity(scene), expected(1), 1e-9);
+
+    display::Scene boundary = scene;
+    boundary.boundaryEnhancement = {true, 0.5, 3.0, 2.0, 20.0};  // x = 10 / 20
+    EXPECT_NEAR(opacity(boundary), expected(0.5 + 3.0 * 0.25), 1e-9);
+
+    display::Scene view = scene;
+    view.viewDependentTransparency = {true, 0.2, 1.5, 3.0, 100};
+    EXPECT_NEAR(opacity(view), expected(0.2 + 1.5 * std::pow(1 - std::sin(theta), 3)), 1e-9);
+
+    display::Scene both = boundary;
+    both.viewDependentTransparency = view.viewDependentTransparency;
+    EXPECT_NEAR(opacity(both), expected((0.5 + 3.0 * 0.25) *
+                                        (0.2 + 1.5 * std::pow(1 - std::sin(theta), 3))),
+                1e-9);
+    // Parsed from JSON with the same numbers.
+    const display::Scene parsed = display::parseSceneText(
+        R"({"boundary_enhancement": {"kc": 0.5, "ks": 2, "ke": 2, "gradient_scale": 20}})", "s");
+    EXPECT_TRUE(parsed.boundaryEnhancement.enabled);
+    EXPECT_DOUBLE_EQ(parsed.boundaryEnhancement.gradientScale, 20);
+    EXPECT_FALSE(parsed.viewDependentTransparency.enabled);
+}

@@ -50,6 +50,16 @@ struct Shading {
     double ambient = 0.25, diffuse = 0.65, specular = 0.3, shininess = 24;
 };
 
+/// DVR opacity modulation (Rheingans and Ebert 2001, as cited by seed 001 [5]):
+/// alpha *= kc + ks * x^ke. Boundary enhancement: x = |grad f| / gradientScale, clamped to 1.
+/// View-dependent transparency: x = 1 - |n . v|, so faces turned to the viewer fade and
+/// silhouettes stay. Disabled unless given.
+struct OpacityModulation {
+    bool enabled = false;
+    double kc = 1, ks = 0, ke = 1;
+    double gradientScale = 100;  ///< real units per mm at which boundary enhancement saturates
+};
+
 struct IsoSurface {
     double value = 300;
     std::array<double, 3> color{0.9, 0.85, 0.78};
@@ -70,6 +80,8 @@ struct Scene {
     std::vector<ClipPlane> clipPlanes;
     Quality quality;
     Shading shading;
+    OpacityModulation boundaryEnhancement;
+    OpacityModulation viewDependentTransparency;
     IsoSurface iso;
     std::vector<LabelStyle> labels;  ///< overrides of the store's label table
 };

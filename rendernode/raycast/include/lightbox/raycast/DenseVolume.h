@@ -35,9 +35,10 @@ struct DenseVolume {
 double sampleTrilinear(const DenseVolume& v, Vec3 p);
 /// Central differences of the trilinear field at +-0.5 voxel along i, j, k (per voxel).
 Vec3 gradientVoxel(const DenseVolume& v, Vec3 p);
-/// The stored gradient direction at p, filtered as an RGBA8_SNORM texture is: the raw
-/// components (/127) interpolated trilinearly, clamp-to-edge. Components are derivatives per
-/// mm along the voxel axes i, j, k; (0, 0, 0) without a gradient channel or on flat samples.
+/// The stored gradient at p, filtered as an RGBA8_SNORM texture is: raw components (/127) and
+/// the log magnitude interpolated trilinearly (clamp-to-edge) over the non-flat corners, then
+/// decoded. Components are real units per mm along the voxel axes i, j, k; (0, 0, 0) without a
+/// gradient channel or where every corner is flat.
 Vec3 sampleStoredGradient(const DenseVolume& v, Vec3 p);
 /// Label of the voxel whose cell holds p (nearest neighbour), 0 outside or without labels.
 std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p);

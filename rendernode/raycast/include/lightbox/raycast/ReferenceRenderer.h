@@ -23,6 +23,8 @@ struct RenderSetup {
     std::vector<display::ClipPlane> clipPlanes;  ///< world mm, display depth clip included
     TransferFunction transferFunction;
     display::Shading shading;
+    display::OpacityModulation boundaryEnhancement;
+    display::OpacityModulation viewDependentTransparency;
     /// Shade from the volume's stored (Sobel) gradients when it has them, as the GPU does;
     /// otherwise from central differences of the trilinear field.
     bool storedGradients = true;
