@@ -103,6 +103,23 @@ QuiltDisplay parseQuilt(const JsonReader& r) {
 
 }  // namespace
 
+DviTile dviTile(const LightFieldDisplay& d, int projector) {
+    const DviLayout& o = d.dvi;
+    const int perOutput = o.tileColumns * o.tileRows;
+    if (perOutput <= 0 || o.outputs <= 0)
+        throw ConfigError("display has no DVI layout");
+    if (projector < 0 || projector >= int(d.projectors.size()))
+        throw ConfigError("projector " + std::to_string(projector) + " does not exist");
+    DviTile t;
+    t.batch = projector / o.projectorsPerFrame();
+    const int q = projector % o.projectorsPerFrame();
+    t.output = q / perOutput;
+    t.tile = q % perOutput;
+    t.x = (t.tile % o.tileColumns) * d.projectorWidth;
+    t.y = o.headerRows + (t.tile / o.tileColumns) * d.projectorHeight;
+    return t;
+}
+
 int DisplayModel::imageCount() const {
     switch (kind) {
     case DisplayKind::Mono: return 1;

@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <numbers>
+#include <set>
+#include <tuple>
 
 using namespace lightbox::display;
 
@@ -137,4 +139,25 @@ TEST(DisplayConfig, BadDescriptionsGiveOneLineErrors) {
         EXPECT_EQ(e.find('\n'), std::string::npos) << e;
     }
     EXPECT_THROW(loadDisplay(kDisplays / "no-such-display.json"), ConfigError);
+}
+
+TEST(DisplayConfig, DviTilesOfTheHoloVizioNeverOverlap) {
+    const LightFieldDisplay lf = loadDisplay(kDisplays / "holovizio-96.json").lightField;
+    std::set<std::tuple<int, int, int, int>> used;  // batch, output, x, y
+    for (int p = 0; p < 96; ++p) {
+        const DviTile t = dviTile(lf, p);
+        EXPECT_TRUE(used.insert({t.batch, t.output, t.x, t.y}).second) << p;
+        EXPECT_GE(t.y, lf.dvi.headerRows);
+        EXPECT_LE(t.x + lf.projectorWidth, 1280);
+        EXPECT_LE(t.y + lf.projectorHeight, 1024);
+        EXPECT_LT(t.output, 4);
+        EXPECT_LT(t.batch, 2);
+    }
+    // 16 per output: projector 17 is output 1's second tile, projector 64 starts batch 1.
+    EXPECT_EQ(dviTile(lf, 17).output, 1);
+    EXPECT_EQ(dviTile(lf, 17).x, 320);
+    EXPECT_EQ(dviTile(lf, 64).batch, 1);
+    EXPECT_EQ(dviTile(lf, 64).output, 0);
+    EXPECT_EQ(dviTile(lf, 15).y, lf.dvi.headerRows + 3 * 240);
+    EXPECT_THROW(dviTile(lf, 96), ConfigError);
 }

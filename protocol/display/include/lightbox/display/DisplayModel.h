@@ -99,6 +99,16 @@ struct QuiltDisplay {
     double viewConeDeg = 40;
 };
 
+/// Where one projector's image travels: which batch of DVI frames, which output, and the
+/// tile's top-left pixel in that output's frame (below the header rows).
+struct DviTile {
+    int batch = 0, output = 0, tile = 0;
+    int x = 0, y = 0;
+};
+/// Projectors fill tiles in order: output 0's tiles row by row, then output 1, ...; a light
+/// field with more projectors than one frame set carries goes on in the next batch.
+DviTile dviTile(const LightFieldDisplay& d, int projector);
+
 struct DisplayModel {
     std::string name;
     DisplayKind kind = DisplayKind::Mono;
