@@ -7,6 +7,7 @@ add_library(lightbox_raycast
   src/TransferFunction.cpp
   src/DenseVolume.cpp
   src/ReferenceRenderer.cpp
+  src/ImageMapping.cpp
 )
 target_include_directories(lightbox_raycast PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_raycast PUBLIC lightbox_display lightbox_brick
