@@ -36,8 +36,9 @@ Rgba TransferFunction::sample(double value) const {
 }
 
 void TransferFunction::opaqueRange(double& lo, double& hi) const {
-    lo = std::numeric_limits<double>::infinity();
-    hi = -std::numeric_limits<double>::infinity();
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    lo = inf;
+    hi = -inf;
     const std::size_t n = points_.size();
     for (std::size_t i = 0; i < n; ++i) {
         const bool opaqueHere = points_[i].rgba[3] > 0;
@@ -45,8 +46,8 @@ void TransferFunction::opaqueRange(double& lo, double& hi) const {
         const bool opaqueRight = i + 1 < n && points_[i + 1].rgba[3] > 0;
         if (!(opaqueHere || opaqueLeft || opaqueRight)) continue;
         // The linear segments next to an opaque point are opaque up to their far end.
-        lo = std::min(lo, i == 0 && opaqueHere ? -std::numeric_limits<double>::infinity() : points_[i].value);
-        hi = std::max(hi, i + 1 == n && opaqueHere ? std::numeric_limits<double>::infinity() : points_[i].value);
+        lo = std::min(lo, i == 0 && opaqueHere ? -inf : points_[i].value);
+        hi = std::max(hi, i + 1 == n && opaqueHere ? inf : points_[i].value);
     }
 }
 

@@ -139,7 +139,8 @@ void checkXray(const Case& c) {
     double maxAnalytic = 0;
     forEachPixel(c, setup, pv.volume, [&](const Ray& ray, const RayResult& r) {
         double exact = 0;
-        for (const auto& g : blobs) exact += g.lineIntegral(ray.origin, ray.dir, ray.tMin, ray.tMax);
+        for (const auto& g : blobs)
+            exact += g.lineIntegral(ray.origin, ray.dir, ray.tMin, ray.tMax);
         ASSERT_TRUE(std::isfinite(r.value));
         maxAnalytic = std::max(maxAnalytic, exact);
         pairs.emplace_back(exact, r.value);
