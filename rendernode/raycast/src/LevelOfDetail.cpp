@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 namespace lightbox::raycast {
 
@@ -15,6 +16,35 @@ double lightFieldVoxelSizeMm(const display::LightFieldDisplay& d, double z) {
 double pinholeFootprintMm(const display::Camera& c, int heightPx, double distance) {
     if (c.type == display::CameraType::Orthographic) return c.heightMm / heightPx;
     return 2.0 * distance * std::tan(0.5 * c.fovYDeg * std::numbers::pi / 180.0) / heightPx;
+}
+
+double displayResolutionMm(const display::DisplayModel& d, const display::Camera* sceneCamera,
+                           const display::Vec3& p) {
+    using display::DisplayKind;
+    auto pinhole = [&](const display::Camera& c, int heightPx) {
+        const display::Vec3 forward = display::normalize(c.lookAt - c.eye);
+        return pinholeFootprintMm(c, heightPx, std::max(0.0, display::dot(p - c.eye, forward)));
+    };
+    auto perspective = [&](double atScreen, double distance) {
+        return atScreen * std::max(0.0, distance - p.z) / distance;
+    };
+    switch (d.kind) {
+    case DisplayKind::LightField: return lightFieldVoxelSizeMm(d.lightField, p.z);
+    case DisplayKind::Mono: {
+        const display::Camera* c = d.mono.camera ? &*d.mono.camera : sceneCamera;
+        if (!c) throw std::invalid_argument("display '" + d.name + "' needs a scene camera");
+        return pinhole(*c, d.mono.height);
+    }
+    case DisplayKind::Stereo:
+        if (!sceneCamera)
+            throw std::invalid_argument("display '" + d.name + "' needs a scene camera");
+        return pinhole(*sceneCamera, d.stereo.height);
+    case DisplayKind::Lenticular:
+        return perspective(d.lenticular.lensPitchMm, d.lenticular.viewingDistanceMm);
+    case DisplayKind::Quilt:
+        return perspective(d.quilt.screenWidthMm / d.quilt.viewWidth, d.quilt.viewingDistanceMm);
+    }
+    return 0;
 }
 
 int lodLevel(double sMm, double v0Mm, int maxLevel, double bias) {

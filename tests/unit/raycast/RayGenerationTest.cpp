@@ -182,3 +182,25 @@ TEST(LevelOfDetail, Seed003Equations3And5) {
     display::Camera c;  // 30 degrees
     EXPECT_NEAR(pinholeFootprintMm(c, 256, 1000), 2000 * std::tan(15 * kDeg) / 256, 1e-12);
 }
+
+TEST(LevelOfDetail, DisplayResolutionPerDisplay) {
+    const auto lf = display::loadDisplay(kConfig / "displays/holovizio-96.json");
+    for (double z : {-80.0, 0.0, 35.0})
+        EXPECT_DOUBLE_EQ(displayResolutionMm(lf, nullptr, {12, -5, z}),
+                         lightFieldVoxelSizeMm(lf.lightField, z));
+
+    const auto mono = display::loadDisplay(kConfig / "displays/mono-256.json");
+    const display::Camera c = *display::parseSceneText(kContractScene, "contract").camera;
+    // 464 mm in front of the eye (off-axis points count by their depth along the axis).
+    EXPECT_NEAR(displayResolutionMm(mono, &c, {90, 30, 64}),
+                2 * 464 * std::tan(10 * kDeg) / 256, 1e-12);
+    EXPECT_THROW(displayResolutionMm(mono, nullptr, {0, 0, 0}), std::invalid_argument);
+
+    // One lens per view sample at the panel; twice that at the depth of the viewer's double.
+    const auto len = display::loadDisplay(kConfig / "displays/lenticular-9view.json");
+    EXPECT_DOUBLE_EQ(displayResolutionMm(len, nullptr, {0, 0, 0}), 0.991);
+    EXPECT_DOUBLE_EQ(displayResolutionMm(len, nullptr, {0, 0, -500}), 2 * 0.991);
+    const auto quilt = display::loadDisplay(kConfig / "displays/quilt-45.json");
+    EXPECT_DOUBLE_EQ(displayResolutionMm(quilt, nullptr, {0, 0, 0}),
+                     quilt.quilt.screenWidthMm / quilt.quilt.viewWidth);
+}

@@ -12,6 +12,14 @@ double lightFieldVoxelSizeMm(const display::LightFieldDisplay& d, double z);
 /// Footprint in mm of one pixel at distance `distance` along a pinhole camera's axis.
 double pinholeFootprintMm(const display::Camera& c, int heightPx, double distance);
 
+/// The smallest detail (mm) the display shows at world point p: eq. 3 at p.z for the light
+/// field; one pixel's footprint at p's depth along the view axis for mono and stereo cameras;
+/// for lenticular and quilt panels one view sample at the screen (a lens pitch, or screen width
+/// / view width) scaled by the view cameras' perspective, (dis - p.z) / dis. The working-set
+/// loader refines a node while its voxel is larger than this.
+double displayResolutionMm(const display::DisplayModel& d, const display::Camera* sceneCamera,
+                           const display::Vec3& p);
+
 /// Eq. 5: the coarsest level whose voxel (v0 * 2^l) is no larger than s, plus bias,
 /// clamped to [0, maxLevel].
 int lodLevel(double sMm, double v0Mm, int maxLevel, double bias = 0);
