@@ -17,6 +17,8 @@ packages=(
   dcm2niix orthanc clang libclang-rt-14-dev
   # headless EGL + OpenGL 4.5 (libglvnd headers and dispatch, Mesa llvmpipe where no GPU)
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
+  # gzip'd raw test volumes (tests/unit/raycast real-data test)
+  zlib1g-dev
 )
 
 missing=()
