@@ -206,6 +206,7 @@ private:
 
     tbb::enumerable_thread_specific<std::vector<std::uint64_t>> histograms_;
     tbb::enumerable_thread_specific<Scratch> scratch_;
+    std::unique_ptr<tbb::global_control> parallelism_;
     std::unique_ptr<tbb::task_arena> arena_;
 };
 
@@ -396,16 +397,19 @@ BuildSummary Builder::run() {
         throw volume::InputError("rescale slope must be finite and non-zero");
     const int threads = opt_.threads > 0 ? opt_.threads
                                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    // No slot reserved for this thread: it reads and downsamples while all workers build bricks.
+    // No slot reserved for this thread: it reads and downsamples while `threads` workers build
+    // bricks. TBB caps workers at cores - 1 unless told otherwise.
+    parallelism_ = std::make_unique<tbb::global_control>(
+        tbb::global_control::max_allowed_parallelism, static_cast<std::size_t>(threads) + 1);
     arena_ = std::make_unique<tbb::task_arena>(threads, 0);
 
     if (opt_.memoryLimit > 0) {
         while (rowsInFlight_ > 1 &&
                estimateWorkingMemory(g0.dims, info_.scalarType, labels_, opt_.brickSize,
-                                     rowsInFlight_, threads) > opt_.memoryLimit)
+                                     rowsInFlight_, threads + 1) > opt_.memoryLimit)
             --rowsInFlight_;
         const auto need = estimateWorkingMemory(g0.dims, info_.scalarType, labels_,
-                                                opt_.brickSize, rowsInFlight_, threads);
+                                                opt_.brickSize, rowsInFlight_, threads + 1);
         if (need > opt_.memoryLimit)
             throw volume::InputError("--memory-limit is too small for slices of this volume: needs " +
                                      std::to_string((need + (1 << 20) - 1) >> 20) + " MiB");
@@ -504,7 +508,7 @@ BuildSummary Builder::run() {
     sum.sourceBytes = static_cast<std::uint64_t>(g0.voxelCount()) * bpv_;
     sum.storeBytes = writer_.bytesWritten();
     sum.estimatedWorkingMemory = estimateWorkingMemory(g0.dims, info_.scalarType, labels_,
-                                                       opt_.brickSize, rowsInFlight_, threads);
+                                                       opt_.brickSize, rowsInFlight_, threads + 1);
     return sum;
 }
 
