@@ -1,0 +1,8 @@
+lightbox_add_gtest(loader_test
+  SOURCES WorkingSetSelectorTest.cpp
+  LIBS lightbox_loader LABELS loader unit TIMEOUT 300)
+target_compile_definitions(loader_test PRIVATE LIGHTBOX_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+# The test ingests the bundled CT with the command-line tool.
+if(TARGET lightbox-ingest)
+  add_dependencies(loader_test lightbox-ingest)
+endif()

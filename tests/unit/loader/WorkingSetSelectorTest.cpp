@@ -1,0 +1,382 @@
+/// @brief Working-set selection on the bundled CT (ingested here) against brute-force walks:
+/// LOD rule, frustum and clip culling, transparency, budget without holes, channels per mode.
+#include "Subprocess.h"
+#include "TestData.h"
+
+#include "lightbox/loader/WorkingSetSelector.h"
+#include "lightbox/raycast/LevelOfDetail.h"
+#include "lightbox/raycast/RayGeneration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <optional>
+#include <random>
+#include <set>
+
+using namespace lightbox;
+using namespace lightbox::loader;
+using display::Vec3;
+
+namespace {
+
+const std::filesystem::path kConfig = LIGHTBOX_CONFIG_DIR;
+
+class LoaderCt : public ::testing::Test {
+protected:
+    static void SetUpTestSuite() {
+        dir_ = test::scratchDir("loader-ct");
+        const auto store = dir_ / "ct.lbx";
+        const auto r = test::runProcess({(test::binDir() / "lightbox-ingest").string(),
+                                         (test::dataDir() / "dicom/ct-abdomen-philips").string(),
+                                         "-o", store.string(), "--no-gradients", "--threads",
+                                         "2", "--progress", "none"},
+                                        dir_);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        reader_ = std::make_unique<brick::BrickStoreReader>(store);
+        display_ = display::loadDisplay(kConfig / "displays/holovizio-96.json");
+    }
+    static void TearDownTestSuite() {
+        reader_.reset();
+        std::filesystem::remove_all(dir_);
+    }
+
+    /// Model matrix that puts the volume's centre on the screen centre (world origin).
+    static display::Mat4 centred() {
+        const auto& g = reader_->metadata().geometry;
+        const brick::Vec3d c = g.voxelToPatient({0.5 * double(g.dims[0] - 1),
+                                                 0.5 * double(g.dims[1] - 1),
+                                                 0.5 * double(g.dims[2] - 1)});
+        display::Mat4 m;
+        m.m[3] = -c[0];
+        m.m[7] = -c[1];
+        m.m[11] = -c[2];
+        return m;
+    }
+
+    static display::Scene scene(display::RenderMode mode) {
+        display::Scene s;
+        s.mode = mode;
+        s.model = centred();
+        return s;
+    }
+
+    static SelectionRequest request(const display::Scene& s) {
+        SelectionRequest r;
+        r.display = &display_;
+        r.scene = &s;
+        r.channels = channelsForMode(s.mode, reader_->metadata());
+        if (s.mode == display::RenderMode::Dvr)
+            r.transferFunction = raycast::loadPreset(kConfig / "presets", "ct-bone");
+        return r;
+    }
+
+    /// Level-0 voxel range [lo, hi) of a node on each axis, straight from FORMAT.md.
+    static void voxelRange(std::uint32_t node, std::array<std::int64_t, 3>& lo,
+                           std::array<std::int64_t, 3>& hi) {
+        const auto& n = reader_->nodes()[node];
+        const auto& g = reader_->metadata().geometry;
+        const std::int64_t span = std::int64_t(reader_->metadata().brickSize) << n.level;
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = n.brick[a] * span;
+            hi[a] = std::min<std::int64_t>(lo[a] + span, g.dims[a]);
+        }
+    }
+
+    /// World points on a k^3 grid spanning the node's cells (level-0 cell faces).
+    static std::vector<Vec3> gridPoints(std::uint32_t node, const display::Mat4& model, int k) {
+        std::array<std::int64_t, 3> lo{}, hi{};
+        voxelRange(node, lo, hi);
+        const auto& g = reader_->metadata().geometry;
+        std::vector<Vec3> pts;
+        for (int z = 0; z < k; ++z)
+            for (int y = 0; y < k; ++y)
+                for (int x = 0; x < k; ++x) {
+                    const std::array<int, 3> t{x, y, z};
+                    brick::Vec3d ijk{};
+                    for (int a = 0; a < 3; ++a)
+                        ijk[a] = double(lo[a]) - 0.5 + double(hi[a] - lo[a]) * t[a] / (k - 1);
+                    const auto p = g.voxelToPatient(ijk);
+                    pts.push_back(model.transformPoint({p[0], p[1], p[2]}));
+                }
+        return pts;
+    }
+
+    /// Longest edge of a voxel of the node's level (the model here is a translation).
+    static double levelVoxelMm(int level) {
+        const auto g = reader_->layout().levelGeometry(reader_->metadata().geometry, level);
+        return std::max({g.spacing[0], g.spacing[1], g.spacing[2]});
+    }
+
+    static std::vector<int> allProjectors() {
+        std::vector<int> all;
+        for (int p = 0; p < display_.imageCount(); ++p) all.push_back(p);
+        return all;
+    }
+
+    /// Brute force through seed 003 eq. 1-2: every grid point of the node is beyond the
+    /// depth clip, below the clip plane y >= clipY (when given), or projects outside the
+    /// image of every listed projector.
+    static bool unseen(std::uint32_t node, const display::Mat4& model,
+                       const std::vector<int>& projectors,
+                       std::optional<double> clipY = std::nullopt) {
+        const auto& lf = display_.lightField;
+        for (const Vec3& p : gridPoints(node, model, 5)) {
+            if (std::abs(p.z) > lf.depthRangeMm || (clipY && p.y < *clipY)) continue;
+            for (int t : projectors) {
+                const auto h = raycast::mcopProject(lf, t, p);
+                if (std::abs(h.hx) <= 1 && std::abs(h.hy) <= 1) return false;
+            }
+        }
+        return true;
+    }
+
+    static inline std::filesystem::path dir_;
+    static inline std::unique_ptr<brick::BrickStoreReader> reader_;
+    static inline display::DisplayModel display_;
+};
+
+std::uint64_t nodeBytesOf(const brick::BrickStoreReader& r, brick::Channel c) {
+    return r.nodes()[0].channels[std::size_t(c)].rawSize;  // decoded size, from the store
+}
+
+}  // namespace
+
+TEST_F(LoaderCt, LightFieldWorkingSetIsFarSmallerThanFullResolution) {
+    for (auto mode : {display::RenderMode::Mip, display::RenderMode::Dvr}) {
+        const display::Scene s = scene(mode);
+        const WorkingSet ws = selectWorkingSet(*reader_, request(s));
+        std::int64_t stored0 = 0;
+        for (const auto& n : reader_->nodes()) stored0 += n.level == 0;
+        const std::uint64_t perNode = nodeBytesOf(*reader_, brick::Channel::Scalar);
+        EXPECT_EQ(ws.fullResolutionBytes[0], std::uint64_t(stored0) * perNode);
+        EXPECT_EQ(ws.residentBytes[0], ws.resident.size() * perNode);
+        const double ratio = double(ws.totalResident()) / double(ws.totalFullResolution());
+        std::printf("[ loader ] holovizio-96 %s: %zu resident nodes, %.1f MiB of %.1f MiB "
+                    "at full resolution (ratio %.4f), %zu leaves\n",
+                    std::string(display::renderModeName(mode)).c_str(), ws.resident.size(),
+                    ws.totalResident() / 1048576.0, ws.totalFullResolution() / 1048576.0, ratio,
+                    ws.leaves.size());
+        // s(z) >= s0 = 1.25 mm everywhere, coarser than the CT's 0.78 mm voxels: level 0 is
+        // never wanted, and with the depth growth most of the volume sits at levels 1-2.
+        // Level 0 is wanted only within ~54 mm of the screen (eq. 3 reaches the 2 mm depth
+        // of a level-1 voxel there) and the display's 100 mm depth clip cuts the rest of the
+        // CT's 275 mm; DVR also drops the air and soft tissue the bone preset hides.
+        EXPECT_LT(ratio, mode == display::RenderMode::Dvr ? 0.4 : 0.65);
+        EXPECT_FALSE(ws.budgetLimited);
+        int level0 = 0;
+        for (const auto& n : ws.resident) level0 += n.level == 0;
+        EXPECT_GT(level0, 0);  // s0 = 1.25 mm is finer than a level-1 voxel near the screen
+    }
+}
+
+TEST_F(LoaderCt, EveryLeafSatisfiesTheLightFieldLodRuleByBruteForce) {
+    const auto& lf = display_.lightField;
+    // |d s / d z| of eq. 3: bounds how far the grid minimum can sit above the true minimum.
+    const double lipschitz = 2 * std::tan(0.5 * lf.beamAngleDeg * std::numbers::pi / 180);
+    constexpr int k = 9;
+    for (double bias : {0.0, 1.0}) {
+        display::Scene s = scene(display::RenderMode::Mip);
+        s.quality.lodBias = bias;
+        const WorkingSet ws = selectWorkingSet(*reader_, request(s));
+        const double scale = std::exp2(bias);
+        auto bounds = [&](std::uint32_t node, double& sampledMin, double& halfStep) {
+            const auto pts = gridPoints(node, s.model, k);
+            sampledMin = std::numeric_limits<double>::infinity();
+            double zLo = sampledMin, zHi = -sampledMin;
+            for (const Vec3& p : pts) {
+                sampledMin = std::min(sampledMin, raycast::lightFieldVoxelSizeMm(lf, p.z));
+                zLo = std::min(zLo, p.z);
+                zHi = std::max(zHi, p.z);
+            }
+            halfStep = 0.5 * (zHi - zLo) / (k - 1);
+        };
+        int wanted = 0;
+        for (const auto& leaf : ws.leaves) {
+            if (leaf.state == LeafState::Culled) continue;  // beyond the 100 mm depth clip
+            ASSERT_EQ(leaf.state, LeafState::Wanted);  // no budget, no value culling in MIP
+            const auto& n = reader_->nodes()[leaf.node];
+            double smin = 0, half = 0;
+            bounds(leaf.node, smin, half);
+            // Not coarser than the display anywhere in the box (the grid's minimum is at
+            // least the true one, so this must hold), or already the finest level.
+            if (n.level > 0) {
+                EXPECT_LE(levelVoxelMm(n.level), smin * scale * (1 + 1e-12));
+            }
+            ++wanted;
+        }
+        EXPECT_GT(wanted, 8);
+        // Every refined node was coarser than the display somewhere in its box: its voxel
+        // exceeds the true minimum, which is at least the grid minimum less one half step.
+        std::set<std::uint32_t> leaves;
+        for (const auto& leaf : ws.leaves) leaves.insert(leaf.node);
+        int refined = 0;
+        for (const auto& r : ws.resident) {
+            if (leaves.count(r.node)) continue;
+            double smin = 0, half = 0;
+            bounds(r.node, smin, half);
+            EXPECT_GT(levelVoxelMm(r.level), (smin - lipschitz * half) * scale)
+                << "node " << r.node << " level " << r.level;
+            ++refined;
+        }
+        EXPECT_GT(refined, 0);
+        std::printf("[ loader ] lod bias %.0f: %zu resident, %d leaves\n", bias,
+                    ws.resident.size(), wanted);
+    }
+}
+
+TEST_F(LoaderCt, HigherLodBiasSelectsFewerBytes) {
+    display::Scene s0 = scene(display::RenderMode::Mip), s1 = s0;
+    s1.quality.lodBias = 1;
+    const auto a = selectWorkingSet(*reader_, request(s0));
+    const auto b = selectWorkingSet(*reader_, request(s1));
+    EXPECT_LT(b.totalResident(), a.totalResident());
+}
+
+TEST_F(LoaderCt, TransparentTransferFunctionSelectsOnlyTheRoot) {
+    const display::Scene s = scene(display::RenderMode::Dvr);
+    SelectionRequest r = request(s);
+    r.transferFunction = raycast::TransferFunction(
+        {{-2000, {1, 1, 1, 0}}, {0, {1, 0, 0, 0}}, {4000, {1, 1, 1, 0}}});
+    const WorkingSet ws = selectWorkingSet(*reader_, r);
+    ASSERT_EQ(ws.resident.size(), 1u);
+    EXPECT_EQ(ws.resident[0].node, reader_->rootIndex());
+    ASSERT_EQ(ws.leaves.size(), 1u);
+    EXPECT_EQ(ws.leaves[0].state, LeafState::Transparent);
+}
+
+TEST_F(LoaderCt, TransparencyCullingDropsOnlyNodesOutsideTheOpaqueRange) {
+    const display::Scene s = scene(display::RenderMode::Dvr);
+    const SelectionRequest r = request(s);
+    double lo = 0, hi = 0;
+    r.transferFunction.opaqueRange(lo, hi);
+    const WorkingSet ws = selectWorkingSet(*reader_, r);
+    const auto& m = reader_->metadata();
+    int transparent = 0;
+    for (const auto& leaf : ws.leaves) {
+        const auto& n = reader_->nodes()[leaf.node];
+        // Brute force over the TF: the largest alpha at any value in [min, max] of the node.
+        double maxAlpha = 0;
+        const double a = m.realValue(n.minValue), b = m.realValue(n.maxValue);
+        for (int i = 0; i <= 2000; ++i) maxAlpha = std::max(
+            maxAlpha, r.transferFunction.sample(a + (b - a) * i / 2000.0).a);
+        if (leaf.state == LeafState::Transparent) {
+            EXPECT_EQ(maxAlpha, 0) << "node " << leaf.node;
+            ++transparent;
+        }
+    }
+    EXPECT_GT(transparent, 0);  // the bone preset leaves air and soft tissue out
+    const auto mip = selectWorkingSet(*reader_, request(scene(display::RenderMode::Mip)));
+    EXPECT_LT(ws.totalResident(), mip.totalResident());
+}
+
+TEST_F(LoaderCt, TinyBudgetKeepsTheRootAndLeavesNoHole) {
+    const display::Scene s = scene(display::RenderMode::Mip);
+    const std::uint64_t perNode = nodeBytesOf(*reader_, brick::Channel::Scalar);
+    for (std::uint64_t budget : {std::uint64_t(0), 12 * perNode, 40 * perNode}) {
+        SelectionRequest r = request(s);
+        r.budgetBytes = budget;
+        const WorkingSet ws = selectWorkingSet(*reader_, r);
+        ASSERT_FALSE(ws.resident.empty());
+        EXPECT_EQ(ws.resident[0].node, reader_->rootIndex());
+        EXPECT_TRUE(ws.budgetLimited);
+        if (budget >= perNode) {
+            EXPECT_LE(ws.totalResident(), budget);
+        }
+        // Parents before children: the set is closed under ancestors.
+        std::set<std::uint32_t> resident;
+        for (const auto& n : ws.resident) {
+            const auto& rec = reader_->nodes()[n.node];
+            if (n.node != reader_->rootIndex()) {
+                EXPECT_TRUE(resident.count(rec.parent));
+            }
+            resident.insert(n.node);
+        }
+        int ancestors = 0;
+        for (const auto& leaf : ws.leaves) {
+            // Only what no projector sees (or the depth clip removes) may be left out.
+            if (!resident.count(leaf.node)) {
+                EXPECT_EQ(leaf.state, LeafState::Culled);
+                EXPECT_TRUE(unseen(leaf.node, s.model, allProjectors()));
+            }
+            if (leaf.state == LeafState::Ancestor) {
+                ++ancestors;
+                EXPECT_LT(leaf.wantedLevel, reader_->nodes()[leaf.node].level);
+            }
+        }
+        EXPECT_GT(ancestors, 0);
+        // Brute force: random level-0 voxels each lie in exactly one leaf.
+        std::mt19937 rng(7);
+        const auto& g = reader_->metadata().geometry;
+        std::vector<std::array<std::int64_t, 6>> boxes;
+        for (const auto& leaf : ws.leaves) {
+            std::array<std::int64_t, 3> lo{}, hi{};
+            voxelRange(leaf.node, lo, hi);
+            boxes.push_back({lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]});
+        }
+        for (int i = 0; i < 20000; ++i) {
+            std::array<std::int64_t, 3> v{};
+            for (int a = 0; a < 3; ++a) v[a] = std::int64_t(rng() % std::uint64_t(g.dims[a]));
+            int covering = 0;
+            for (const auto& b : boxes)
+                covering += v[0] >= b[0] && v[0] < b[3] && v[1] >= b[1] && v[1] < b[4] &&
+                            v[2] >= b[2] && v[2] < b[5];
+            ASSERT_EQ(covering, 1) << v[0] << "," << v[1] << "," << v[2];
+        }
+        std::printf("[ loader ] budget %.1f MiB: %zu resident, %d ancestor stand-ins\n",
+                    budget / 1048576.0, ws.resident.size(), ancestors);
+    }
+}
+
+TEST_F(LoaderCt, CulledNodesLieOutsideTheAssignedProjectorsAndClipPlanes) {
+    display::Scene s = scene(display::RenderMode::Mip);
+    s.clipPlanes.push_back({{0, 1, 0}, 0});  // keep y >= 0 only
+    SelectionRequest r = request(s);
+    for (int p = 0; p < 8; ++p) r.tiles.push_back(p);  // the leftmost projectors
+    const WorkingSet ws = selectWorkingSet(*reader_, r);
+    int culled = 0;
+    for (const auto& leaf : ws.leaves) {
+        if (leaf.state != LeafState::Culled) continue;
+        ++culled;
+        EXPECT_TRUE(unseen(leaf.node, s.model, r.tiles, 0)) << "node " << leaf.node;
+    }
+    EXPECT_GT(culled, 0);
+    const auto all = selectWorkingSet(*reader_, request(scene(display::RenderMode::Mip)));
+    EXPECT_LT(ws.totalResident(), all.totalResident());
+    std::printf("[ loader ] 8 projectors, clip y >= 0: %zu resident of %zu, %d culled\n",
+                ws.resident.size(), all.resident.size(), culled);
+}
+
+TEST_F(LoaderCt, MipAndXrayDoNotRequestGradients) {
+    brick::StoreMetadata m = reader_->metadata();
+    m.hasGradient = true;
+    m.hasLabels = true;
+    for (auto mode : {display::RenderMode::Mip, display::RenderMode::Xray}) {
+        const ChannelNeeds n = channelsForMode(mode, m);
+        EXPECT_TRUE(n.scalar);
+        EXPECT_FALSE(n.gradient);
+        EXPECT_FALSE(n.label);
+    }
+    EXPECT_TRUE(channelsForMode(display::RenderMode::Dvr, m).gradient);
+    EXPECT_TRUE(channelsForMode(display::RenderMode::Iso, m).gradient);
+    const ChannelNeeds labels = channelsForMode(display::RenderMode::Labels, m);
+    EXPECT_TRUE(labels.label);
+    EXPECT_FALSE(labels.gradient);
+    EXPECT_FALSE(labels.scalar);
+    m.hasGradient = false;  // a store without the channel is never asked for it
+    EXPECT_FALSE(channelsForMode(display::RenderMode::Dvr, m).gradient);
+
+    // Bytes follow the channels: X-ray counts no gradient bytes; DVR with gradients counts
+    // 4-byte samples ((B+2)^3 * 4) for each resident node.
+    const display::Scene xs = scene(display::RenderMode::Xray);
+    const WorkingSet x = selectWorkingSet(*reader_, request(xs));
+    EXPECT_EQ(x.residentBytes[1], 0u);
+    EXPECT_EQ(x.residentBytes[2], 0u);
+    SelectionRequest withGradients = request(xs);
+    withGradients.channels.gradient = true;
+    const WorkingSet g = selectWorkingSet(*reader_, withGradients);
+    const std::uint64_t b = reader_->metadata().brickSize + 2;
+    EXPECT_EQ(g.residentBytes[1], g.resident.size() * b * b * b * 4);
+}
