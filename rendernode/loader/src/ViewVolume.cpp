@@ -63,7 +63,8 @@ Frustum lenticularViewFrustum(const display::LenticularDisplay& d, int view) {
     auto ray = [&](const Vec3& q) { return Ray{cam, display::normalize(q - cam), 0, 0}; };
     const Vec3 inside{0, 0, -100};
     Frustum f;
-    for (int i = 0; i < 4; ++i) f.planes.push_back(edgePlane(ray(p[i]), ray(p[(i + 1) % 4]), inside));
+    for (int i = 0; i < 4; ++i)
+        f.planes.push_back(edgePlane(ray(p[i]), ray(p[(i + 1) % 4]), inside));
     const Vec3 fwd = display::normalize(Vec3{0, 0, 0} - cam);
     f.planes.push_back({fwd, -dot(fwd, cam)});
     return f;
