@@ -380,3 +380,67 @@ TEST_F(LoaderCt, MipAndXrayDoNotRequestGradients) {
     const std::uint64_t b = reader_->metadata().brickSize + 2;
     EXPECT_EQ(g.residentBytes[1], g.resident.size() * b * b * b * 4);
 }
+
+TEST_F(LoaderCt, PinholeViewFollowsThePixelFootprintAndItsFrustum) {
+    const display::DisplayModel mono = display::loadDisplay(kConfig / "displays/mono-256.json");
+    display::Scene s = scene(display::RenderMode::Mip);
+    display::Camera cam;
+    cam.eye = {40, -30, 450};
+    cam.lookAt = {40, 0, 0};
+    cam.up = {0, 1, 0};
+    cam.fovYDeg = 20;
+    s.camera = cam;
+    SelectionRequest r = request(s);
+    r.display = &mono;
+    const WorkingSet ws = selectWorkingSet(*reader_, r);
+
+    // Independent camera frame and projection (look-at convention of SCENE.md).
+    const Vec3 f = display::normalize(cam.lookAt - cam.eye);
+    const Vec3 right = display::normalize(display::cross(f, cam.up));
+    const Vec3 up = display::cross(right, f);
+    const double tanHalf = std::tan(0.5 * cam.fovYDeg * std::numbers::pi / 180);
+    const double aspect = double(mono.mono.width) / mono.mono.height;
+    auto footprint = [&](const Vec3& p) {
+        return 2 * std::max(0.0, display::dot(p - cam.eye, f)) * tanHalf / mono.mono.height;
+    };
+    auto seen = [&](const Vec3& p) {
+        const Vec3 q = p - cam.eye;
+        const double depth = display::dot(q, f);
+        return depth > 0 && std::abs(display::dot(q, right)) <= depth * tanHalf * aspect &&
+               std::abs(display::dot(q, up)) <= depth * tanHalf;
+    };
+    // The footprint is linear in depth, so the minimum over a box is at a grid corner.
+    auto minFootprint = [&](std::uint32_t node) {
+        double m = std::numeric_limits<double>::infinity();
+        for (const Vec3& p : gridPoints(node, s.model, 5)) m = std::min(m, footprint(p));
+        return m;
+    };
+    std::set<std::uint32_t> leafNodes;
+    int culled = 0, wanted = 0;
+    for (const auto& leaf : ws.leaves) {
+        leafNodes.insert(leaf.node);
+        const int level = reader_->nodes()[leaf.node].level;
+        if (leaf.state == LeafState::Culled) {
+            ++culled;
+            for (const Vec3& p : gridPoints(leaf.node, s.model, 7))
+                ASSERT_FALSE(seen(p)) << "culled node " << leaf.node << " is in view";
+            continue;
+        }
+        ASSERT_EQ(leaf.state, LeafState::Wanted);
+        ++wanted;
+        if (level > 0) {
+            EXPECT_LE(levelVoxelMm(level), minFootprint(leaf.node) * (1 + 1e-12));
+        }
+    }
+    for (const auto& n : ws.resident) {
+        if (!leafNodes.count(n.node)) {
+            EXPECT_GT(levelVoxelMm(n.level), minFootprint(n.node));
+        }
+    }
+    EXPECT_GT(culled, 0);
+    EXPECT_GT(wanted, 0);
+    std::printf("[ loader ] mono-256 pinhole at 450 mm: %zu resident, %d culled leaves, "
+                "%.1f MiB (ratio %.4f)\n", ws.resident.size(), culled,
+                ws.totalResident() / 1048576.0,
+                double(ws.totalResident()) / double(ws.totalFullResolution()));
+}
