@@ -444,3 +444,90 @@ TEST_F(LoaderCt, PinholeViewFollowsThePixelFootprintAndItsFrustum) {
                 ws.totalResident() / 1048576.0,
                 double(ws.totalResident()) / double(ws.totalFullResolution()));
 }
+
+TEST_F(LoaderCt, NoDisplayRayMeetsACulledNodeOnAnyShippedDisplay) {
+    // Brute force for every display model: march real display rays through the volume and
+    // look up the leaf at each sample; none may be Culled unless the depth clip removes it.
+    const auto& g = reader_->metadata().geometry;
+    const display::Mat4 model = centred();
+    display::Mat4 voxelToPatient;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c)
+            voxelToPatient.m[std::size_t(r * 4 + c)] =
+                g.direction[std::size_t(r * 3 + c)] * g.spacing[std::size_t(c)];
+        voxelToPatient.m[std::size_t(r * 4 + 3)] = g.origin[std::size_t(r)];
+    }
+    const display::Mat4 worldToVoxel =
+        display::inverseAffine(display::multiply(model, voxelToPatient));
+    const std::int64_t B = reader_->metadata().brickSize;
+    const std::array<std::int64_t, 3> grid{(g.dims[0] + B - 1) / B, (g.dims[1] + B - 1) / B,
+                                           (g.dims[2] + B - 1) / B};
+    display::Camera cam;
+    cam.eye = {0, 0, 700};
+    cam.lookAt = {30, 20, 0};
+    cam.fovYDeg = 25;
+    for (const char* name : {"holovizio-96", "mono-256", "stereo-1080p", "lenticular-9view",
+                             "quilt-45"}) {
+        const display::DisplayModel d =
+            display::loadDisplay(kConfig / "displays" / (std::string(name) + ".json"));
+        display::Scene s = scene(display::RenderMode::Mip);
+        s.camera = cam;
+        SelectionRequest r = request(s);
+        r.display = &d;
+        r.tiles = {0};  // one projector, eye or view: the other images are culled away
+        if (d.kind == display::DisplayKind::Lenticular) r.tiles.clear();
+        const WorkingSet ws = selectWorkingSet(*reader_, r);
+        // Leaf of every level-0 brick: leaves partition the volume at brick granularity.
+        std::vector<int> owner(std::size_t(grid[0] * grid[1] * grid[2]), -1);
+        for (std::size_t i = 0; i < ws.leaves.size(); ++i) {
+            std::array<std::int64_t, 3> lo{}, hi{};
+            voxelRange(ws.leaves[i].node, lo, hi);
+            for (std::int64_t z = lo[2] / B; z < (hi[2] + B - 1) / B; ++z)
+                for (std::int64_t y = lo[1] / B; y < (hi[1] + B - 1) / B; ++y)
+                    for (std::int64_t x = lo[0] / B; x < (hi[0] + B - 1) / B; ++x) {
+                        int& o = owner[std::size_t((z * grid[1] + y) * grid[0] + x)];
+                        ASSERT_EQ(o, -1) << name << ": brick in two leaves";
+                        o = int(i);
+                    }
+        }
+        for (int o : owner) ASSERT_GE(o, 0) << name << ": hole in the partition";
+        const double depthClip = d.kind == display::DisplayKind::LightField
+                                     ? d.lightField.depthRangeMm
+                                     : std::numeric_limits<double>::infinity();
+        long samples = 0;
+        const int w = d.imageWidth(), h = d.imageHeight();
+        for (int j = 0; j <= 16; ++j)
+            for (int i = 0; i <= 16; ++i)
+                for (int sub = 0; sub < 3; ++sub) {
+                    const int image = d.kind == display::DisplayKind::Lenticular ? 0 : r.tiles[0];
+                    const raycast::Ray ray = raycast::displayRay(
+                        d, &cam, image, (w - 1) * i / 16.0, (h - 1) * j / 16.0, sub);
+                    const double t0 = std::isfinite(ray.tMin) ? ray.tMin : -1500.0;
+                    for (double t = t0; t < t0 + 3000; t += 1.0) {
+                        const Vec3 p = ray.origin + ray.dir * t;
+                        if (std::abs(p.z) > depthClip) continue;
+                        const Vec3 v = worldToVoxel.transformPoint(p);
+                        const std::array<double, 3> vc{v.x, v.y, v.z};
+                        std::array<std::int64_t, 3> b{};
+                        bool inside = true;
+                        for (int a = 0; a < 3; ++a) {
+                            const auto k = std::int64_t(std::floor(vc[std::size_t(a)] + 0.5));
+                            inside = inside && k >= 0 && k < g.dims[std::size_t(a)];
+                            b[std::size_t(a)] = k / B;
+                        }
+                        if (!inside) continue;
+                        ++samples;
+                        const int o = owner[std::size_t((b[2] * grid[1] + b[1]) * grid[0] + b[0])];
+                        ASSERT_NE(ws.leaves[std::size_t(o)].state, LeafState::Culled)
+                            << name << " ray (" << i << "," << j << ") meets culled node "
+                            << ws.leaves[std::size_t(o)].node << " at t " << t;
+                    }
+                }
+        EXPECT_GT(samples, 1000) << name;
+        int culled = 0;
+        for (const auto& leaf : ws.leaves) culled += leaf.state == LeafState::Culled;
+        std::printf("[ loader ] %s: %zu resident, %d culled leaves, ratio %.4f\n", name,
+                    ws.resident.size(), culled,
+                    double(ws.totalResident()) / double(ws.totalFullResolution()));
+    }
+}
