@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -529,5 +530,55 @@ TEST_F(LoaderCt, NoDisplayRayMeetsACulledNodeOnAnyShippedDisplay) {
         std::printf("[ loader ] %s: %zu resident, %d culled leaves, ratio %.4f\n", name,
                     ws.resident.size(), culled,
                     double(ws.totalResident()) / double(ws.totalFullResolution()));
+    }
+}
+
+TEST_F(LoaderCt, BudgetFillIsMaximalAndCoarseLevelsGoFirst) {
+    // A far pinhole sees the whole CT (no culling), so every child of a stand-in is needed.
+    const display::DisplayModel mono = display::loadDisplay(kConfig / "displays/mono-256.json");
+    display::Scene s = scene(display::RenderMode::Xray);
+    display::Camera cam;
+    cam.eye = {0, 0, 3000};
+    cam.fovYDeg = 20;
+    s.camera = cam;
+    const std::uint64_t perNode = nodeBytesOf(*reader_, brick::Channel::Scalar);
+    SelectionRequest r = request(s);
+    r.display = &mono;
+    const WorkingSet unlimited = selectWorkingSet(*reader_, r);
+    for (const auto& leaf : unlimited.leaves) ASSERT_EQ(leaf.state, LeafState::Wanted);
+    for (std::uint64_t nodes : {9, 30, 100, 200}) {
+        r.budgetBytes = nodes * perNode;
+        const WorkingSet ws = selectWorkingSet(*reader_, r);
+        EXPECT_LE(ws.totalResident(), r.budgetBytes);
+        const std::uint64_t left = r.budgetBytes - ws.totalResident();
+        int standIns = 0, coarsestStandIn = 0;
+        for (const auto& leaf : ws.leaves) {
+            if (leaf.state != LeafState::Ancestor) continue;
+            const auto& n = reader_->nodes()[leaf.node];
+            // Refining it needs all its children at once: that must not have fitted.
+            EXPECT_LT(left, std::uint64_t(std::popcount(unsigned(n.childMask))) * perNode);
+            ++standIns;
+            coarsestStandIn = std::max<int>(coarsestStandIn, n.level);
+        }
+        EXPECT_GT(standIns, 0);
+        // Coarse levels first: refinements are tried level by level from the top, so a
+        // node finer than a stand-in was refined only if its children cost less than the
+        // stand-in's, which no longer fitted.
+        std::set<std::uint32_t> leafNodes;
+        for (const auto& leaf : ws.leaves) leafNodes.insert(leaf.node);
+        auto children = [&](std::uint32_t node) {
+            return std::popcount(unsigned(reader_->nodes()[node].childMask));
+        };
+        for (const auto& a : ws.leaves) {
+            if (a.state != LeafState::Ancestor) continue;
+            const int aLevel = reader_->nodes()[a.node].level;
+            for (const auto& f : ws.resident) {
+                if (!leafNodes.count(f.node) && f.level < aLevel) {
+                    EXPECT_LT(children(f.node), children(a.node))
+                        << "node " << f.node << " refined before stand-in " << a.node;
+                }
+            }
+        }
+        EXPECT_LT(ws.totalResident(), unlimited.totalResident());
     }
 }
