@@ -16,7 +16,7 @@ namespace fs = std::filesystem;
 namespace {
 constexpr std::size_t kWriteBuffer = 8u << 20;
 constexpr std::size_t kDirectWrite = 64u << 10;
-constexpr std::uint64_t kWritebackChunk = 32u << 20;
+constexpr std::uint64_t kWritebackChunk = 8u << 20;
 
 std::string errnoText() { return std::strerror(errno); }
 
