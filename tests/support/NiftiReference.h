@@ -6,6 +6,7 @@
 #pragma once
 
 #include "lightbox/brick/VolumeGeometry.h"
+#include "SourceValues.h"
 #include "volume/VolumeSource.h"
 
 #include <vtkImageData.h>
@@ -254,38 +255,7 @@ inline CompareResult compareWithNifti(const NiftiReference& ref, const brick::Vo
 
 /// Real values of a VolumeSource, slice by slice, for compareWithNifti.
 inline SliceReader sliceReaderFor(volume::VolumeSource& src) {
-    return [&src](std::int64_t k, std::vector<double>& out) {
-        const auto& info = src.info();
-        const std::size_t n = std::size_t(info.geometry.dims[0] * info.geometry.dims[1]);
-        std::vector<std::uint8_t> buf(n * brick::bytesPerVoxel(info.scalarType));
-        src.readSlices(k, 1, buf.data());
-        out.resize(n);
-        for (std::size_t i = 0; i < n; ++i) {
-            double v = 0;
-            switch (info.scalarType) {
-            case brick::ScalarType::UInt8: v = buf[i]; break;
-            case brick::ScalarType::Int16: {
-                std::int16_t x;
-                std::memcpy(&x, &buf[2 * i], 2);
-                v = x;
-                break;
-            }
-            case brick::ScalarType::UInt16: {
-                std::uint16_t x;
-                std::memcpy(&x, &buf[2 * i], 2);
-                v = x;
-                break;
-            }
-            case brick::ScalarType::Float32: {
-                float x;
-                std::memcpy(&x, &buf[4 * i], 4);
-                v = x;
-                break;
-            }
-            }
-            out[i] = info.rescaleSlope * v + info.rescaleIntercept;
-        }
-    };
+    return [&src](std::int64_t k, std::vector<double>& out) { out = realSlices(src, k, 1); };
 }
 
 /// Compares two NIfTI files voxel by voxel by patient position.
