@@ -3,6 +3,7 @@
 add_library(lightbox_raycast
   src/Ray.cpp
   src/RayGeneration.cpp
+  src/RayFrame.cpp
   src/LevelOfDetail.cpp
   src/TransferFunction.cpp
   src/DenseVolume.cpp
