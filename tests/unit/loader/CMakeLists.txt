@@ -6,3 +6,11 @@ target_compile_definitions(loader_test PRIVATE LIGHTBOX_CONFIG_DIR="${PROJECT_SO
 if(TARGET lightbox-ingest)
   add_dependencies(loader_test lightbox-ingest)
 endif()
+lightbox_add_gtest(loader_index_test
+  SOURCES OctreeIndexTest.cpp
+  LIBS lightbox_loader lightbox_octree LABELS loader unit TIMEOUT 300)
+
+# The decode streamer and the residency table, on a small store the tests build in memory.
+lightbox_add_gtest(loader_stream_test
+  SOURCES BrickStreamerTest.cpp ResidencyTableTest.cpp
+  LIBS lightbox_loader lightbox_octree LABELS loader unit TIMEOUT 120)
