@@ -30,6 +30,7 @@ add_library(lightbox_gl
   ComputeProgram.cpp
   GlObjects.cpp
   BrickPool.cpp
+  VolumeRenderer.cpp
 )
 lightbox_embed_shaders(lightbox_gl FUNCTION lightbox::shaders::builtinShaders
   FILES ${LIGHTBOX_SHADER_FILES})
@@ -37,6 +38,6 @@ lightbox_embed_shaders(lightbox_gl FUNCTION lightbox::shaders::builtinShaders
 target_include_directories(lightbox_gl PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 # GL types appear in the public API (GlObjects.h); EGL stays private to the platform class.
 target_link_libraries(lightbox_gl
-  PUBLIC lightbox_brick OpenGL::OpenGL
+  PUBLIC lightbox_brick lightbox_loader lightbox_raycast OpenGL::OpenGL
   PRIVATE OpenGL::EGL spdlog::spdlog)
 target_compile_definitions(lightbox_gl PUBLIC GL_GLEXT_PROTOTYPES)

@@ -9,3 +9,10 @@ lightbox_embed_shaders(gl_test FUNCTION lightbox::test::glTestShaders
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_fetch.comp
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_probe.comp
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_label_probe.comp)
+# The GPU ray caster against the CPU reference and closed forms (llvmpipe here and in CI).
+lightbox_add_gtest(gpu_render_test
+  SOURCES VolumeRendererTest.cpp
+  LIBS lightbox_gl lightbox_octree
+  LABELS gl TIMEOUT 900)
+target_compile_definitions(gpu_render_test PRIVATE
+  LIGHTBOX_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")

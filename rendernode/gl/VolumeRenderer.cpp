@@ -1,0 +1,322 @@
+/// @brief The GPU frame: select, stream and upload bricks, index them, cast, read back.
+#include "gl/VolumeRenderer.h"
+
+#include "gl/GlError.h"
+#include "lightbox/raycast/RayFrame.h"
+#include "lightbox/raycast/TransferFunction.h"
+#include "shaders/BrickPoolLayout.h"
+#include "shaders/RaycastLayout.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace lightbox::gl {
+
+using brick::Channel;
+using namespace layout;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+}
+
+vec4 row(const display::Mat4& m, int r) {
+    return {float(m.m[r * 4 + 0]), float(m.m[r * 4 + 1]), float(m.m[r * 4 + 2]),
+            float(m.m[r * 4 + 3])};
+}
+vec4 v4(display::Vec3 v, double w = 0) { return {float(v.x), float(v.y), float(v.z), float(w)}; }
+
+template <typename T>
+std::span<const std::byte> bytesOf(const std::vector<T>& v) {
+    return std::as_bytes(std::span<const T>(v));
+}
+
+// Grows a buffer to at least `bytes` (immutable storage: a new one when too small).
+void ensureBuffer(Buffer& b, std::size_t bytes) {
+    bytes = std::max<std::size_t>(bytes, 16);
+    if (b.size() < bytes) b = Buffer(bytes);
+}
+
+std::uint64_t decodedBytesPerNode(const brick::StoreMetadata& m, const loader::ChannelNeeds& n) {
+    const std::uint64_t edge = std::uint64_t(m.brickSize) + 2 * brick::kApron;
+    std::uint64_t per = 0;
+    if (n.scalar) per += brick::bytesPerVoxel(m.scalarType);
+    if (n.gradient) per += 4;
+    if (n.label) per += 2;
+    return edge * edge * edge * per;
+}
+
+}  // namespace
+
+VolumeRenderer::VolumeRenderer(const HeadlessEglPlatform& platform,
+                               const brick::BrickStoreReader& store,
+                               VolumeRendererOptions options)
+    : store_(store),
+      options_(std::move(options)),
+      program_(ShaderLibrary(), "raycast.comp") {
+    (void)platform;  // the context must be current: constructing the program proves it is
+}
+
+VolumeRenderer::~VolumeRenderer() {
+    streamer_.reset();
+    if (indexTexture_) glDeleteTextures(1, &indexTexture_);
+}
+
+void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs) {
+    if (pool_ && poolChannels_.gradient == needs.gradient && poolChannels_.label == needs.label &&
+        poolChannels_.scalar == needs.scalar)
+        return;
+    const auto& meta = store_.metadata();
+    GLint max3D = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
+    BrickPoolOptions po;
+    po.gradient = needs.gradient;
+    po.labels = needs.label;
+    po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels, options_.poolBudgetBytes, max3D);
+    pool_.reset();  // free the old atlases before allocating the new ones
+    pool_ = std::make_unique<BrickPool>(meta, po);
+    residency_ = std::make_unique<loader::ResidencyTable>(pool_->capacity());
+    // Pin the coarse levels into at most an eighth of the pool: always a stand-in to sample.
+    for (std::uint32_t n : loader::pinnedNodes(store_, std::max(1, pool_->capacity() / 8)))
+        residency_->pin(n);
+    if (streamer_) streamer_->setChannels(needs);
+    else
+        streamer_ = std::make_unique<loader::BrickStreamer>(
+            store_, needs, loader::BrickStreamerOptions{std::max(1, options_.decodeThreads), 64});
+    poolChannels_ = needs;
+}
+
+void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
+    const std::vector<std::uint32_t> missing = residency_->beginFrame(ws);
+    stats_.uploadedBricks = 0;
+    if (missing.empty()) return;
+    streamer_->request(missing);
+    std::size_t settled = 0;
+    while (settled < missing.size()) {
+        if (!streamer_->wait(std::chrono::milliseconds(200)) && streamer_->queued() == 0) break;
+        for (auto& b : streamer_->take(32)) {
+            ++settled;
+            if (!b.error.empty()) {
+                // Never render a brick that failed its checksum: its ancestor stands in.
+                spdlog::warn("lightbox-node: {}", b.error);
+                continue;
+            }
+            const auto a = residency_->assign(b.node);
+            if (!a) continue;  // every slot holds a wanted or pinned brick: ancestor stands in
+            for (Channel c : {Channel::Scalar, Channel::Gradient, Channel::Label}) {
+                const auto& bytes = b.channels[std::size_t(c)];
+                if (!bytes.empty()) pool_->uploadChannel(a->slot, c, bytes);
+            }
+            const auto& rec = store_.nodes()[b.node];
+            pool_->setBrickInfo(
+                a->slot,
+                {{0, 0, 0, std::int32_t(b.node)},
+                 {std::int32_t(rec.brick[0]), std::int32_t(rec.brick[1]),
+                  std::int32_t(rec.brick[2]), rec.level},
+                 {float(rec.minValue), float(rec.maxValue), rec.gradientMax, 0.f}});
+            ++stats_.uploadedBricks;
+        }
+    }
+}
+
+void VolumeRenderer::uploadIndex(const loader::OctreeIndex& index) {
+    const auto& entries = index.entries();
+    const std::size_t bytes = entries.size() * sizeof(loader::IndexEntry);
+    if (indexBuffer_.size() < bytes) {
+        indexBuffer_ = Buffer(std::max<std::size_t>(bytes, 4096) * 2);
+        if (!indexTexture_) glCreateTextures(GL_TEXTURE_BUFFER, 1, &indexTexture_);
+        glTextureBuffer(indexTexture_, GL_RGBA32I, indexBuffer_.id());
+        checkGlError("creating the octree index texture");
+    }
+    indexBuffer_.write(0, bytesOf(entries));
+}
+
+std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::DisplayModel& d,
+                                                           const display::Scene& scene,
+                                                           std::vector<int> images) {
+    stats_ = {};
+    const auto& meta = store_.metadata();
+    if (images.empty())
+        for (int i = 0; i < d.imageCount(); ++i) images.push_back(i);
+    for (int i : images)
+        if (i < 0 || i >= d.imageCount())
+            throw std::invalid_argument("image " + std::to_string(i) + " is not one of the " +
+                                        std::to_string(d.imageCount()) + " of display '" +
+                                        d.name + "'");
+    const display::Camera* camera = scene.camera ? &*scene.camera : nullptr;
+
+    auto t = Clock::now();
+    raycast::TransferFunction tf =
+        raycast::resolveTransferFunction(scene.transferFunction, options_.presetDir);
+    const raycast::RenderSetup setup =
+        raycast::makeRenderSetup(scene, meta.geometry, tf, &d, &meta.labels);
+    if (setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
+        throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
+                                    " clip planes, display depth clip included");
+    const loader::ChannelNeeds needs = loader::channelsForMode(scene.mode, meta);
+    ensurePool(needs);
+
+    display::Scene selectionScene = scene;
+    if (options_.fullQuality) selectionScene.quality.lodBias = -64;
+    loader::SelectionRequest req;
+    req.display = &d;
+    req.scene = &selectionScene;
+    req.transferFunction = tf;
+    req.tiles = images;
+    req.channels = needs;
+    req.budgetBytes = std::uint64_t(pool_->capacity()) * decodedBytesPerNode(meta, needs);
+    const loader::WorkingSet ws = loader::selectWorkingSet(store_, req);
+    stats_.selectMs = msSince(t);
+    stats_.residentNodes = int(ws.resident.size());
+    stats_.leaves = int(ws.leaves.size());
+    stats_.residentBytes = ws.totalResident();
+    stats_.fullResolutionBytes = ws.totalFullResolution();
+    stats_.budgetLimited = ws.budgetLimited;
+    stats_.poolSlots = pool_->capacity();
+    stats_.poolGpuBytes = pool_->gpuBytes();
+
+    t = Clock::now();
+    loadWorkingSet(ws);
+    stats_.loadMs = msSince(t);
+
+    t = Clock::now();
+    const loader::OctreeIndex index =
+        loader::OctreeIndex::build(store_, ws, [&](const loader::SelectionLeaf& leaf) {
+            if (leaf.state == loader::LeafState::Transparent ||
+                leaf.state == loader::LeafState::Culled)
+                return -1;
+            const auto anc = residency_->residentAncestor(store_, leaf.node);
+            if (!anc) return -1;
+            return residency_->slotOf(*anc).value_or(-1);
+        });
+    uploadIndex(index);
+    stats_.indexEntries = int(index.entries().size());
+    stats_.indexMs = msSince(t);
+
+    // Per-frame parameters.
+    RaycastParams p{};
+    for (int r = 0; r < 3; ++r) {
+        p.worldToVoxel[r] = row(setup.worldToVoxel, r);
+        p.gradientToWorld[r] = row(setup.axisGradientToWorld, r);
+    }
+    const auto& dims = meta.geometry.dims;
+    p.volume = {int(dims[0]), int(dims[1]), int(dims[2]), int(meta.brickSize)};
+    int flags = 0;
+    if (needs.gradient) flags |= LB_FLAG_STORED_GRADIENTS;
+    if (setup.boundaryEnhancement.enabled) flags |= LB_FLAG_BOUNDARY_ENHANCEMENT;
+    if (setup.viewDependentTransparency.enabled) flags |= LB_FLAG_VIEW_DEPENDENT;
+    const bool lenticular = d.kind == display::DisplayKind::Lenticular;
+    if (lenticular) flags |= LB_FLAG_LENTICULAR;
+    p.modeInfo = {int(scene.mode), int(setup.clipPlanes.size()),
+                  int(setup.transferFunction.points().size()), flags};
+    p.step = {float(setup.stepMm), float(setup.voxelMm), float(setup.earlyTermination),
+              float(setup.iso.value)};
+    p.shading = {float(setup.shading.ambient), float(setup.shading.diffuse),
+                 float(setup.shading.specular), float(setup.shading.shininess)};
+    const auto& be = setup.boundaryEnhancement;
+    p.boundary = {float(be.kc), float(be.ks), float(be.ke), float(be.gradientScale)};
+    const auto& vd = setup.viewDependentTransparency;
+    p.viewDependent = {float(vd.kc), float(vd.ks), float(vd.ke), 0};
+    p.isoColor = {float(setup.iso.color[0]), float(setup.iso.color[1]),
+                  float(setup.iso.color[2]), 0};
+    double lo = 0, hi = 0;
+    setup.transferFunction.opaqueRange(lo, hi);
+    // Widened by float rounding so that a one-value spike is never rejected by the test.
+    const double pad = 1e-5 * std::max({1.0, std::abs(lo), std::abs(hi)});
+    p.opaqueRange = lo <= hi ? vec4{float(lo - pad), float(hi + pad), 0, 0} : vec4{1, 0, 0, 0};
+    for (std::size_t i = 0; i < setup.clipPlanes.size(); ++i)
+        p.clipPlanes[i] = v4(setup.clipPlanes[i].normal, setup.clipPlanes[i].offset);
+    const int W = d.imageWidth(), H = d.imageHeight();
+    p.image = {W, H, 0, int(setup.labels.size())};
+    if (lenticular) {
+        const auto& l = d.lenticular;
+        p.lenticular[0] = {float(l.pixelPitchMm), float(l.lensPitchMm), float(l.gapMm),
+                           float(l.views)};
+        p.lenticular[1] = {float(l.viewingDistanceMm), float(l.slant), float(l.offsetPx),
+                           float(l.width)};
+        p.lenticular[2] = {float(l.height), 0, 0, 0};
+    }
+
+    std::vector<TfPointGpu> tfPoints;
+    for (const auto& pt : setup.transferFunction.points())
+        tfPoints.push_back({{float(pt.rgba[0]), float(pt.rgba[1]), float(pt.rgba[2]),
+                             float(pt.rgba[3])},
+                            {float(pt.value), 0, 0, 0}});
+    if (tfPoints.empty()) tfPoints.push_back({});
+    std::vector<vec4> labelStyles;
+    for (const auto& l : setup.labels)
+        labelStyles.push_back({float(l.rgba[0]), float(l.rgba[1]), float(l.rgba[2]),
+                               l.visible ? float(l.rgba[3]) : 0.f});
+    if (labelStyles.empty()) labelStyles.push_back({0, 0, 0, 0});
+    ensureBuffer(tfBuffer_, tfPoints.size() * sizeof(TfPointGpu));
+    tfBuffer_.write(0, bytesOf(tfPoints));
+    ensureBuffer(labelBuffer_, labelStyles.size() * sizeof(vec4));
+    labelBuffer_.write(0, bytesOf(labelStyles));
+    ensureBuffer(params_, sizeof(RaycastParams));
+
+    const std::size_t perImage = std::size_t(W) * H * sizeof(RayResultGpu);
+    const int batch = int(std::clamp<std::size_t>(options_.resultBudgetBytes / perImage, 1, 64));
+    std::vector<raycast::RenderedImage> out;
+    out.reserve(images.size());
+    std::vector<RayResultGpu> readback;
+    for (std::size_t first = 0; first < images.size(); first += std::size_t(batch)) {
+        const int m = int(std::min<std::size_t>(std::size_t(batch), images.size() - first));
+        std::vector<RayFrameGpu> frames(static_cast<std::size_t>(m));
+        if (!lenticular)
+            for (int i = 0; i < m; ++i) {
+                const raycast::RayFrame f = raycast::rayFrame(d, camera, images[first + i]);
+                const double tMin = std::isinf(f.tMin) ? -1e30 : f.tMin;
+                frames[std::size_t(i)] = {v4(f.o0, tMin), v4(f.ox), v4(f.oy),
+                                          v4(f.d0), v4(f.dx), v4(f.dy)};
+            }
+        p.image.z = m;
+        params_.write(0, std::as_bytes(std::span<const RaycastParams>(&p, 1)));
+        ensureBuffer(frames_, frames.size() * sizeof(RayFrameGpu));
+        frames_.write(0, bytesOf(frames));
+        ensureBuffer(results_, perImage * std::size_t(m));
+
+        t = Clock::now();
+        program_.use();
+        pool_->bind();
+        glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
+        params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
+        frames_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_FRAMES_BINDING);
+        tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);
+        labelBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_LABEL_STYLES_BINDING);
+        results_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_RESULTS_BINDING);
+        program_.dispatchCovering({W, H, m});
+        glFinish();
+        checkGlError("casting rays");
+        stats_.renderMs += msSince(t);
+
+        t = Clock::now();
+        readback.resize(std::size_t(W) * H * std::size_t(m));
+        results_.read(0, std::as_writable_bytes(std::span<RayResultGpu>(readback)));
+        for (int i = 0; i < m; ++i) {
+            raycast::RenderedImage img;
+            img.width = W;
+            img.height = H;
+            img.pixels.resize(std::size_t(W) * H);
+            const RayResultGpu* src = readback.data() + std::size_t(i) * W * H;
+            for (std::size_t k = 0; k < img.pixels.size(); ++k) {
+                auto& px = img.pixels[k];
+                px.color = {src[k].color.x, src[k].color.y, src[k].color.z, src[k].color.w};
+                px.value = src[k].valueDepthHit.x;
+                px.depth = src[k].valueDepthHit.y;
+                px.hit = src[k].valueDepthHit.z > 0.5f;
+            }
+            out.push_back(std::move(img));
+        }
+        stats_.readbackMs += msSince(t);
+    }
+    return out;
+}
+
+}  // namespace lightbox::gl

@@ -1,0 +1,80 @@
+/// @brief The render node's GPU renderer: working set -> asynchronous decode -> brick pool ->
+/// octree index -> the stackless compute-shader caster, for any display's images.
+#pragma once
+
+#include "gl/BrickPool.h"
+#include "gl/ComputeProgram.h"
+#include "gl/GlObjects.h"
+#include "gl/HeadlessEglPlatform.h"
+#include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/display/Scene.h"
+#include "lightbox/loader/BrickStreamer.h"
+#include "lightbox/loader/OctreeIndex.h"
+#include "lightbox/loader/ResidencyTable.h"
+#include "lightbox/loader/WorkingSetSelector.h"
+#include "lightbox/raycast/ReferenceRenderer.h"
+
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+namespace lightbox::gl {
+
+struct VolumeRendererOptions {
+    /// GPU memory for the brick pool's atlases; the working set is fitted to it by priority.
+    std::uint64_t poolBudgetBytes = 512ull << 20;
+    int decodeThreads = 2;
+    /// Level 0 everywhere (no LOD), as the CPU reference renders: for tests and references.
+    bool fullQuality = false;
+    std::filesystem::path presetDir;
+    /// Images per dispatch are capped so that one dispatch's results stay within this.
+    std::size_t resultBudgetBytes = 64ull << 20;
+};
+
+/// What the last render() did, for logs, the cluster's node table and benchmarks.
+struct RenderStats {
+    double selectMs = 0, loadMs = 0, indexMs = 0, renderMs = 0, readbackMs = 0;
+    int residentNodes = 0, uploadedBricks = 0, leaves = 0, indexEntries = 0;
+    std::uint64_t residentBytes = 0, fullResolutionBytes = 0;  ///< decoded, needed channels
+    bool budgetLimited = false;
+    int poolSlots = 0;
+    std::uint64_t poolGpuBytes = 0;
+};
+
+/// Renders images of a display from one brick store. Single-threaded (the GL thread) apart
+/// from its decode workers. The context of `platform` must be current on the calling thread.
+class VolumeRenderer {
+public:
+    VolumeRenderer(const HeadlessEglPlatform& platform, const brick::BrickStoreReader& store,
+                   VolumeRendererOptions options);
+    ~VolumeRenderer();
+
+    /// Renders `images` of the display (every image when empty), in order. Selects the working
+    /// set for those images, waits until every brick it wants is resident (the converged
+    /// image; nearest resident ancestors stand in only where the budget ends), builds the
+    /// index and casts. Throws GlError, display::ConfigError or std::invalid_argument.
+    std::vector<raycast::RenderedImage> render(const display::DisplayModel& d,
+                                               const display::Scene& scene,
+                                               std::vector<int> images = {});
+
+    const RenderStats& stats() const { return stats_; }
+    const brick::BrickStoreReader& store() const { return store_; }
+
+private:
+    void ensurePool(const loader::ChannelNeeds& needs);
+    void loadWorkingSet(const loader::WorkingSet& ws);
+    void uploadIndex(const loader::OctreeIndex& index);
+
+    const brick::BrickStoreReader& store_;
+    VolumeRendererOptions options_;
+    ComputeProgram program_;
+    std::unique_ptr<BrickPool> pool_;
+    std::unique_ptr<loader::ResidencyTable> residency_;
+    std::unique_ptr<loader::BrickStreamer> streamer_;
+    loader::ChannelNeeds poolChannels_;
+    Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
+    GLuint indexTexture_ = 0;
+    RenderStats stats_;
+};
+
+}  // namespace lightbox::gl

@@ -1,0 +1,347 @@
+#version 450 core
+/// @brief The stackless GPU ray caster: per-image ray set-up, octree-index walk with ropes,
+/// per-level steps with opacity correction, early termination. Mirrors ReferenceRenderer.cpp.
+// Samples sit on one grid along the ray: midpoints of steps h = (level-0 step) * 2^level, where
+// level is that of the brick sampled. While the level stays the same the grid is the CPU
+// reference's, so at full quality both take the same samples. Leaves with nothing to sample
+// (transparent, culled) are skipped whole.
+layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+
+#include "brick_pool.glsl"
+#include "RaycastLayout.h"
+#include "octree_index.glsl"
+
+layout(std140, binding = LB_RAYCAST_PARAMS_BINDING) uniform RaycastBlock { RaycastParams P; };
+layout(std430, binding = LB_RAY_FRAMES_BINDING) readonly buffer FrameBlock { RayFrameGpu frames[]; };
+layout(std430, binding = LB_TRANSFER_FUNCTION_BINDING) readonly buffer TfBlock { TfPointGpu tf[]; };
+layout(std430, binding = LB_LABEL_STYLES_BINDING) readonly buffer LabelBlock { vec4 labelRgba[]; };
+layout(std430, binding = LB_RAY_RESULTS_BINDING) writeonly buffer ResultBlock { RayResultGpu results[]; };
+
+const float kInf = 1.0 / 0.0;
+
+struct Result {
+    vec4 color;
+    float value, depth;
+    bool hit;
+};
+
+vec3 toVoxelPoint(vec3 p) {
+    vec4 q = vec4(p, 1.0);
+    return vec3(dot(P.worldToVoxel[0], q), dot(P.worldToVoxel[1], q), dot(P.worldToVoxel[2], q));
+}
+vec3 toVoxelVector(vec3 v) {
+    return vec3(dot(P.worldToVoxel[0].xyz, v), dot(P.worldToVoxel[1].xyz, v),
+                dot(P.worldToVoxel[2].xyz, v));
+}
+
+// Ray.cpp clipAxis: an exactly zero component is decided by position alone.
+void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float t1) {
+    if (d == 0.0) {
+        if (o < lo || o > hi) { t0 = kInf; t1 = -kInf; }
+        return;
+    }
+    float a = (lo - o) / d, b = (hi - o) / d;
+    t0 = max(t0, min(a, b));
+    t1 = min(t1, max(a, b));
+}
+
+vec4 sampleTf(float value) {
+    int n = P.modeInfo.z;
+    if (!(value >= tf[0].value.x)) return tf[0].rgba;
+    if (value >= tf[n - 1].value.x) return tf[n - 1].rgba;
+    // First point strictly above value (binary search); equal values resolve to the right.
+    int lo = 0, hi = n - 1;
+    while (hi - lo > 1) {
+        int mid = (lo + hi) / 2;
+        if (tf[mid].value.x <= value) lo = mid; else hi = mid;
+    }
+    float w = (value - tf[lo].value.x) / (tf[hi].value.x - tf[lo].value.x);
+    return mix(tf[lo].rgba, tf[hi].rgba, w);
+}
+
+// Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
+vec4 shade(vec4 c, vec3 g, vec3 dir) {
+    float len = length(g);
+    if (!(len > 1e-12)) return c;
+    float ndl = abs(dot(g, dir)) / len;
+    float spec = P.shading.z * pow(ndl, P.shading.w);
+    float k = P.shading.x + P.shading.y * ndl;
+    return vec4(c.rgb * k + spec, c.a);
+}
+
+// Where one brick sample coordinate of the slot lies for level-0 voxel point p.
+struct BrickRef {
+    int slot, level;
+    ivec3 brick;
+    float scale;  // 2^-level
+};
+
+BrickRef brickRef(int slot) {
+    BrickRef b;
+    b.slot = slot;
+    b.level = lbBricks[slot].brick.w;
+    b.brick = lbBricks[slot].brick.xyz;
+    b.scale = exp2(-float(b.level));
+    return b;
+}
+
+vec3 brickCoord(BrickRef b, vec3 p0) {
+    vec3 s = (p0 + 0.5) * b.scale - 0.5 - vec3(b.brick * P.volume.w) + 1.0;
+    return clamp(s, vec3(0.0), vec3(float(P.volume.w + 1)));
+}
+
+float realValue(BrickRef b, vec3 s) { return lbRealValue(lbSampleScalar(b.slot, s)); }
+
+// The world gradient at brick coordinate s: stored Sobel gradients (direction filtered, log
+// magnitude filtered), or central differences of the trilinear field when none are stored.
+vec3 worldGradient(BrickRef b, vec3 s) {
+    if ((P.modeInfo.w & LB_FLAG_STORED_GRADIENTS) != 0) {
+        vec4 t = lbSampleGradientTexel(b.slot, s);
+        float len = length(t.xyz);
+        float code = t.w * 127.0;
+        if (!(len > 0.0) || !(code > 0.0)) return vec3(0.0);
+        vec3 g = t.xyz * (exp2((code - 64.0) * 0.25) / len);
+        return vec3(dot(P.gradientToWorld[0].xyz, g), dot(P.gradientToWorld[1].xyz, g),
+                    dot(P.gradientToWorld[2].xyz, g));
+    }
+    vec3 lo = vec3(0.0), hi = vec3(float(P.volume.w + 1));
+    vec3 g = vec3(realValue(b, clamp(s + vec3(0.5, 0, 0), lo, hi)) -
+                      realValue(b, clamp(s - vec3(0.5, 0, 0), lo, hi)),
+                  realValue(b, clamp(s + vec3(0, 0.5, 0), lo, hi)) -
+                      realValue(b, clamp(s - vec3(0, 0.5, 0), lo, hi)),
+                  realValue(b, clamp(s + vec3(0, 0, 0.5), lo, hi)) -
+                      realValue(b, clamp(s - vec3(0, 0, 0.5), lo, hi))) * b.scale;
+    // d f / d world = J^T d f / d voxel, J the linear part of world -> voxel.
+    return g.x * P.worldToVoxel[0].xyz + g.y * P.worldToVoxel[1].xyz + g.z * P.worldToVoxel[2].xyz;
+}
+
+Result trace(vec3 origin, vec3 dir, float tMin) {
+    Result r;
+    r.color = vec4(0.0);
+    r.value = 0.0;
+    r.depth = 0.0;
+    r.hit = false;
+    float t0 = tMin, t1 = kInf;
+    for (int i = 0; i < P.modeInfo.y; ++i) {
+        vec4 pl = P.clipPlanes[i];
+        float num = dot(pl.xyz, origin) + pl.w, den = dot(pl.xyz, dir);
+        if (den == 0.0) {
+            if (num < 0.0) return r;
+        } else if (den > 0.0) {
+            t0 = max(t0, -num / den);
+        } else {
+            t1 = min(t1, -num / den);
+        }
+    }
+    vec3 ov = toVoxelPoint(origin), dv = toVoxelVector(dir);
+    ivec3 dims = P.volume.xyz;
+    int B = P.volume.w;
+    vec3 volLo = vec3(-0.5), volHi = vec3(dims) - 0.5;
+    clipAxis(ov.x, dv.x, volLo.x, volHi.x, t0, t1);
+    clipAxis(ov.y, dv.y, volLo.y, volHi.y, t0, t1);
+    clipAxis(ov.z, dv.z, volLo.z, volHi.z, t0, t1);
+    if (!(t0 <= t1)) return r;
+
+    int mode = P.modeInfo.x;
+    float len = t1 - t0;
+    float n = max(1.0, ceil(len / P.step.x));
+    float dt0 = len / n;
+    float invVoxel = 1.0 / P.step.y;
+
+    float sum = 0.0, best = -kInf, bestT = t0;
+    vec3 rgb = vec3(0.0);
+    float alpha = 0.0, firstT = 0.0;
+    bool any = false;
+    float isoPrevT = t0, isoPrevF = 0.0;
+    bool isoStarted = false, isoFound = false;
+    int lastSlot = -1;
+
+    float h = 0.0, tBase = t0;
+    int k = 0;
+    int at = lbIndexDescend(0, clamp(ov + dv * t0, volLo, volHi), dims, B);
+    float tCur = t0;
+    bool done = false;
+    for (int leafStep = 0; leafStep < 4096 && !done; ++leafStep) {
+        vec3 lo, hi;
+        lbIndexBox(at, dims, B, lo, hi);
+        float tExit = kInf;
+        int exitAxis = -1;
+        for (int a = 0; a < 3; ++a) {
+            if (dv[a] == 0.0) continue;
+            float t = ((dv[a] > 0.0 ? hi[a] : lo[a]) - ov[a]) / dv[a];
+            if (t < tExit) { tExit = t; exitAxis = a; }
+        }
+        float tb = min(tExit, t1);
+        int slot = lbIndexTexel(at, 0).y;
+        if (slot >= 0 && tb > tCur) {
+            BrickRef b = brickRef(slot);
+            float hLeaf = dt0 * exp2(float(b.level));
+            if (hLeaf != h) {  // a new level: a new grid from the end of the last step
+                tBase += float(k) * h;
+                k = 0;
+                h = hLeaf;
+            }
+            // Skip grid steps wholly before the leaf (after a skipped leaf).
+            k = max(k, int(ceil((tCur - tBase) / h - 0.5)));
+            if (mode == LB_MODE_ISO && !isoStarted) {
+                isoStarted = true;
+                isoPrevT = t0;
+                isoPrevF = realValue(b, brickCoord(b, ov + dv * t0));
+                if (isoPrevF >= P.step.w) { isoFound = true; bestT = t0; lastSlot = slot; done = true; }
+            }
+            for (int guard = 0; guard < 65536 && !done; ++guard) {
+                float ts = tBase + float(k) * h;
+                float w = min(h, t1 - ts);
+                if (!(w > 0.0)) break;
+                float tm = ts + 0.5 * w;
+                if (tm >= tb) break;
+                vec3 s = brickCoord(b, ov + dv * tm);
+                ++k;
+                if (mode == LB_MODE_XRAY) {
+                    sum += realValue(b, s) * w;
+                } else if (mode == LB_MODE_MIP) {
+                    float f = realValue(b, s);
+                    if (f > best) { best = f; bestT = tm; }
+                } else if (mode == LB_MODE_ISO) {
+                    float f = realValue(b, s);
+                    if (f >= P.step.w) {
+                        // Bisection on the trilinear field between the bracketing samples.
+                        float ta = isoPrevT, tbb = tm;
+                        for (int it = 0; it < 24; ++it) {
+                            float mid = 0.5 * (ta + tbb);
+                            if (realValue(b, brickCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
+                            else ta = mid;
+                        }
+                        bestT = tbb;
+                        isoFound = true;
+                        lastSlot = slot;
+                        done = true;
+                    }
+                    isoPrevT = tm;
+                    isoPrevF = f;
+                } else if (mode == LB_MODE_DVR) {
+                    float f = realValue(b, s);
+                    if (f < P.opaqueRange.x || f > P.opaqueRange.y) continue;
+                    vec4 c = sampleTf(f);
+                    if (!(c.a > 0.0)) continue;
+                    vec3 g = worldGradient(b, s);
+                    float a0 = c.a;
+                    if ((P.modeInfo.w & LB_FLAG_BOUNDARY_ENHANCEMENT) != 0) {
+                        float x = min(1.0, length(g) / P.boundary.w);
+                        a0 *= P.boundary.x + P.boundary.y * pow(x, P.boundary.z);
+                    }
+                    if ((P.modeInfo.w & LB_FLAG_VIEW_DEPENDENT) != 0) {
+                        float gl = length(g);
+                        float facing = gl > 1e-12 ? abs(dot(g, dir)) / gl : 0.0;
+                        a0 *= P.viewDependent.x + P.viewDependent.y * pow(1.0 - facing, P.viewDependent.z);
+                    }
+                    float aStep = 1.0 - pow(1.0 - clamp(a0, 0.0, 1.0), w * invVoxel);
+                    vec4 lit = shade(c, g, dir);
+                    float wt = (1.0 - alpha) * aStep;
+                    rgb += wt * lit.rgb;
+                    alpha += wt;
+                    if (alpha >= P.step.z) done = true;
+                } else {  // labels
+                    uint id = lbNearestLabel(b.slot, s);
+                    if (id == 0u || int(id) >= P.image.w) continue;
+                    vec4 c = labelRgba[id];
+                    if (!(c.a > 0.0)) continue;
+                    if (!any) firstT = tm;
+                    any = true;
+                    float aStep = 1.0 - pow(1.0 - min(c.a, 1.0), w * invVoxel);
+                    float wt = (1.0 - alpha) * aStep;
+                    rgb += wt * c.rgb;
+                    alpha += wt;
+                    if (alpha >= P.step.z) done = true;
+                }
+            }
+            lastSlot = slot;
+        }
+        if (done || exitAxis < 0 || tExit >= t1) break;
+        bool forward = dv[exitAxis] > 0.0;
+        int next = lbIndexNeighbour(at, 2 * exitAxis + (forward ? 1 : 0));
+        if (next < 0) break;
+        vec3 p = clamp(ov + dv * tExit, volLo, volHi);
+        p[exitAxis] = forward ? hi[exitAxis] : lo[exitAxis];
+        at = lbIndexDescend(next, p, dims, B);
+        tCur = max(tCur, tExit);
+    }
+
+    if (mode == LB_MODE_XRAY) {
+        r.value = sum;
+        r.color = vec4(vec3(sum), 1.0);
+        r.hit = true;
+    } else if (mode == LB_MODE_MIP) {
+        r.value = best;
+        r.depth = bestT;
+        r.color = vec4(vec3(best), 1.0);
+        r.hit = best > -kInf;
+    } else if (mode == LB_MODE_ISO) {
+        if (!isoFound && lastSlot >= 0) {
+            // The reference's last sample sits on the exit point.
+            BrickRef b = brickRef(lastSlot);
+            float f = realValue(b, brickCoord(b, ov + dv * t1));
+            if (f >= P.step.w) {
+                float ta = isoPrevT, tbb = t1;
+                for (int it = 0; it < 24; ++it) {
+                    float mid = 0.5 * (ta + tbb);
+                    if (realValue(b, brickCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
+                    else ta = mid;
+                }
+                bestT = tbb;
+                isoFound = true;
+            }
+        }
+        if (isoFound) {
+            BrickRef b = brickRef(lastSlot);
+            vec3 s = brickCoord(b, ov + dv * bestT);
+            r.color = shade(vec4(P.isoColor.rgb, 1.0), worldGradient(b, s), dir);
+            r.value = realValue(b, s);
+            r.depth = bestT;
+            r.hit = true;
+        }
+    } else {
+        r.color = vec4(rgb, alpha);
+        r.value = alpha;
+        r.depth = firstT;
+        r.hit = true;
+    }
+    return r;
+}
+
+Result traceLenticularSubpixel(int x, int y, int sub) {
+    float dp = P.lenticular[0].x, pitch = P.lenticular[0].y, gap = P.lenticular[0].z;
+    int views = int(P.lenticular[0].w);
+    float dis = P.lenticular[1].x, slant = P.lenticular[1].y, offsetPx = P.lenticular[1].z;
+    float W = P.lenticular[1].w, H = P.lenticular[2].x;
+    // RayGeneration.cpp lenticularViewIndex / lenticularCameraX / lenticularRay.
+    float xs = float(x) + (float(sub) + 0.5) / 3.0 - offsetPx - float(y) * slant;
+    float lens = xs * dp / pitch;
+    int view = clamp(int(floor((lens - floor(lens)) * float(views))), 0, views - 1);
+    vec3 cam = vec3(-(float(view) - 0.5 * float(views - 1)) * dp * dis / gap, 0.0, dis);
+    vec3 p = vec3((float(x) + (float(sub) + 0.5) / 3.0) * dp - 0.5 * W * dp,
+                  0.5 * H * dp - (float(y) + 0.5) * dp, 0.0);
+    return trace(cam, normalize(p - cam), 0.0);
+}
+
+void main() {
+    ivec3 g = ivec3(gl_GlobalInvocationID);
+    if (g.x >= P.image.x || g.y >= P.image.y || g.z >= P.image.z) return;
+    Result r;
+    if ((P.modeInfo.w & LB_FLAG_LENTICULAR) != 0) {
+        Result red = traceLenticularSubpixel(g.x, g.y, 0);
+        r = traceLenticularSubpixel(g.x, g.y, 1);
+        Result blue = traceLenticularSubpixel(g.x, g.y, 2);
+        r.color = vec4(red.color.r, r.color.g, blue.color.b,
+                       max(max(red.color.a, r.color.a), blue.color.a));
+    } else {
+        RayFrameGpu f = frames[g.z];
+        vec2 u = vec2(g.xy) + 0.5;
+        vec3 origin = f.o0.xyz + f.ox.xyz * u.x + f.oy.xyz * u.y;
+        vec3 dir = normalize(f.d0.xyz + f.dx.xyz * u.x + f.dy.xyz * u.y);
+        r = trace(origin, dir, f.o0.w);
+    }
+    int at = (g.z * P.image.y + g.y) * P.image.x + g.x;
+    results[at].color = r.color;
+    results[at].valueDepthHit = vec4(r.value, r.depth, r.hit ? 1.0 : 0.0, 0.0);
+}
