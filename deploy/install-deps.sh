@@ -19,6 +19,10 @@ packages=(
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri
   # gzip'd raw test volumes (tests/unit/raycast real-data test)
   zlib1g-dev
+  # PNG output of lightbox-node (cv::imwrite)
+  libopencv-dev
+  # render benchmark (tests/bench/render): VTK's mappers under Xvfb, PSNR/SSIM with OpenCV
+  python3-vtk9 python3-opencv xvfb xauth
 )
 
 missing=()

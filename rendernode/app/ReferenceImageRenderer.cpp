@@ -1,0 +1,42 @@
+/// @brief The CPU reference behind `lightbox-node render --reference`.
+#include "app/ReferenceImageRenderer.h"
+
+#include "lightbox/brick/BrickFormat.h"
+
+#include <string>
+
+namespace lightbox::node {
+
+namespace {
+
+using display::RenderMode;
+
+raycast::DenseVolume loadVolume(const RenderInputs& in) {
+    const RenderMode mode = in.scene.mode;
+    const bool labels = mode == RenderMode::Labels;
+    const bool gradients = mode == RenderMode::Dvr || mode == RenderMode::Iso;
+    try {
+        return raycast::loadLevel0(in.store, labels, gradients);
+    } catch (const brick::StoreError& e) {
+        // Blob errors name the node, not the file.
+        throw brick::StoreError(in.storePath.string() + ": " + e.what());
+    }
+}
+
+}  // namespace
+
+ReferenceImageRenderer::ReferenceImageRenderer(const RenderInputs& in)
+    : display_(in.display), scene_(in.scene), threads_(in.threads), volume_(loadVolume(in)),
+      setup_(raycast::makeRenderSetup(in.scene, volume_.geometry, in.transferFunction,
+                                      &in.display, &in.store.metadata().labels)) {}
+
+std::vector<raycast::RenderedImage> ReferenceImageRenderer::render(const std::vector<int>& images) {
+    std::vector<raycast::RenderedImage> out;
+    out.reserve(images.size());
+    const display::Camera* camera = scene_.camera ? &*scene_.camera : nullptr;
+    for (int i : images)
+        out.push_back(raycast::renderImage(setup_, volume_, display_, camera, i, threads_));
+    return out;
+}
+
+}  // namespace lightbox::node

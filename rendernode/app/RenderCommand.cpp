@@ -1,0 +1,182 @@
+/// @brief The render subcommand: validation order, timing, output and render-stats.json.
+#include "app/RenderCommand.h"
+
+#include "app/FrameWriter.h"
+#include "app/ImageSelection.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <fcntl.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace lightbox::node {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+fs::path executableDir() {
+    std::error_code ec;
+    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+    return ec ? fs::path() : exe.parent_path();
+}
+
+void requireCamera(const display::DisplayModel& d, const display::Scene& scene,
+                   const fs::path& scenePath) {
+    const bool needs = (d.kind == display::DisplayKind::Mono && !d.mono.camera) ||
+                       d.kind == display::DisplayKind::Stereo;
+    if (needs && !scene.camera)
+        throw CommandError(scenePath.string() + ": no \"camera\", which the " +
+                           std::string(display::displayKindName(d.kind)) + " display '" + d.name +
+                           "' needs");
+}
+
+/// Makes the output folder if need be and proves it writable with a probe file.
+/// Returns whether this run created it.
+bool prepareOutputDir(const fs::path& dir) {
+    std::error_code ec;
+    bool created = false;
+    if (fs::exists(dir, ec)) {
+        if (!fs::is_directory(dir, ec))
+            throw CommandError("output folder " + dir.string() + " is not a folder");
+    } else {
+        created = fs::create_directories(dir, ec);
+        if (ec)
+            throw CommandError("cannot create output folder " + dir.string() + ": " +
+                               ec.message());
+    }
+    const fs::path probe = dir / (".lightbox-node-probe-" + std::to_string(::getpid()));
+    const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
+    if (fd < 0) {
+        const std::string why = std::strerror(errno);
+        if (created) fs::remove(dir, ec);
+        throw CommandError("output folder " + dir.string() + " is not writable: " + why);
+    }
+    ::close(fd);
+    fs::remove(probe, ec);
+    return created;
+}
+
+}  // namespace
+
+fs::path presetDirectory(const std::optional<fs::path>& flag) {
+    std::error_code ec;
+    if (flag) {
+        if (!fs::is_directory(*flag, ec))
+            throw CommandError("--presets " + flag->string() + ": no such folder");
+        return *flag;
+    }
+    if (const char* env = std::getenv("LIGHTBOX_CONFIG_DIR"); env && *env) {
+        const fs::path p = fs::path(env) / "presets";
+        if (!fs::is_directory(p, ec))
+            throw CommandError("LIGHTBOX_CONFIG_DIR=" + std::string(env) + ": no presets folder " +
+                               p.string());
+        return p;
+    }
+#ifdef LIGHTBOX_SOURCE_PRESET_DIR
+    if (fs::is_directory(LIGHTBOX_SOURCE_PRESET_DIR, ec)) return LIGHTBOX_SOURCE_PRESET_DIR;
+#endif
+    const fs::path installed = executableDir() / ".." / "share" / "lightbox" / "presets";
+    if (fs::is_directory(installed, ec)) return installed.lexically_normal();
+    return {};
+}
+
+nlohmann::json runRender(const RenderOptions& o) {
+    // Everything that can be checked without writing is checked first.
+    const display::DisplayModel d = display::loadDisplay(o.display);
+    const display::Scene scene = display::loadScene(o.scene);
+    requireCamera(d, scene, o.scene);
+    std::vector<int> images;
+    try {
+        images = parseImageSelection(o.images, d.imageCount());
+    } catch (const std::invalid_argument& e) {
+        throw CommandError(e.what());
+    }
+    if (o.threads < 0) throw CommandError("--threads must be 0 (all cores) or more");
+    std::error_code ec;
+    if (!fs::exists(o.store, ec)) throw CommandError(o.store.string() + ": no such brick store");
+    const brick::BrickStoreReader store(o.store);
+
+    // The reference needs a preset only for DVR; the folder is handed on either way.
+    const fs::path presets = presetDirectory(o.presets);
+    raycast::TransferFunction tf;
+    if (scene.mode == display::RenderMode::Dvr) {
+        if (scene.transferFunction.points.empty() && presets.empty())
+            throw CommandError("no transfer-function presets folder found (give --presets DIR "
+                               "or set LIGHTBOX_CONFIG_DIR)");
+        tf = raycast::resolveTransferFunction(scene.transferFunction, presets);
+    }
+
+    const bool createdDir = prepareOutputDir(o.out);
+    FrameWriter writer(o.out, d, scene.mode, scene.window, o.writeFloat, images);
+    try {
+        const auto t0 = Clock::now();
+        RenderInputs in{store, o.store, d, scene, tf, o.threads, presets};
+        const std::unique_ptr<ImageRenderer> renderer = makeImageRenderer(o.renderer, in);
+        const double setupMs = msSince(t0);
+
+        nlohmann::json perImage = nlohmann::json::array();
+        double renderMs = 0, writeMs = 0;
+        const std::size_t batch = renderer->batchSize() > 0 ? std::size_t(renderer->batchSize())
+                                                            : std::max<std::size_t>(1, images.size());
+        for (std::size_t b = 0; b < images.size(); b += batch) {
+            const std::vector<int> ids(images.begin() + std::ptrdiff_t(b),
+                                       images.begin() + std::ptrdiff_t(std::min(images.size(), b + batch)));
+            const auto tr = Clock::now();
+            const std::vector<raycast::RenderedImage> got = renderer->render(ids);
+            const double ms = msSince(tr);
+            renderMs += ms;
+            if (got.size() != ids.size())
+                throw std::runtime_error("renderer returned " + std::to_string(got.size()) +
+                                         " images for " + std::to_string(ids.size()));
+            const auto tw = Clock::now();
+            for (std::size_t k = 0; k < ids.size(); ++k) {
+                writer.add(ids[k], got[k]);
+                perImage.push_back({{"image", ids[k]}, {"ms", ms / double(ids.size())}});
+            }
+            writeMs += msSince(tw);
+            spdlog::info("rendered images {}..{} in {:.1f} ms", ids.front(), ids.back(), ms);
+        }
+        const auto tw = Clock::now();
+        writer.finish();
+        writeMs += msSince(tw);
+
+        const raycast::GreyWindow w = writer.greyWindow();
+        nlohmann::json stats = {
+            {"renderer", std::string(renderer->kind())},
+            {"images", perImage},
+            {"total_ms", renderMs},
+            {"display", d.name},
+            {"mode", std::string(display::renderModeName(scene.mode))},
+            // Extensions beyond the contract.
+            {"display_kind", std::string(display::displayKindName(d.kind))},
+            {"image_width", d.imageWidth()},
+            {"image_height", d.imageHeight()},
+            {"setup_ms", setupMs},
+            {"write_ms", writeMs},
+            {"threads", o.threads},
+            {"files", writer.written().size() + 1},
+        };
+        if (auto extra = renderer->details(); !extra.is_null()) stats["renderer_stats"] = extra;
+        if (scene.mode == display::RenderMode::Mip || scene.mode == display::RenderMode::Xray)
+            stats["grey_window"] = {w.lo, w.hi};
+        writeFileAtomically(o.out / "render-stats.json", stats.dump(2) + "\n");
+        return stats;
+    } catch (...) {
+        writer.discard();
+        if (createdDir) fs::remove(o.out, ec);  // only if empty
+        throw;
+    }
+}
+
+}  // namespace lightbox::node

@@ -1,0 +1,42 @@
+/// @brief `lightbox-node render`: store + display + scene -> image files and render-stats.json.
+#pragma once
+
+#include "app/ImageRenderer.h"
+
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+
+namespace lightbox::node {
+
+/// Bad input to the command (files, folders, options). what() is one line naming the culprit.
+class CommandError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct RenderOptions {
+    std::filesystem::path store, display, scene, out;
+    std::string images;          ///< --images list; empty: all
+    bool writeFloat = false;     ///< --float: .pfm beside each .png
+    RendererChoice renderer = RendererChoice::Default;
+    int threads = 0;
+    std::optional<std::filesystem::path> presets;  ///< --presets
+};
+
+/// Where transfer-function presets are read from: --presets, else $LIGHTBOX_CONFIG_DIR/presets,
+/// else the source tree's config/presets (compiled in), else <exe>/../share/lightbox/presets.
+/// An explicit choice (flag or environment) that is not a folder is an error; otherwise the
+/// first folder that exists (empty when none does).
+std::filesystem::path presetDirectory(const std::optional<std::filesystem::path>& flag);
+
+/// Validates every input before it creates or writes anything, renders, writes the images,
+/// then `render-stats.json` (last: its presence marks a complete run), and returns the stats.
+/// On any failure the files of this run are removed (and the output folder, if this run made
+/// it and it is empty) and the error is rethrown.
+nlohmann::json runRender(const RenderOptions& o);
+
+}  // namespace lightbox::node

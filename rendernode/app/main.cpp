@@ -1,0 +1,80 @@
+/// @brief lightbox-node: renders a brick store onto a display model, standalone (no server).
+#include "app/RenderCommand.h"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+
+using namespace lightbox;
+
+namespace {
+
+std::string oneLine(std::string s) {
+    for (auto& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    return s;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    // stdout carries the summary; logs go to stderr.
+    spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
+    spdlog::set_level(spdlog::level::warn);
+    CLI::App app{"lightbox-node: ray-casts Lightbox brick stores onto monitors, stereo pairs, "
+                 "light-field, lenticular and quilt displays"};
+    app.set_version_flag("--version", "lightbox-node " LIGHTBOX_VERSION);
+    app.require_subcommand(1, 1);
+    bool verbose = false;
+    app.add_flag("-v,--verbose", verbose, "Log progress to stderr");
+
+    node::RenderOptions o;
+    std::string presets;
+    bool reference = false;
+    auto* render = app.add_subcommand("render", "Render every image of a display to PNG (and PFM)");
+    render->add_option("--store", o.store, "Brick store (lightbox-ingest output)")->required();
+    render->add_option("--display", o.display, "Display description (config/displays/*.json)")
+        ->required();
+    render->add_option("--scene", o.scene, "Scene description (protocol/display/SCENE.md)")
+        ->required();
+    render->add_option("--out", o.out, "Output folder (created if missing)")->required();
+    render->add_option("--images", o.images, "Images to render, e.g. 0,3,8-15 (default: all)");
+    render->add_flag("--float", o.writeFloat, "Also write linear float32 .pfm images");
+    render->add_flag("--reference", reference,
+                     "Render with the CPU reference (level 0, double precision, no LOD)");
+    render->add_option("--threads", o.threads, "CPU threads (default: all cores)");
+    render->add_option("--presets", presets,
+                       "Transfer-function presets folder (default: $LIGHTBOX_CONFIG_DIR/presets, "
+                       "then the built-in config/presets)");
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "lightbox-node: error: %s (see --help)\n", oneLine(e.what()).c_str());
+        return 2;
+    }
+    if (verbose) spdlog::set_level(spdlog::level::info);
+    try {
+        if (*render) {
+            if (reference) o.renderer = node::RendererChoice::Reference;
+            if (!presets.empty()) o.presets = presets;
+            const auto stats = node::runRender(o);
+            std::printf("wrote %zu images to %s (%s renderer, %.1f ms rendering)\n",
+                        stats["images"].size(), o.out.c_str(),
+                        stats["renderer"].get<std::string>().c_str(),
+                        stats["total_ms"].get<double>());
+        }
+        return 0;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "lightbox-node: error: %s\n", oneLine(e.what()).c_str());
+        return 1;
+    }
+}

@@ -1,0 +1,527 @@
+/// @brief lightbox-node end to end, as a process: the contract X-ray scene and MCOP projectors
+/// against closed-form line integrals (through the PFM files), the 96-projector frame, bad input.
+#include "Subprocess.h"
+#include "TestData.h"
+#include "lightbox/brick/BrickStoreReader.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <set>
+#include <sstream>
+
+namespace fs = std::filesystem;
+using namespace lightbox;
+using test::runProcess;
+
+namespace {
+
+using V3 = std::array<double, 3>;
+
+V3 add(V3 a, V3 b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
+V3 sub(V3 a, V3 b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
+V3 mul(V3 a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
+double dotp(V3 a, V3 b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+V3 cross(V3 a, V3 b) {
+    return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
+}
+V3 unit(V3 a) { return mul(a, 1 / std::sqrt(dotp(a, a))); }
+
+/// An axis-aligned anisotropic Gaussian in patient mm.
+struct Gaussian {
+    V3 centre, sigma;
+    double amplitude;
+
+    double at(V3 p) const {
+        double e = 0;
+        for (int k = 0; k < 3; ++k) e += std::pow((p[k] - centre[k]) / sigma[k], 2);
+        return amplitude * std::exp(-0.5 * e);
+    }
+    /// Integral over the whole line o + t d (d unit, t in mm): with u = (o - c) / sigma and
+    /// w = d / sigma, A sqrt(2 pi) / |w| exp(-(|u|^2 - (u.w)^2 / |w|^2) / 2).
+    double lineIntegral(V3 o, V3 d) const {
+        double uu = 0, uw = 0, ww = 0;
+        for (int k = 0; k < 3; ++k) {
+            const double u = (o[k] - centre[k]) / sigma[k], w = d[k] / sigma[k];
+            uu += u * u;
+            uw += u * w;
+            ww += w * w;
+        }
+        return amplitude * std::sqrt(2 * M_PI / ww) * std::exp(-0.5 * (uu - uw * uw / ww));
+    }
+};
+
+/// Two blobs; the small one sits at +x, -y, so the contract camera (up = -y) sees it top right
+/// and any flip or transpose of the image moves it.
+const std::vector<Gaussian> kBlobs = {{{66, 60, 64}, {12, 16, 9}, 1000},
+                                      {{92, 34, 58}, {7, 6, 6}, 700}};
+
+double blobsIntegral(V3 o, V3 d) {
+    double s = 0;
+    for (const auto& g : kBlobs) s += g.lineIntegral(o, d);
+    return s;
+}
+
+/// A PFM file read by the letter of the format: "Pf"/"PF", width, height, scale (< 0:
+/// little-endian), one whitespace byte, then rows bottom to top. `values` are top row first.
+struct Pfm {
+    int width = 0, height = 0, channels = 0;
+    double scale = 0;
+    std::vector<float> values;
+    float at(int x, int y, int c = 0) const {
+        return values[(std::size_t(y) * width + x) * channels + c];
+    }
+};
+
+Pfm readPfm(const fs::path& path) {
+    std::ifstream f(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(f)), {});
+    Pfm p;
+    std::size_t pos = 0;
+    auto token = [&] {
+        while (pos < bytes.size() && std::isspace(static_cast<unsigned char>(bytes[pos]))) ++pos;
+        const std::size_t start = pos;
+        while (pos < bytes.size() && !std::isspace(static_cast<unsigned char>(bytes[pos]))) ++pos;
+        return bytes.substr(start, pos - start);
+    };
+    const std::string magic = token();
+    if (magic != "Pf" && magic != "PF") throw std::runtime_error("bad PFM magic " + magic);
+    p.channels = magic == "Pf" ? 1 : 3;
+    p.width = std::stoi(token());
+    p.height = std::stoi(token());
+    p.scale = std::stod(token());
+    ++pos;  // the single whitespace byte before the raster
+    const std::size_t n = std::size_t(p.width) * p.height * p.channels;
+    if (bytes.size() != pos + 4 * n)
+        throw std::runtime_error("PFM raster is " + std::to_string(bytes.size() - pos) +
+                                 " bytes, expected " + std::to_string(4 * n));
+    const bool little = p.scale < 0;
+    p.values.resize(n);
+    for (int fileRow = 0; fileRow < p.height; ++fileRow)
+        for (std::size_t k = 0; k < std::size_t(p.width) * p.channels; ++k) {
+            const auto* b = reinterpret_cast<const unsigned char*>(bytes.data()) + pos +
+                            4 * (std::size_t(fileRow) * p.width * p.channels + k);
+            const std::uint32_t bits =
+                little ? std::uint32_t(b[0]) | std::uint32_t(b[1]) << 8 |
+                             std::uint32_t(b[2]) << 16 | std::uint32_t(b[3]) << 24
+                       : std::uint32_t(b[3]) | std::uint32_t(b[2]) << 8 |
+                             std::uint32_t(b[1]) << 16 | std::uint32_t(b[0]) << 24;
+            float v;
+            std::memcpy(&v, &bits, 4);
+            const int topRow = p.height - 1 - fileRow;
+            p.values[std::size_t(topRow) * p.width * p.channels + k] = v;
+        }
+    return p;
+}
+
+/// Slab test against the volume box [lo, hi] (patient mm).
+bool meetsBox(V3 o, V3 d, V3 lo, V3 hi) {
+    double t0 = -1e300, t1 = 1e300;
+    for (int k = 0; k < 3; ++k) {
+        if (std::abs(d[k]) < 1e-15) {
+            if (o[k] < lo[k] || o[k] > hi[k]) return false;
+            continue;
+        }
+        double a = (lo[k] - o[k]) / d[k], b = (hi[k] - o[k]) / d[k];
+        if (a > b) std::swap(a, b);
+        t0 = std::max(t0, a);
+        t1 = std::min(t1, b);
+    }
+    return t0 < t1;
+}
+
+fs::path sourceConfig() { return fs::path(LIGHTBOX_SOURCE_CONFIG_DIR); }
+std::string node() { return (test::binDir() / "lightbox-node").string(); }
+std::string ingest() { return (test::binDir() / "lightbox-ingest").string(); }
+
+std::set<std::string> filesIn(const fs::path& dir) {
+    std::set<std::string> names;
+    std::error_code ec;
+    if (!fs::exists(dir, ec)) return names;
+    for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+    return names;
+}
+
+/// Rendered PNG: 8-bit, 4 channels (OpenCV's BGRA order).
+cv::Mat readPng(const fs::path& p) {
+    cv::Mat m = cv::imread(p.string(), cv::IMREAD_UNCHANGED);
+    if (m.empty()) throw std::runtime_error("cannot read " + p.string());
+    return m;
+}
+
+class NodeCli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = test::scratchDir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    /// A float32 raw volume with its sidecar (origin 0, identity direction), ingested.
+    fs::path makeStore(const std::string& name, std::array<int, 3> dims, V3 spacing,
+                       const std::function<double(V3)>& f) {
+        const fs::path raw = dir_ / (name + ".raw");
+        {
+            std::ofstream out(raw, std::ios::binary);
+            std::vector<float> slice(std::size_t(dims[0]) * dims[1]);
+            for (int z = 0; z < dims[2]; ++z) {
+                for (int y = 0; y < dims[1]; ++y)
+                    for (int x = 0; x < dims[0]; ++x)
+                        slice[std::size_t(y) * dims[0] + x] = static_cast<float>(
+                            f({x * spacing[0], y * spacing[1], z * spacing[2]}));
+                out.write(reinterpret_cast<const char*>(slice.data()),
+                          std::streamsize(slice.size() * sizeof(float)));
+            }
+        }
+        std::ofstream(dir_ / (name + ".json"))
+            << nlohmann::json({{"dims", dims}, {"spacing", spacing}, {"origin", {0, 0, 0}},
+                               {"dtype", "float32"}})
+                   .dump();
+        const fs::path store = dir_ / (name + ".lbx");
+        const auto r = runProcess({ingest(), raw.string(), "-o", store.string(), "--no-gradients",
+                                   "--progress", "none", "--threads", "2"},
+                                  dir_);
+        EXPECT_EQ(r.exitCode, 0) << r.err;
+        fs::remove(raw);
+        return store;
+    }
+
+    fs::path blobStore() {
+        // 0.5 mm in plane keeps trilinear interpolation error of the narrow blob near 0.4 %.
+        return makeStore("blobs", {256, 256, 128}, {0.5, 0.5, 1.0}, [](V3 p) {
+            double s = 0;
+            for (const auto& g : kBlobs) s += g.at(p);
+            return s;
+        });
+    }
+
+    fs::path writeText(const std::string& name, const std::string& text) {
+        const fs::path p = dir_ / name;
+        std::ofstream(p) << text;
+        return p;
+    }
+
+    test::ProcessResult render(const fs::path& store, const fs::path& display,
+                               const fs::path& scene, const fs::path& out,
+                               std::vector<std::string> extra = {}) {
+        std::vector<std::string> args{node(),           "render",         "--store",
+                                      store.string(),   "--display",      display.string(),
+                                      "--scene",        scene.string(),   "--out",
+                                      out.string(),     "--threads",      "2"};
+        args.insert(args.end(), extra.begin(), extra.end());
+        return runProcess(args, dir_);
+    }
+
+    fs::path dir_;
+};
+
+/// Every hit pixel's grey must be the PFM value through one window [lo, hi] taken over the
+/// hit pixels of all images of the frame; misses are transparent black.
+void expectGreyMapping(const std::vector<cv::Mat>& pngs, const std::vector<Pfm>& pfms) {
+    double lo = 1e300, hi = -1e300;
+    for (std::size_t k = 0; k < pngs.size(); ++k)
+        for (int y = 0; y < pngs[k].rows; ++y)
+            for (int x = 0; x < pngs[k].cols; ++x)
+                if (pngs[k].at<cv::Vec4b>(y, x)[3] == 255) {
+                    lo = std::min(lo, double(pfms[k].at(x, y)));
+                    hi = std::max(hi, double(pfms[k].at(x, y)));
+                }
+    ASSERT_LT(lo, hi);
+    int worst = 0;
+    for (std::size_t k = 0; k < pngs.size(); ++k)
+        for (int y = 0; y < pngs[k].rows; ++y)
+            for (int x = 0; x < pngs[k].cols; ++x) {
+                const cv::Vec4b c = pngs[k].at<cv::Vec4b>(y, x);
+                if (c[3] == 0) {
+                    EXPECT_EQ(c, cv::Vec4b(0, 0, 0, 0));
+                    continue;
+                }
+                ASSERT_EQ(c[3], 255);
+                ASSERT_TRUE(c[0] == c[1] && c[1] == c[2]);
+                const double expect = 255 * (pfms[k].at(x, y) - lo) / (hi - lo);
+                worst = std::max(worst, int(std::lround(std::abs(c[0] - expect) + 0.49)));
+            }
+    EXPECT_LE(worst, 1) << "grey differs from the frame window by " << worst << " levels";
+}
+
+TEST_F(NodeCli, ContractXraySceneMatchesTheClosedFormLineIntegral) {
+    const fs::path store = blobStore();
+    // The issue's contract scene, byte for byte.
+    const fs::path scene = writeText(
+        "scene.json",
+        R"({"mode":"xray", "camera":{"type":"pinhole","eye":[64,64,-400],"look_at":[64,64,64],"up":[0,-1,0],"fov_y_deg":20}, "model":{"matrix":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})");
+    const fs::path out = dir_ / "out";
+    const auto r = render(store, sourceConfig() / "displays/mono-256.json", scene, out,
+                          {"--float", "--reference"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(filesIn(out), (std::set<std::string>{"view-000.png", "view-000.pfm",
+                                                   "render-stats.json"}));
+
+    const Pfm pfm = readPfm(out / "view-000.pfm");
+    ASSERT_EQ(pfm.channels, 1);
+    ASSERT_EQ(pfm.width, 256);
+    ASSERT_EQ(pfm.height, 256);
+    EXPECT_EQ(pfm.scale, -1.0);
+    // A peer reader agrees on every value (OpenCV flips PFM rows to top-first too).
+    const cv::Mat peer = cv::imread((out / "view-000.pfm").string(), cv::IMREAD_UNCHANGED);
+    ASSERT_EQ(peer.type(), CV_32FC1);
+    for (int y = 0; y < 256; ++y)
+        for (int x = 0; x < 256; ++x) ASSERT_EQ(peer.at<float>(y, x), pfm.at(x, y)) << x << "," << y;
+
+    // The camera of SCENE.md, independently: right = forward x up, up' = right x forward.
+    const V3 eye{64, 64, -400}, fwd = unit(sub(V3{64, 64, 64}, eye));
+    const V3 right = unit(cross(fwd, V3{0, -1, 0})), up = cross(right, fwd);
+    const double tanHalf = std::tan(10 * M_PI / 180);
+    auto ray = [&](int i, int j) {
+        const double px = ((i + 0.5) / 256 * 2 - 1) * tanHalf, py = (1 - (j + 0.5) / 256 * 2) * tanHalf;
+        return unit(add(fwd, add(mul(right, px), mul(up, py))));
+    };
+    std::vector<double> exact(256 * 256);
+    double maxExact = 0;
+    for (int j = 0; j < 256; ++j)
+        for (int i = 0; i < 256; ++i) {
+            exact[j * 256 + i] = blobsIntegral(eye, ray(i, j));
+            maxExact = std::max(maxExact, exact[j * 256 + i]);
+        }
+    int significant = 0;
+    double worst = 0;
+    for (int j = 0; j < 256; ++j)
+        for (int i = 0; i < 256; ++i) {
+            const double e = exact[j * 256 + i];
+            if (e <= 0.05 * maxExact) continue;
+            ++significant;
+            worst = std::max(worst, std::abs(pfm.at(i, j) - e) / e);
+        }
+    EXPECT_GT(significant, 3000);
+    EXPECT_LT(worst, 0.01) << "worst relative error over " << significant << " pixels";
+    // The small blob projects top right; the file's rows must put it there, not mirrored.
+    const V3 toSmall = sub(kBlobs[1].centre, eye);
+    const double depth = dotp(toSmall, fwd);
+    const int ic = int((dotp(toSmall, right) / depth / tanHalf + 1) / 2 * 256);
+    const int jc = int((1 - dotp(toSmall, up) / depth / tanHalf) / 2 * 256);
+    ASSERT_GT(ic, 150);
+    ASSERT_LT(jc, 100);
+    EXPECT_GT(pfm.at(ic, jc), 5 * pfm.at(255 - ic, jc));
+    EXPECT_GT(pfm.at(ic, jc), 5 * pfm.at(ic, 255 - jc));
+
+    // PNG: hit exactly where the ray meets the volume box, grey through the image's range.
+    const cv::Mat png = readPng(out / "view-000.png");
+    ASSERT_EQ(png.type(), CV_8UC4);
+    ASSERT_EQ(png.rows, 256);
+    int boxMismatches = 0;
+    for (int j = 0; j < 256; ++j)
+        for (int i = 0; i < 256; ++i)
+            boxMismatches += meetsBox(eye, ray(i, j), {-0.25, -0.25, -0.5}, {127.75, 127.75, 127.5}) !=
+                             (png.at<cv::Vec4b>(j, i)[3] == 255);
+    EXPECT_EQ(boxMismatches, 0);
+    expectGreyMapping({png}, {pfm});
+
+    std::ifstream sf(out / "render-stats.json");
+    const auto stats = nlohmann::json::parse(sf);
+    EXPECT_EQ(stats["renderer"], "reference");
+    EXPECT_EQ(stats["display"], "mono-256");
+    EXPECT_EQ(stats["mode"], "xray");
+    ASSERT_EQ(stats["images"].size(), 1u);
+    EXPECT_EQ(stats["images"][0]["image"], 0);
+    EXPECT_GE(stats["images"][0]["ms"].get<double>(), 0.0);
+    EXPECT_GE(stats["total_ms"].get<double>(), stats["images"][0]["ms"].get<double>());
+}
+
+TEST_F(NodeCli, LightFieldProjectorsMatchMcopLineIntegralsAndShareOneWindow) {
+    const fs::path store = blobStore();
+    // Volume centre at the screen centre: inside the display's +-100 mm depth range.
+    const fs::path scene = writeText(
+        "scene.json", R"({"mode":"xray","model":{"matrix":[1,0,0,-64, 0,1,0,-64, 0,0,1,-64, 0,0,0,1]}})");
+    const fs::path display = sourceConfig() / "displays/holovizio-96.json";
+    const fs::path out = dir_ / "out";
+    const std::vector<int> ids{0, 47, 95};
+    const auto r = render(store, display, scene, out, {"--float", "--images", "0,47,95"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(filesIn(out),
+              (std::set<std::string>{"projector-000.png", "projector-000.pfm", "projector-047.png",
+                                     "projector-047.pfm", "projector-095.png", "projector-095.pfm",
+                                     "render-stats.json"}));
+
+    std::ifstream df(display);
+    const auto dj = nlohmann::json::parse(df);
+    const int w = dj["projector_width"], h = dj["projector_height"];
+    const double vy = dj["viewer"]["height_mm"], vz = dj["viewer"]["distance_mm"];
+    std::vector<cv::Mat> pngs;
+    std::vector<Pfm> pfms;
+    for (int p : ids) {
+        SCOPED_TRACE(p);
+        char stem[32];
+        std::snprintf(stem, sizeof stem, "projector-%03d", p);
+        pfms.push_back(readPfm(out / (std::string(stem) + ".pfm")));
+        pngs.push_back(readPng(out / (std::string(stem) + ".png")));
+        const Pfm& pfm = pfms.back();
+        ASSERT_EQ(pfm.width, w);
+        ASSERT_EQ(pfm.height, h);
+        // SCENE.md's MCOP ray: S = E + R- .. R+ (v from the top), d = [(Sx-Ex)/Ez, (Sy-Vy)/Vz, -1].
+        const auto& pj = dj["projectors"][p];
+        const V3 e{pj["emitter"][0], pj["emitter"][1], pj["emitter"][2]};
+        const double rx0 = pj["image_min"][0], ry0 = pj["image_min"][1];
+        const double rx1 = pj["image_max"][0], ry1 = pj["image_max"][1];
+        std::vector<double> exact(std::size_t(w) * h);
+        double maxExact = 0;
+        for (int j = 0; j < h; ++j)
+            for (int i = 0; i < w; ++i) {
+                const double u = (i + 0.5) / w, v = (j + 0.5) / h;
+                const V3 s{e[0] + rx0 + u * (rx1 - rx0), e[1] + ry1 - v * (ry1 - ry0), 0};
+                const V3 d = unit({(s[0] - e[0]) / e[2], (s[1] - vy) / vz, -1});
+                // World to patient: the model translates by -64.
+                exact[std::size_t(j) * w + i] = blobsIntegral(add(s, {64, 64, 64}), d);
+                maxExact = std::max(maxExact, exact[std::size_t(j) * w + i]);
+            }
+        int significant = 0;
+        double worst = 0;
+        for (int j = 0; j < h; ++j)
+            for (int i = 0; i < w; ++i) {
+                const double ex = exact[std::size_t(j) * w + i];
+                if (ex <= 0.05 * maxExact) continue;
+                ++significant;
+                worst = std::max(worst, std::abs(pfm.at(i, j) - ex) / ex);
+            }
+        EXPECT_GT(significant, 200);
+        EXPECT_LT(worst, 0.01) << "worst relative error over " << significant << " pixels";
+    }
+    expectGreyMapping(pngs, pfms);
+}
+
+TEST_F(NodeCli, FullLightFieldFrameWritesExactly96ProjectorImages) {
+    // A constant 48 mm cube: MIP is 7 wherever a ray meets it, so with no scene window the
+    // frame's range is one value and greyWindow maps it to the middle grey (value +- 0.5).
+    const fs::path store = makeStore("cube", {12, 12, 12}, {4, 4, 4}, [](V3) { return 7.0; });
+    const fs::path scene = writeText(
+        "scene.json", R"({"mode":"mip","model":{"matrix":[1,0,0,-22, 0,1,0,-22, 0,0,1,-22, 0,0,0,1]}})");
+    const fs::path out = dir_ / "out";
+    const auto r = render(store, sourceConfig() / "displays/holovizio-96.json", scene, out, {"--reference"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    std::set<std::string> expected{"render-stats.json"};
+    for (int p = 0; p < 96; ++p) {
+        char name[32];
+        std::snprintf(name, sizeof name, "projector-%03d.png", p);
+        expected.insert(name);
+    }
+    ASSERT_EQ(filesIn(out), expected);
+    for (int p = 0; p < 96; ++p) {
+        char name[32];
+        std::snprintf(name, sizeof name, "projector-%03d.png", p);
+        SCOPED_TRACE(name);
+        const cv::Mat png = readPng(out / name);
+        ASSERT_EQ(png.cols, 320);
+        ASSERT_EQ(png.rows, 240);
+        int hits = 0, wrong = 0;
+        for (int y = 0; y < png.rows; ++y)
+            for (int x = 0; x < png.cols; ++x) {
+                const cv::Vec4b c = png.at<cv::Vec4b>(y, x);
+                if (c[3] == 0) continue;
+                ++hits;
+                wrong += c != cv::Vec4b(128, 128, 128, 255);
+            }
+        EXPECT_GT(hits, 100);
+        EXPECT_EQ(wrong, 0);
+    }
+    std::ifstream sf(out / "render-stats.json");
+    const auto stats = nlohmann::json::parse(sf);
+    EXPECT_EQ(stats["display"], "holovizio-96");
+    EXPECT_EQ(stats["mode"], "mip");
+    ASSERT_EQ(stats["images"].size(), 96u);
+    for (int p = 0; p < 96; ++p) EXPECT_EQ(stats["images"][p]["image"], p);
+}
+
+TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
+    const fs::path store = makeStore("small", {40, 36, 20}, {1, 1, 1}, [](V3 p) {
+        return 100 + 50 * std::sin(p[0] * 0.3) * std::cos(p[1] * 0.2) + p[2];
+    });
+    const fs::path mono = sourceConfig() / "displays/mono-256.json";
+    const fs::path good = writeText("good.json", R"({"mode":"mip","camera":{"eye":[20,18,-300],"look_at":[20,18,10]}})");
+    ASSERT_EQ(render(store, mono, good, dir_ / "sanity").exitCode, 0) << "the good case must work";
+
+    const fs::path truncated = dir_ / "truncated.lbx";
+    {
+        std::ifstream in(store, std::ios::binary);
+        std::string head(300, '\0');
+        in.read(head.data(), std::streamsize(head.size()));
+        std::ofstream(truncated, std::ios::binary) << head;
+    }
+    const fs::path corrupt = dir_ / "corrupt.lbx";
+    fs::copy_file(store, corrupt);
+    std::uint64_t offset = 0;
+    {
+        const brick::BrickStoreReader reader(corrupt);
+        for (const auto& n : reader.nodes())
+            if (n.level == 0 && n.channels[0].codec == brick::Codec::Zstd)
+                offset = n.channels[0].offset + n.channels[0].storedSize / 2;
+    }
+    ASSERT_GT(offset, 0u);
+    {
+        std::fstream f(corrupt, std::ios::in | std::ios::out | std::ios::binary);
+        f.seekg(std::streamoff(offset));
+        const char old = char(f.get());
+        f.seekp(std::streamoff(offset));
+        f.put(char(old ^ 0x5a));
+    }
+    const fs::path notJson = writeText("broken-display.json", R"({"type": "mono", "width": 64,)");
+    const fs::path unknownKey =
+        writeText("typo-display.json", R"({"type": "mono", "width": 64, "heigth": 64})");
+    const fs::path badMode = writeText("bad-mode.json", R"({"mode":"xrya","camera":{}})");
+    const fs::path noCamera = writeText("no-camera.json", R"({"mode":"xray"})");
+    const fs::path badPreset =
+        writeText("bad-preset.json", R"({"mode":"dvr","camera":{"eye":[20,18,-300],"look_at":[20,18,10]},
+            "transfer_function":{"preset":"no-such-preset"}})");
+    const fs::path aFile = writeText("a-file", "x");
+
+    struct Case {
+        std::string name;
+        fs::path store, display, scene, out;
+        std::vector<std::string> extra;
+    };
+    const std::vector<Case> cases = {
+        {"missing store", dir_ / "nope.lbx", mono, good, dir_ / "o1"},
+        {"truncated store", truncated, mono, good, dir_ / "o2"},
+        {"corrupt blob", corrupt, mono, good, dir_ / "o3"},
+        {"display not JSON", store, notJson, good, dir_ / "o4"},
+        {"display with a typo", store, unknownKey, good, dir_ / "o5"},
+        {"missing display", store, dir_ / "nope.json", good, dir_ / "o6"},
+        {"scene with a bad mode", store, mono, badMode, dir_ / "o7"},
+        {"mono display, no camera", store, mono, noCamera, dir_ / "o8"},
+        {"output under a file", store, mono, good, aFile / "out"},
+        {"output is a file", store, mono, good, aFile},
+        {"image out of range", store, mono, good, dir_ / "o9", {"--images", "0-3"}},
+        {"malformed image list", store, mono, good, dir_ / "o10", {"--images", "0,x"}},
+        {"unknown preset", store, mono, badPreset, dir_ / "o11"},
+        {"missing presets folder", store, mono, badPreset, dir_ / "o12", {"--presets", "/nonexistent"}},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.name);
+        // Half the cases start from an existing empty folder, half from none.
+        const bool folderCase = c.out.parent_path() == dir_ && c.out != aFile;
+        const bool precreate = (&c - cases.data()) % 2 == 0 && folderCase;
+        if (precreate) fs::create_directories(c.out);
+        const auto before = filesIn(dir_);
+        const auto r = render(c.store, c.display, c.scene, c.out, c.extra);
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_GT(r.exitCode, 0) << "killed by a signal";
+        ASSERT_FALSE(r.err.empty());
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_EQ(r.err.back(), '\n');
+        EXPECT_TRUE(r.err.starts_with("lightbox-node: error: ")) << r.err;
+        EXPECT_TRUE(r.out.empty()) << r.out;
+        if (folderCase) {
+            EXPECT_TRUE(filesIn(c.out).empty()) << *filesIn(c.out).begin();
+            EXPECT_EQ(fs::exists(c.out), precreate) << "a folder the run made was left behind";
+        }
+        EXPECT_EQ(filesIn(dir_), before) << "something was written beside the output folder";
+        EXPECT_EQ(filesIn(aFile.parent_path()).count("out"), 0u);
+    }
+}
+
+}  // namespace
