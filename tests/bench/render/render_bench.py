@@ -1,0 +1,601 @@
+#!/usr/bin/python3
+"""@brief Render benchmark: Lightbox's GPU caster against its full-quality reference and against
+VTK's GPU and fixed-point mappers (speed, PSNR, SSIM), plus per-mode timings.
+
+Hand-run, not a ctest test (heavy; see docs/benchmarks/render/README.md):
+  /usr/bin/python3 tests/bench/render/render_bench.py --bin build/bin
+
+Steps (scratch files under --work, results under --out):
+1. Ingest the bundled CT unless --store is given or WORK/ct.lbx exists; extract level 0 to
+   WORK/ct.nii (VTK's input and the numpy stand-in reference's).
+2. Write the scenes (anterior pinhole view of the CT, soft-tissue TF inline, shading off) and
+   the 320x240 mono display.
+3. Reference: `lightbox-node render --reference --float` once per configuration. The numpy
+   caster of bench_common.py (checked first against closed forms by check_reference.py)
+   renders the same scenes from SCENE.md; it stands in as the reference while lightbox-node
+   has no --reference, and otherwise cross-checks it.
+4. Alignment: VTK's MIP against the reference MIP (phase-correlation shift and PSNR) before any
+   DVR number is trusted.
+5. Sweeps of quality.step_voxels, lod_bias and early_termination with `lightbox-node render
+   --float` (GPU), and VTK's two mappers at several sample distances, all scored against the
+   reference: speed_accuracy.csv/.png, vtk_comparison.csv/.json.
+6. Per mode (dvr, mip, xray, iso, labels): ms per 320x240 tile, a full frame of
+   config/displays/holovizio-96.json, samples/s when render-stats.json reports samples:
+   modes.csv.
+Whatever is missing (no lightbox-node, no GPU path, no labelled store) is named in
+render_bench.json and summary.md, and the rest still runs.
+"""
+import argparse
+import csv
+import datetime
+import json
+import os
+import pathlib
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.dont_write_bytecode = True  # no __pycache__ in the source tree
+sys.path.insert(0, str(HERE))
+import bench_common as bc  # noqa: E402
+
+ROOT = bc.ROOT
+DATA = pathlib.Path(os.environ.get("LIGHTBOX_DATA_DIR", ROOT.parent / "shared" / "data"))
+CT_DICOM = DATA / "dicom" / "ct-abdomen-philips"
+MONO = HERE / "mono-320x240.json"
+HOLOVIZIO = ROOT / "config" / "displays" / "holovizio-96.json"
+W, H = 320, 240
+
+BASE = {"step_voxels": 0.5, "lod_bias": 0.0, "early_termination": 0.99}  # SCENE.md defaults
+REFERENCE_QUALITY = {"step_voxels": 0.25, "lod_bias": 0.0, "early_termination": 1.0}
+SWEEPS = {
+    "step_voxels": [0.25, 0.5, 1.0, 2.0, 4.0],
+    "lod_bias": [0.0, 1.0, 2.0, 3.0],
+    "early_termination": [0.9, 0.95, 0.98, 0.99, 1.0],
+}
+VTK_STEPS = [0.25, 0.5, 1.0, 2.0, 4.0]
+MODES = ["dvr", "mip", "xray", "iso", "labels"]
+TARGETS = {"gpu": 5.0, "fixed": 1.5}  # VTK ms / Lightbox ms, at equal or better quality
+
+
+def log(msg):
+    print(f"[render-bench {time.strftime('%H:%M:%S')}] {msg}", flush=True)
+
+
+def run(cmd, check=True, **kw):
+    p = subprocess.run([str(c) for c in cmd], capture_output=True, text=True, **kw)
+    if check and p.returncode != 0:
+        tail = (p.stderr or p.stdout).strip().splitlines()[-1:] or ["(no output)"]
+        bc.fail(f"{' '.join(map(str, cmd))} failed ({p.returncode}): {tail[0]}")
+    return p
+
+
+# ---------------------------------------------------------------------------------------------
+class Node:
+    """What `lightbox-node render` can do in this build."""
+
+    def __init__(self, binary):
+        self.binary = binary
+        self.exists = binary.exists()
+        self.help = ""
+        self.missing = []
+        self.gpu = False
+        self.reference = False
+        if not self.exists:
+            self.missing.append(f"{binary} is not built: no Lightbox renders, no modes table; "
+                                "the numpy stand-in is the reference")
+            return
+        p = run([binary, "render", "--help"], check=False)
+        self.help = p.stdout + p.stderr
+        if p.returncode != 0:
+            self.missing.append(f"`{binary.name} render --help` fails ({p.returncode})")
+            self.exists = False
+            return
+        self.reference = "--reference" in self.help
+        if not self.reference:
+            self.missing.append("lightbox-node render has no --reference: the numpy stand-in "
+                                "is the reference")
+        if "--float" not in self.help:
+            self.missing.append("lightbox-node render has no --float: no PFM to score")
+            self.exists = False
+
+    def render(self, store, display, scene, out, reference=False):
+        """Render once; returns (stats, first image as float32) or (None, reason)."""
+        if out.exists():
+            shutil.rmtree(out)
+        cmd = [self.binary, "render", "--store", store, "--display", display, "--scene", scene,
+               "--out", out, "--float"]
+        if reference:
+            cmd.append("--reference")
+        t = time.perf_counter()
+        p = run(cmd, check=False)
+        wall = (time.perf_counter() - t) * 1000.0
+        if p.returncode != 0:
+            tail = (p.stderr or p.stdout).strip().splitlines()[-1:] or ["(no output)"]
+            return None, f"exit {p.returncode}: {tail[0]}"
+        stats_path = out / "render-stats.json"
+        if not stats_path.exists():
+            return None, "no render-stats.json"
+        stats = json.loads(stats_path.read_text())
+        stats["wall_ms"] = wall
+        pfms = sorted(out.glob("*.pfm"))
+        if not pfms:
+            return None, "no .pfm written"
+        return stats, bc.read_pfm(pfms[0])
+
+
+def image_ms(stats):
+    ms = [im["ms"] for im in stats.get("images", []) if "ms" in im]
+    return statistics.median(ms) if ms else stats.get("total_ms")
+
+
+def image_cpu_ms(stats):
+    """Per-image CPU ms, when render-stats.json reports it (not part of the contract yet)."""
+    ms = [im["cpu_ms"] for im in stats.get("images", []) if "cpu_ms" in im]
+    return statistics.median(ms) if ms else None
+
+
+def samples_of(stats):
+    if "samples" in stats:
+        return stats["samples"]
+    per = [im["samples"] for im in stats.get("images", []) if "samples" in im]
+    return sum(per) if per else None
+
+
+# ---------------------------------------------------------------------------------------------
+def prepare(args, ingest):
+    work = args.work
+    work.mkdir(parents=True, exist_ok=True)
+    store = args.store or work / "ct.lbx"
+    if not store.exists():
+        if args.store:
+            bc.fail(f"{store}: no such store")
+        log(f"ingesting {CT_DICOM} -> {store}")
+        run([ingest, CT_DICOM, "-o", store, "--progress", "none"])
+    nii = work / "ct.nii"
+    if not nii.exists() or nii.stat().st_mtime < store.stat().st_mtime:
+        log(f"extracting level 0 -> {nii}")
+        run([ingest, "extract", store, "--level", "0", "-o", nii])
+    return store, nii
+
+
+def scene_file(work, name, scene):
+    path = work / "scenes" / f"{name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    bc.dump_json(path, scene)
+    return path
+
+
+def score(ref8, img, mode, window):
+    img8 = bc.to_8bit(img, mode, window)
+    return bc.psnr(ref8, img8), bc.ssim(ref8, img8)
+
+
+def vtk_run(args, nii, scenes, frames):
+    """Runs vtk_mappers.py under Xvfb, one process per scene; returns {stem: report}."""
+    out = args.work / "vtk"
+    reports = {}
+    for s in scenes:
+        p = run(["xvfb-run", "-a", "-s", "-screen 0 1024x768x24", sys.executable,
+                 HERE / "vtk_mappers.py", "--nifti", nii, "--width", W, "--height", H,
+                 "--frames", frames, "--out", out, "--scene", s])
+        for line in p.stdout.strip().splitlines():
+            log(line)
+        rep = json.loads((out / f"{s.stem}.vtk.json").read_text())
+        for kind in rep["mappers"]:
+            rep["mappers"][kind]["image"] = np.load(out / f"{s.stem}.vtk-{kind}.npy")
+        reports[s.stem] = rep
+    return reports
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bin", type=pathlib.Path, default=ROOT / "build" / "bin",
+                    help="folder with lightbox-ingest and lightbox-node")
+    ap.add_argument("--work", type=pathlib.Path, default=pathlib.Path("/tmp/lightbox-bench/render"))
+    ap.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "benchmarks" / "render")
+    ap.add_argument("--store", type=pathlib.Path, help="existing store of the bundled CT")
+    ap.add_argument("--labels-store", type=pathlib.Path,
+                    help="a store with a label channel for the labels row of modes.csv")
+    ap.add_argument("--frames", type=int, default=5, help="VTK: timed frames after a warm-up")
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="Lightbox GPU: runs per configuration (median of the per-image ms)")
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="interleaved rounds of VTK and Lightbox at the matched configuration")
+    ap.add_argument("--no-holovizio", action="store_true", help="skip the 96-projector frames")
+    args = ap.parse_args()
+    args.work = args.work.resolve()
+    args.out = args.out.resolve()
+    args.out.mkdir(parents=True, exist_ok=True)
+
+    ingest = args.bin / "lightbox-ingest"
+    if not ingest.exists():
+        bc.fail(f"{ingest} is not built (./deploy/build.sh --target lightbox-ingest)")
+    log(run([sys.executable, HERE / "check_reference.py"]).stdout.strip())
+    node = Node(args.bin / "lightbox-node")
+    missing = list(node.missing)
+    store, nii = prepare(args, ingest)
+    vol, vox2lps = bc.read_nifti(nii)
+    camera = bc.bench_camera(vol, vox2lps)
+    env = {
+        "date_utc": datetime.datetime.utcnow().strftime("%Y-%m-%d %H:%M"),
+        "commit": run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], check=False)
+        .stdout.strip(),
+        "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
+        "volume": {"dims": list(vol.shape[::-1]), "voxel_mm": bc.voxel_mm(vox2lps)},
+        "image": [W, H], "camera": camera,
+    }
+
+    # ---- scenes
+    def scene(mode, q, tag):
+        return scene_file(args.work, tag, bc.make_scene(mode, camera, **q))
+
+    ref_scene = {m: scene(m, REFERENCE_QUALITY, f"ref-{m}") for m in ("dvr", "mip")}
+
+    # ---- references
+    refs = {}  # mode -> (image, source)
+    numpy_refs = {}
+    for mode in ("dvr", "mip"):
+        t = time.perf_counter()
+        numpy_refs[mode] = bc.reference_render(vol, vox2lps,
+                                               json.loads(ref_scene[mode].read_text()), W, H)
+        log(f"numpy reference {mode}: {time.perf_counter() - t:.1f} s")
+        refs[mode] = (numpy_refs[mode], "numpy stand-in (bench_common.reference_render)")
+    cross = {}
+    if node.exists and node.reference:
+        for mode in ("dvr", "mip"):
+            stats, img = node.render(store, MONO, ref_scene[mode], args.work / f"ref-{mode}",
+                                     reference=True)
+            if stats is None:
+                missing.append(f"lightbox-node --reference ({mode}) failed: {img}")
+                continue
+            refs[mode] = (img, f"lightbox-node --reference ({stats.get('renderer')})")
+            win = bc.MIP_WINDOW if mode == "mip" else None
+            p, s = score(bc.to_8bit(img, mode, win), numpy_refs[mode], mode, win)
+            cross[mode] = {"psnr_db": p, "ssim": s, "reference_ms": image_ms(stats)}
+            log(f"lightbox reference {mode} vs numpy stand-in: PSNR {p:.2f} dB, SSIM {s:.4f}")
+    ref8 = {"dvr": bc.to_8bit(refs["dvr"][0], "dvr"),
+            "mip": bc.to_8bit(refs["mip"][0], "mip", bc.MIP_WINDOW)}
+
+    # ---- VTK: alignment (MIP) and the step sweep (DVR)
+    vtk_scenes = [scene("mip", BASE, "vtk-mip")]
+    vtk_scenes += [scene("dvr", dict(BASE, step_voxels=s), f"vtk-dvr-step{s:g}")
+                   for s in VTK_STEPS]
+    vtk = vtk_run(args, nii, vtk_scenes, args.frames)
+    alignment = {}
+    for kind, rep in vtk["vtk-mip"]["mappers"].items():
+        img8 = bc.to_8bit(rep["image"], "dvr")  # VTK's grey is already through the window
+        dx, dy = bc.image_shift(ref8["mip"], img8)
+        p, s = bc.psnr(ref8["mip"], img8), bc.ssim(ref8["mip"], img8)
+        ok = abs(dx) < 0.5 and abs(dy) < 0.5 and p > 25.0
+        alignment[kind] = {"shift_px": [dx, dy], "psnr_db": p, "ssim": s, "aligned": ok,
+                           "ms": rep["ms"]}
+        log(f"alignment vtk {kind} MIP vs reference: shift ({dx:+.2f}, {dy:+.2f}) px, "
+            f"PSNR {p:.2f} dB -> {'aligned' if ok else 'NOT ALIGNED'}")
+        if not ok:
+            missing.append(f"VTK {kind} MIP does not line up with the reference: its DVR "
+                           "numbers are not comparable")
+
+    rows = []  # speed_accuracy rows
+    for s in VTK_STEPS:
+        rep = vtk[f"vtk-dvr-step{s:g}"]
+        for kind, r in rep["mappers"].items():
+            p, q = score(ref8["dvr"], r["image"], "dvr", None)
+            rows.append({"series": f"vtk-{kind} step_voxels", "renderer": r["mapper"],
+                         "parameter": "step_voxels", "value": s, "ms": r["ms"],
+                         "cpu_ms": r["cpu_ms"], "psnr_db": p, "ssim": q,
+                         **dict(BASE, step_voxels=s)})
+    env["gl_renderer"] = vtk["vtk-mip"]["mappers"]["gpu"]["gl_renderer"]
+    env["vtk"] = vtk["vtk-mip"]["vtk"]
+    env["fixed_point_threads"] = vtk["vtk-mip"]["mappers"]["fixed"].get("threads")
+
+    # ---- Lightbox GPU sweeps
+    lb_images = {}
+    if node.exists:
+        configs = []
+        for param, values in SWEEPS.items():
+            for v in values:
+                configs.append((param, v, dict(BASE, **{param: v})))
+        renderer_seen = set()
+        for param, v, q in configs:
+            path = scene("dvr", q, f"lb-dvr-{param}{v:g}")
+            ms, img, stats = [], None, None
+            for _ in range(args.repeats):
+                stats, img = node.render(store, MONO, path, args.work / "lb-run")
+                if stats is None:
+                    break
+                ms.append(image_ms(stats))
+            if stats is None:
+                missing.append(f"lightbox-node render {param}={v:g} failed: {img}")
+                continue
+            renderer_seen.add(stats.get("renderer", "?"))
+            p, s = score(ref8["dvr"], img, "dvr", None)
+            rows.append({"series": f"lightbox {param}", "renderer":
+                         f"lightbox-{stats.get('renderer', '?')}", "parameter": param,
+                         "value": v, "ms": statistics.median(ms), "psnr_db": p, "ssim": s, **q})
+            if q == BASE:
+                lb_images["base"] = img
+            log(f"lightbox {param}={v:g}: {statistics.median(ms):.1f} ms, PSNR {p:.2f} dB, "
+                f"SSIM {s:.4f} ({stats.get('renderer')})")
+        if "gpu" not in renderer_seen:
+            missing.append("lightbox-node render has no GPU path yet (render-stats.json says "
+                           f"renderer {sorted(renderer_seen)}): the Lightbox rows time the "
+                           "CPU reference, not the caster the targets are about")
+            node.gpu = False
+        else:
+            node.gpu = True
+
+    # ---- the matched configuration in interleaved rounds: load on the shared machine drifts,
+    # so each round times VTK's two mappers and Lightbox back to back and the ratios are paired.
+    matched_vtk = vtk_scenes[1 + VTK_STEPS.index(BASE["step_voxels"])]
+    matched_lb = scene("dvr", BASE, "lb-dvr-matched")
+    rounds = []
+    for r in range(args.rounds):
+        rep = vtk_run(args, nii, [matched_vtk], args.frames)[matched_vtk.stem]
+        entry = {k: {"ms": m["ms"], "cpu_ms": m["cpu_ms"]} for k, m in rep["mappers"].items()}
+        if node.exists:
+            ms = []
+            for _ in range(args.repeats):
+                stats, img = node.render(store, MONO, matched_lb, args.work / "lb-run")
+                if stats is None:
+                    break
+                ms.append(image_ms(stats))
+            if ms:
+                entry["lightbox"] = {"ms": statistics.median(ms), "cpu_ms": image_cpu_ms(stats),
+                                     "renderer": stats.get("renderer")}
+        rounds.append(entry)
+        log(f"round {r + 1}/{args.rounds}: " + ", ".join(
+            f"{k} {v['ms']:.1f} ms" for k, v in entry.items()))
+    comparison = build_comparison(rows, rounds, alignment, node)
+
+    # ---- per-mode table
+    modes = mode_table(args, node, store, camera, vol, vox2lps, vtk, missing)
+
+    # ---- outputs
+    write_csv(args.out / "speed_accuracy.csv", rows)
+    plot_speed_accuracy(args.out / "speed_accuracy.png", rows, comparison)
+    write_csv(args.out / "vtk_comparison.csv", comparison["rows"])
+    write_csv(args.out / "modes.csv", modes)
+    plot_images(args.out / "dvr_images.png", refs["dvr"][0], vtk, lb_images.get("base"))
+    result = {"environment": env, "reference": {m: refs[m][1] for m in refs},
+              "reference_quality": REFERENCE_QUALITY, "matched_quality": BASE,
+              "reference_cross_check": cross, "alignment": alignment, "comparison": comparison,
+              "missing": missing}
+    bc.dump_json(args.out / "vtk_comparison.json", result)
+    write_summary(args.out / "summary.md", result, rows, modes)
+    for m in missing:
+        log(f"MISSING: {m}")
+    log(f"wrote {args.out}")
+
+
+def build_comparison(rows, rounds, alignment, node):
+    """Matched configuration: times are medians over the interleaved rounds, ratios the median
+    of the per-round ratios; quality comes from the sweep images (deterministic)."""
+    out = {"rows": [], "ratios": {}, "rounds": rounds}
+    quality = {}
+    for r in rows:
+        if r["parameter"] == "step_voxels" and r["value"] == BASE["step_voxels"]:
+            key = r["series"].split()[0][4:] if r["series"].startswith("vtk-") else "lightbox"
+            quality[key] = r
+    med = lambda xs: statistics.median(xs) if xs else None  # noqa: E731
+    for kind in ("gpu", "fixed"):
+        if kind not in quality:
+            continue
+        q = quality[kind]
+        out["rows"].append({
+            "renderer": q["renderer"], "config": "step 0.5, LOD 0, ET 0.99 (matched)",
+            "ms": med([x[kind]["ms"] for x in rounds if kind in x]),
+            "cpu_ms": med([x[kind]["cpu_ms"] for x in rounds if kind in x]),
+            "psnr_db": q["psnr_db"], "ssim": q["ssim"],
+            "aligned": alignment.get(kind, {}).get("aligned")})
+    lb_rounds = [x for x in rounds if "lightbox" in x]
+    if "lightbox" not in quality or not lb_rounds:
+        out["note"] = "no Lightbox render: no ratios"
+        return out
+    lb = quality["lightbox"]
+    lb_ms = med([x["lightbox"]["ms"] for x in lb_rounds])
+    cpu = [x["lightbox"]["cpu_ms"] for x in lb_rounds if x["lightbox"].get("cpu_ms")]
+    out["rows"].append({"renderer": lb["renderer"], "config": "step 0.5, LOD 0, ET 0.99 (matched)",
+                        "ms": lb_ms, "cpu_ms": med(cpu), "psnr_db": lb["psnr_db"],
+                        "ssim": lb["ssim"]})
+    lb_all = [r for r in rows if r["series"].startswith("lightbox")]
+    for kind in ("gpu", "fixed"):
+        if kind not in quality:
+            continue
+        v = quality[kind]
+        vtk_ms = med([x[kind]["ms"] for x in lb_rounds])
+        ratio = med([x[kind]["ms"] / x["lightbox"]["ms"] for x in lb_rounds])
+        equal_q = lb["psnr_db"] >= v["psnr_db"] and lb["ssim"] >= v["ssim"]
+        # The fastest Lightbox setting of any sweep at least as good as VTK at the matched step
+        # (sweep times are single-pass, so this ratio is less robust than the paired one).
+        good = [r for r in lb_all if r["psnr_db"] >= v["psnr_db"] and r["ssim"] >= v["ssim"]]
+        best = min(good, key=lambda r: r["ms"]) if good else None
+        out["ratios"][kind] = {
+            "vtk_ms": vtk_ms, "lightbox_ms": lb_ms, "vtk_over_lightbox": ratio,
+            "lightbox_quality_at_least_vtk": equal_q, "target": TARGETS[kind],
+            "target_met": bool(node.gpu and equal_q and ratio >= TARGETS[kind]),
+            "best_at_equal_quality": None if best is None else {
+                "config": f"{best['parameter']}={best['value']:g}", "ms": best["ms"],
+                "vtk_over_lightbox": vtk_ms / best["ms"], "psnr_db": best["psnr_db"],
+                "ssim": best["ssim"],
+                "target_met": bool(node.gpu and vtk_ms / best["ms"] >= TARGETS[kind])},
+        }
+    return out
+
+
+def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
+    rows = []
+    for kind, rep in vtk["vtk-mip"]["mappers"].items():
+        rows.append({"mode": "mip", "renderer": rep["mapper"], "tile_ms": rep["ms"]})
+    for kind, rep in vtk[f"vtk-dvr-step{BASE['step_voxels']:g}"]["mappers"].items():
+        rows.append({"mode": "dvr", "renderer": rep["mapper"], "tile_ms": rep["ms"]})
+    if not node.exists:
+        for m in MODES:
+            rows.append({"mode": m, "renderer": "lightbox", "note": "lightbox-node not built"})
+        return rows
+    lf_model = bc.light_field_model(vol, vox2lps)
+    for m in MODES:
+        st = store
+        if m == "labels":
+            if not args.labels_store:
+                rows.append({"mode": m, "renderer": "lightbox",
+                             "note": "skipped: the bundled CT store has no labels "
+                                     "(pass --labels-store)"})
+                missing.append("labels mode not timed: no store with labels given")
+                continue
+            st = args.labels_store
+        row = {"mode": m, "renderer": "lightbox"}
+        tile = scene_file(args.work, f"mode-{m}", bc.make_scene(m, camera, **BASE))
+        ms, stats = [], None
+        for _ in range(args.repeats):
+            stats, img = node.render(st, MONO, tile, args.work / "mode-run")
+            if stats is None:
+                break
+            ms.append(image_ms(stats))
+        if stats is None:
+            row["note"] = f"tile failed: {img}"
+            rows.append(row)
+            continue
+        row["renderer"] = f"lightbox-{stats.get('renderer', '?')}"
+        row["tile_ms"] = statistics.median(ms)
+        n = samples_of(stats)
+        if n:
+            row["tile_samples_per_s"] = n / (row["tile_ms"] / 1000.0)
+        if not args.no_holovizio:
+            lf = scene_file(args.work, f"mode-{m}-lf",
+                            bc.make_scene(m, camera, model=lf_model, **BASE))
+            stats, img = node.render(st, HOLOVIZIO, lf, args.work / "mode-run-lf")
+            if stats is None:
+                row["note"] = f"holovizio-96 failed: {img}"
+            else:
+                row["frame_96_ms"] = stats.get("total_ms")
+                row["frame_96_wall_ms"] = stats["wall_ms"]
+                n = samples_of(stats)
+                if n and stats.get("total_ms"):
+                    row["frame_samples_per_s"] = n / (stats["total_ms"] / 1000.0)
+        if "tile_samples_per_s" not in row:
+            row.setdefault("note", "render-stats.json reports no sample count")
+        rows.append(row)
+        log(f"mode {m}: {row}")
+    return rows
+
+
+def write_csv(path, rows):
+    keys = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+
+def plot_speed_accuracy(path, rows, comparison):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    series = []
+    for r in rows:
+        if r["series"] not in series:
+            series.append(r["series"])
+    for ax, key, label in ((axes[0], "psnr_db", "PSNR (dB)"), (axes[1], "ssim", "SSIM")):
+        for s in series:
+            pts = sorted((r for r in rows if r["series"] == s), key=lambda r: r["value"])
+            vtk = s.startswith("vtk")
+            ax.plot([r["ms"] for r in pts], [r[key] for r in pts],
+                    marker="s" if vtk else "o", linestyle="--" if vtk else "-", label=s)
+            for r in pts:
+                ax.annotate(f"{r['value']:g}", (r["ms"], r[key]), fontsize=7,
+                            textcoords="offset points", xytext=(3, 3))
+        for r in rows:
+            if r["series"].startswith("vtk") and r["value"] == BASE["step_voxels"]:
+                ax.scatter([r["ms"]], [r[key]], s=160, facecolors="none", edgecolors="k")
+        ax.set_xscale("log")
+        ax.set_xlabel("ms per 320x240 frame (log)")
+        ax.set_ylabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle("DVR of the bundled CT against the full-quality reference "
+                 "(circled: VTK at the matched step 0.5)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def plot_images(path, ref, vtk, lb):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rep = vtk[f"vtk-dvr-step{BASE['step_voxels']:g}"]["mappers"]
+    panels = [("reference", ref), ("vtkGPUVolumeRayCastMapper", rep["gpu"]["image"]),
+              ("vtkFixedPointVolumeRayCastMapper", rep["fixed"]["image"])]
+    if lb is not None:
+        panels.append(("lightbox-node", lb))
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 2.9))
+    for ax, (title, img) in zip(axes, panels):
+        ax.imshow(np.clip(img, 0, 1))
+        ax.set_title(title, fontsize=8)
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_summary(path, result, rows, modes):
+    env = result["environment"]
+    lines = [f"# Render benchmark results ({env['date_utc']} UTC, commit {env['commit']})", "",
+             f"Generated by `tests/bench/render/render_bench.py`. {env['cpus']} CPUs, load "
+             f"average at start {env['load_average_at_start'][0]:.1f}; GL: "
+             f"{env.get('gl_renderer')}; VTK {env.get('vtk')}; image {W}x{H}; "
+             f"reference: {result['reference']['dvr']} at step "
+             f"{REFERENCE_QUALITY['step_voxels']}, no early termination.", ""]
+    if result["missing"]:
+        lines += ["**Missing in this run:**", ""] + [f"- {m}" for m in result["missing"]] + [""]
+    lines += ["## Alignment (MIP against the reference)", "",
+              "| renderer | shift x, y (px) | PSNR (dB) | SSIM | aligned |",
+              "|---|---|---:|---:|---|"]
+    for k, a in result["alignment"].items():
+        lines.append(f"| vtk {k} | {a['shift_px'][0]:+.3f}, {a['shift_px'][1]:+.3f} | "
+                     f"{a['psnr_db']:.2f} | {a['ssim']:.4f} | {a['aligned']} |")
+    lines += ["", "## DVR at the matched configuration (step 0.5 voxel, LOD 0, ET 0.99)", "",
+              "| renderer | ms (median of rounds) | CPU ms | PSNR (dB) | SSIM |",
+              "|---|---:|---:|---:|---:|"]
+    for r in result["comparison"]["rows"]:
+        cpu = "" if r.get("cpu_ms") is None else f"{r['cpu_ms']:.0f}"
+        lines.append(f"| {r['renderer']} | {r['ms']:.1f} | {cpu} | {r['psnr_db']:.2f} | "
+                     f"{r['ssim']:.4f} |")
+    if result["comparison"].get("ratios"):
+        lines += ["", "| VTK mapper | VTK ms / Lightbox ms (paired) | target | quality >= VTK | "
+                  "met | fastest Lightbox at >= VTK quality |", "|---|---:|---:|---|---|---|"]
+        for k, r in result["comparison"]["ratios"].items():
+            b = r["best_at_equal_quality"]
+            best = "none" if b is None else (f"{b['config']}: {b['ms']:.1f} ms, "
+                                             f"ratio {b['vtk_over_lightbox']:.2f}")
+            lines.append(f"| {k} | {r['vtk_over_lightbox']:.2f} | {r['target']} | "
+                         f"{r['lightbox_quality_at_least_vtk']} | {r['target_met']} | {best} |")
+    else:
+        lines += ["", "No Lightbox render in this run: no ratios."]
+    lines += ["", "## Speed against accuracy (speed_accuracy.csv)", "",
+              "| series | value | ms | PSNR (dB) | SSIM |", "|---|---:|---:|---:|---:|"]
+    for r in rows:
+        lines.append(f"| {r['series']} | {r['value']:g} | {r['ms']:.1f} | {r['psnr_db']:.2f} | "
+                     f"{r['ssim']:.4f} |")
+    lines += ["", "## Modes (modes.csv)", "", "| mode | renderer | ms / 320x240 tile | "
+              "96-projector frame ms | samples/s | note |", "|---|---|---:|---:|---:|---|"]
+    fmt = lambda v, f: "" if v is None else format(v, f)  # noqa: E731
+    for r in modes:
+        lines.append(f"| {r['mode']} | {r['renderer']} | {fmt(r.get('tile_ms'), '.1f')} | "
+                     f"{fmt(r.get('frame_96_ms'), '.0f')} | "
+                     f"{fmt(r.get('tile_samples_per_s'), '.3g')} | {r.get('note', '')} |")
+    path.write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
