@@ -4,6 +4,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include <unistd.h>
 #include <bit>
 #include <cmath>
 #include <cstdio>
@@ -12,7 +13,6 @@
 #include <limits>
 #include <stdexcept>
 #include <system_error>
-#include <unistd.h>
 
 namespace fs = std::filesystem;
 
@@ -22,7 +22,9 @@ namespace {
 
 using display::RenderMode;
 
-bool isGrey(RenderMode m) { return m == RenderMode::Mip || m == RenderMode::Xray; }
+bool isGrey(RenderMode m) {
+    return m == RenderMode::Mip || m == RenderMode::Xray;
+}
 
 fs::path temporaryName(const fs::path& path) {
     // Hidden, unique per process, and keeping the extension (OpenCV picks the codec by it).
@@ -53,11 +55,15 @@ float finiteOrZero(double v) {
 
 std::string outputStem(display::DisplayKind kind) {
     switch (kind) {
-    case display::DisplayKind::Mono:
-    case display::DisplayKind::Stereo: return "view";
-    case display::DisplayKind::LightField: return "projector";
-    case display::DisplayKind::Lenticular: return "panel";
-    case display::DisplayKind::Quilt: return "quilt";
+        case display::DisplayKind::Mono:
+        case display::DisplayKind::Stereo:
+            return "view";
+        case display::DisplayKind::LightField:
+            return "projector";
+        case display::DisplayKind::Lenticular:
+            return "panel";
+        case display::DisplayKind::Quilt:
+            return "quilt";
     }
     return "image";
 }
@@ -94,10 +100,16 @@ std::string encodePfm(int width, int height, int channels, const std::vector<flo
 FrameWriter::FrameWriter(fs::path dir, const display::DisplayModel& d, RenderMode mode,
                          std::optional<display::WindowLevel> window, bool writeFloat,
                          const std::vector<int>& images)
-    : dir_(std::move(dir)), display_(d), mode_(mode), window_(window), writeFloat_(writeFloat),
-      grey_(isGrey(mode)), channels_(isGrey(mode) ? 1 : 3),
+    : dir_(std::move(dir)),
+      display_(d),
+      mode_(mode),
+      window_(window),
+      writeFloat_(writeFloat),
+      grey_(isGrey(mode)),
+      channels_(isGrey(mode) ? 1 : 3),
       outputOfImage_(std::size_t(d.imageCount()), -1),
-      lo_(std::numeric_limits<double>::infinity()), hi_(-std::numeric_limits<double>::infinity()) {
+      lo_(std::numeric_limits<double>::infinity()),
+      hi_(-std::numeric_limits<double>::infinity()) {
     const std::string stem = outputStem(d.kind);
     if (d.kind == display::DisplayKind::Quilt) {
         Output o;
@@ -123,7 +135,8 @@ FrameWriter::FrameWriter(fs::path dir, const display::DisplayModel& d, RenderMod
 FrameWriter::Placement FrameWriter::placement(int image) const {
     Placement p;
     p.output = outputOfImage_.at(std::size_t(image));
-    if (p.output < 0) throw std::logic_error("image " + std::to_string(image) + " is not in the frame");
+    if (p.output < 0)
+        throw std::logic_error("image " + std::to_string(image) + " is not in the frame");
     if (display_.kind == display::DisplayKind::Quilt) {
         const auto& q = display_.quilt;
         p.x = (image % q.columns) * q.viewWidth;
@@ -232,8 +245,8 @@ void FrameWriter::writePng(Output& o, const raycast::GreyWindow& w) {
 void FrameWriter::finish() {
     for (const Output& o : outputs_)
         if (o.pending != 0)
-            throw std::logic_error("output " + o.stem + " is missing " +
-                                   std::to_string(o.pending) + " images");
+            throw std::logic_error("output " + o.stem + " is missing " + std::to_string(o.pending) +
+                                   " images");
     const raycast::GreyWindow w = greyWindow();
     for (Output& o : outputs_)
         if (!o.pngDone) writePng(o, w);

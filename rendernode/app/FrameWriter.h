@@ -32,9 +32,9 @@ public:
     /// `images` are the display images this frame will deliver (sorted). Quilt displays gather
     /// all of them into one quilt-000 image (view v in tile column v % columns, tile row
     /// v / columns from the bottom); other displays write one file per image.
-    FrameWriter(std::filesystem::path dir, const display::DisplayModel& d,
-                display::RenderMode mode, std::optional<display::WindowLevel> window,
-                bool writeFloat, const std::vector<int>& images);
+    FrameWriter(std::filesystem::path dir, const display::DisplayModel& d, display::RenderMode mode,
+                std::optional<display::WindowLevel> window, bool writeFloat,
+                const std::vector<int>& images);
 
     /// Takes one rendered image. Its PFM, and its PNG where the grey window is already known
     /// (colour modes, or a scene window), are written as soon as its output is complete.

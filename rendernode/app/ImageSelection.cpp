@@ -33,7 +33,8 @@ std::vector<int> parseImageSelection(const std::string& spec, int count) {
         const std::string_view item = rest.substr(0, comma);
         const auto dash = item.find('-');
         const int lo = parseIndex(item.substr(0, dash), spec);
-        const int hi = dash == std::string_view::npos ? lo : parseIndex(item.substr(dash + 1), spec);
+        const int hi =
+            dash == std::string_view::npos ? lo : parseIndex(item.substr(dash + 1), spec);
         if (hi < lo)
             throw std::invalid_argument("--images '" + spec + "': range " + std::string(item) +
                                         " runs backwards");

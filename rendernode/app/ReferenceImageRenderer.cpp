@@ -26,9 +26,12 @@ raycast::DenseVolume loadVolume(const RenderInputs& in) {
 }  // namespace
 
 ReferenceImageRenderer::ReferenceImageRenderer(const RenderInputs& in)
-    : display_(in.display), scene_(in.scene), threads_(in.threads), volume_(loadVolume(in)),
-      setup_(raycast::makeRenderSetup(in.scene, volume_.geometry, in.transferFunction,
-                                      &in.display, &in.store.metadata().labels)) {}
+    : display_(in.display),
+      scene_(in.scene),
+      threads_(in.threads),
+      volume_(loadVolume(in)),
+      setup_(raycast::makeRenderSetup(in.scene, volume_.geometry, in.transferFunction, &in.display,
+                                      &in.store.metadata().labels)) {}
 
 std::vector<raycast::RenderedImage> ReferenceImageRenderer::render(const std::vector<int>& images) {
     std::vector<raycast::RenderedImage> out;

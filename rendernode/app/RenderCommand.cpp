@@ -6,12 +6,12 @@
 
 #include <spdlog/spdlog.h>
 
-#include <chrono>
-#include <algorithm>
-#include <cstdlib>
-#include <cstring>
 #include <fcntl.h>
 #include <unistd.h>
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <cstring>
 
 namespace fs = std::filesystem;
 
@@ -52,8 +52,7 @@ bool prepareOutputDir(const fs::path& dir) {
     } else {
         created = fs::create_directories(dir, ec);
         if (ec)
-            throw CommandError("cannot create output folder " + dir.string() + ": " +
-                               ec.message());
+            throw CommandError("cannot create output folder " + dir.string() + ": " + ec.message());
     }
     const fs::path probe = dir / (".lightbox-node-probe-" + std::to_string(::getpid()));
     const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
@@ -112,8 +111,9 @@ nlohmann::json runRender(const RenderOptions& o) {
     raycast::TransferFunction tf;
     if (scene.mode == display::RenderMode::Dvr) {
         if (scene.transferFunction.points.empty() && presets.empty())
-            throw CommandError("no transfer-function presets folder found (give --presets DIR "
-                               "or set LIGHTBOX_CONFIG_DIR)");
+            throw CommandError(
+                "no transfer-function presets folder found (give --presets DIR "
+                "or set LIGHTBOX_CONFIG_DIR)");
         tf = raycast::resolveTransferFunction(scene.transferFunction, presets);
     }
 
@@ -127,11 +127,13 @@ nlohmann::json runRender(const RenderOptions& o) {
 
         nlohmann::json perImage = nlohmann::json::array();
         double renderMs = 0, writeMs = 0;
-        const std::size_t batch = renderer->batchSize() > 0 ? std::size_t(renderer->batchSize())
-                                                            : std::max<std::size_t>(1, images.size());
+        const std::size_t batch = renderer->batchSize() > 0
+                                      ? std::size_t(renderer->batchSize())
+                                      : std::max<std::size_t>(1, images.size());
         for (std::size_t b = 0; b < images.size(); b += batch) {
-            const std::vector<int> ids(images.begin() + std::ptrdiff_t(b),
-                                       images.begin() + std::ptrdiff_t(std::min(images.size(), b + batch)));
+            const std::vector<int> ids(
+                images.begin() + std::ptrdiff_t(b),
+                images.begin() + std::ptrdiff_t(std::min(images.size(), b + batch)));
             const auto tr = Clock::now();
             const std::vector<raycast::RenderedImage> got = renderer->render(ids);
             const double ms = msSince(tr);

@@ -20,8 +20,8 @@ public:
 
 struct RenderOptions {
     std::filesystem::path store, display, scene, out;
-    std::string images;          ///< --images list; empty: all
-    bool writeFloat = false;     ///< --float: .pfm beside each .png
+    std::string images;       ///< --images list; empty: all
+    bool writeFloat = false;  ///< --float: .pfm beside each .png
     RendererChoice renderer = RendererChoice::Default;
     int threads = 0;
     std::optional<std::filesystem::path> presets;  ///< --presets

@@ -7,8 +7,9 @@ namespace lightbox::node {
 
 std::unique_ptr<ImageRenderer> makeImageRenderer(RendererChoice choice, const RenderInputs& in) {
     switch (choice) {
-    case RendererChoice::Default:
-    case RendererChoice::Reference: return std::make_unique<ReferenceImageRenderer>(in);
+        case RendererChoice::Default:
+        case RendererChoice::Reference:
+            return std::make_unique<ReferenceImageRenderer>(in);
     }
     return nullptr;
 }

@@ -1,9 +1,9 @@
 /// @brief lightbox-node: renders a brick store onto a display model, standalone (no server).
 #include "app/RenderCommand.h"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 
@@ -23,8 +23,9 @@ int main(int argc, char** argv) {
     // stdout carries the summary; logs go to stderr.
     spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
     spdlog::set_level(spdlog::level::warn);
-    CLI::App app{"lightbox-node: ray-casts Lightbox brick stores onto monitors, stereo pairs, "
-                 "light-field, lenticular and quilt displays"};
+    CLI::App app{
+        "lightbox-node: ray-casts Lightbox brick stores onto monitors, stereo pairs, "
+        "light-field, lenticular and quilt displays"};
     app.set_version_flag("--version", "lightbox-node " LIGHTBOX_VERSION);
     app.require_subcommand(1, 1);
     bool verbose = false;

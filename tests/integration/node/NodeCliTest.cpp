@@ -17,6 +17,7 @@
 #include <functional>
 #include <set>
 #include <sstream>
+#include <tuple>
 
 namespace fs = std::filesystem;
 using namespace lightbox;
@@ -26,14 +27,24 @@ namespace {
 
 using V3 = std::array<double, 3>;
 
-V3 add(V3 a, V3 b) { return {a[0] + b[0], a[1] + b[1], a[2] + b[2]}; }
-V3 sub(V3 a, V3 b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-V3 mul(V3 a, double s) { return {a[0] * s, a[1] * s, a[2] * s}; }
-double dotp(V3 a, V3 b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+V3 add(V3 a, V3 b) {
+    return {a[0] + b[0], a[1] + b[1], a[2] + b[2]};
+}
+V3 sub(V3 a, V3 b) {
+    return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+V3 mul(V3 a, double s) {
+    return {a[0] * s, a[1] * s, a[2] * s};
+}
+double dotp(V3 a, V3 b) {
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 V3 cross(V3 a, V3 b) {
     return {a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]};
 }
-V3 unit(V3 a) { return mul(a, 1 / std::sqrt(dotp(a, a))); }
+V3 unit(V3 a) {
+    return mul(a, 1 / std::sqrt(dotp(a, a)));
+}
 
 /// An axis-aligned anisotropic Gaussian in patient mm.
 struct Gaussian {
@@ -138,9 +149,15 @@ bool meetsBox(V3 o, V3 d, V3 lo, V3 hi) {
     return t0 < t1;
 }
 
-fs::path sourceConfig() { return fs::path(LIGHTBOX_SOURCE_CONFIG_DIR); }
-std::string node() { return (test::binDir() / "lightbox-node").string(); }
-std::string ingest() { return (test::binDir() / "lightbox-ingest").string(); }
+fs::path sourceConfig() {
+    return fs::path(LIGHTBOX_SOURCE_CONFIG_DIR);
+}
+std::string node() {
+    return (test::binDir() / "lightbox-node").string();
+}
+std::string ingest() {
+    return (test::binDir() / "lightbox-ingest").string();
+}
 
 std::set<std::string> filesIn(const fs::path& dir) {
     std::set<std::string> names;
@@ -174,16 +191,17 @@ protected:
             for (int z = 0; z < dims[2]; ++z) {
                 for (int y = 0; y < dims[1]; ++y)
                     for (int x = 0; x < dims[0]; ++x)
-                        slice[std::size_t(y) * dims[0] + x] = static_cast<float>(
-                            f({x * spacing[0], y * spacing[1], z * spacing[2]}));
+                        slice[std::size_t(y) * dims[0] + x] =
+                            static_cast<float>(f({x * spacing[0], y * spacing[1], z * spacing[2]}));
                 out.write(reinterpret_cast<const char*>(slice.data()),
                           std::streamsize(slice.size() * sizeof(float)));
             }
         }
-        std::ofstream(dir_ / (name + ".json"))
-            << nlohmann::json({{"dims", dims}, {"spacing", spacing}, {"origin", {0, 0, 0}},
-                               {"dtype", "float32"}})
-                   .dump();
+        std::ofstream(dir_ / (name + ".json")) << nlohmann::json({{"dims", dims},
+                                                                  {"spacing", spacing},
+                                                                  {"origin", {0, 0, 0}},
+                                                                  {"dtype", "float32"}})
+                                                      .dump();
         const fs::path store = dir_ / (name + ".lbx");
         const auto r = runProcess({ingest(), raw.string(), "-o", store.string(), "--no-gradients",
                                    "--progress", "none", "--threads", "2"},
@@ -211,10 +229,9 @@ protected:
     test::ProcessResult render(const fs::path& store, const fs::path& display,
                                const fs::path& scene, const fs::path& out,
                                std::vector<std::string> extra = {}) {
-        std::vector<std::string> args{node(),           "render",         "--store",
-                                      store.string(),   "--display",      display.string(),
-                                      "--scene",        scene.string(),   "--out",
-                                      out.string(),     "--threads",      "2"};
+        std::vector<std::string> args{node(),      "render",         "--store",   store.string(),
+                                      "--display", display.string(), "--scene",   scene.string(),
+                                      "--out",     out.string(),     "--threads", "2"};
         args.insert(args.end(), extra.begin(), extra.end());
         return runProcess(args, dir_);
     }
@@ -261,8 +278,8 @@ TEST_F(NodeCli, ContractXraySceneMatchesTheClosedFormLineIntegral) {
     const auto r = render(store, sourceConfig() / "displays/mono-256.json", scene, out,
                           {"--float", "--reference"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
-    EXPECT_EQ(filesIn(out), (std::set<std::string>{"view-000.png", "view-000.pfm",
-                                                   "render-stats.json"}));
+    EXPECT_EQ(filesIn(out),
+              (std::set<std::string>{"view-000.png", "view-000.pfm", "render-stats.json"}));
 
     const Pfm pfm = readPfm(out / "view-000.pfm");
     ASSERT_EQ(pfm.channels, 1);
@@ -273,14 +290,16 @@ TEST_F(NodeCli, ContractXraySceneMatchesTheClosedFormLineIntegral) {
     const cv::Mat peer = cv::imread((out / "view-000.pfm").string(), cv::IMREAD_UNCHANGED);
     ASSERT_EQ(peer.type(), CV_32FC1);
     for (int y = 0; y < 256; ++y)
-        for (int x = 0; x < 256; ++x) ASSERT_EQ(peer.at<float>(y, x), pfm.at(x, y)) << x << "," << y;
+        for (int x = 0; x < 256; ++x)
+            ASSERT_EQ(peer.at<float>(y, x), pfm.at(x, y)) << x << "," << y;
 
     // The camera of SCENE.md, independently: right = forward x up, up' = right x forward.
     const V3 eye{64, 64, -400}, fwd = unit(sub(V3{64, 64, 64}, eye));
     const V3 right = unit(cross(fwd, V3{0, -1, 0})), up = cross(right, fwd);
     const double tanHalf = std::tan(10 * M_PI / 180);
     auto ray = [&](int i, int j) {
-        const double px = ((i + 0.5) / 256 * 2 - 1) * tanHalf, py = (1 - (j + 0.5) / 256 * 2) * tanHalf;
+        const double px = ((i + 0.5) / 256 * 2 - 1) * tanHalf,
+                     py = (1 - (j + 0.5) / 256 * 2) * tanHalf;
         return unit(add(fwd, add(mul(right, px), mul(up, py))));
     };
     std::vector<double> exact(256 * 256);
@@ -318,8 +337,9 @@ TEST_F(NodeCli, ContractXraySceneMatchesTheClosedFormLineIntegral) {
     int boxMismatches = 0;
     for (int j = 0; j < 256; ++j)
         for (int i = 0; i < 256; ++i)
-            boxMismatches += meetsBox(eye, ray(i, j), {-0.25, -0.25, -0.5}, {127.75, 127.75, 127.5}) !=
-                             (png.at<cv::Vec4b>(j, i)[3] == 255);
+            boxMismatches +=
+                meetsBox(eye, ray(i, j), {-0.25, -0.25, -0.5}, {127.75, 127.75, 127.5}) !=
+                (png.at<cv::Vec4b>(j, i)[3] == 255);
     EXPECT_EQ(boxMismatches, 0);
     expectGreyMapping({png}, {pfm});
 
@@ -338,7 +358,8 @@ TEST_F(NodeCli, LightFieldProjectorsMatchMcopLineIntegralsAndShareOneWindow) {
     const fs::path store = blobStore();
     // Volume centre at the screen centre: inside the display's +-100 mm depth range.
     const fs::path scene = writeText(
-        "scene.json", R"({"mode":"xray","model":{"matrix":[1,0,0,-64, 0,1,0,-64, 0,0,1,-64, 0,0,0,1]}})");
+        "scene.json",
+        R"({"mode":"xray","model":{"matrix":[1,0,0,-64, 0,1,0,-64, 0,0,1,-64, 0,0,0,1]}})");
     const fs::path display = sourceConfig() / "displays/holovizio-96.json";
     const fs::path out = dir_ / "out";
     const std::vector<int> ids{0, 47, 95};
@@ -400,9 +421,11 @@ TEST_F(NodeCli, FullLightFieldFrameWritesExactly96ProjectorImages) {
     // frame's range is one value and greyWindow maps it to the middle grey (value +- 0.5).
     const fs::path store = makeStore("cube", {12, 12, 12}, {4, 4, 4}, [](V3) { return 7.0; });
     const fs::path scene = writeText(
-        "scene.json", R"({"mode":"mip","model":{"matrix":[1,0,0,-22, 0,1,0,-22, 0,0,1,-22, 0,0,0,1]}})");
+        "scene.json",
+        R"({"mode":"mip","model":{"matrix":[1,0,0,-22, 0,1,0,-22, 0,0,1,-22, 0,0,0,1]}})");
     const fs::path out = dir_ / "out";
-    const auto r = render(store, sourceConfig() / "displays/holovizio-96.json", scene, out, {"--reference"});
+    const auto r =
+        render(store, sourceConfig() / "displays/holovizio-96.json", scene, out, {"--reference"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
     std::set<std::string> expected{"render-stats.json"};
     for (int p = 0; p < 96; ++p) {
@@ -437,12 +460,156 @@ TEST_F(NodeCli, FullLightFieldFrameWritesExactly96ProjectorImages) {
     for (int p = 0; p < 96; ++p) EXPECT_EQ(stats["images"][p]["image"], p);
 }
 
+/// Pixels (x, y) hit in `a` but not at (w-1-x, y) in `b`, or the other way round.
+int mirrorMismatches(const cv::Mat& a, const cv::Mat& b) {
+    int n = 0;
+    for (int y = 0; y < a.rows; ++y)
+        for (int x = 0; x < a.cols; ++x)
+            n += (a.at<cv::Vec4b>(y, x)[3] != 0) != (b.at<cv::Vec4b>(y, a.cols - 1 - x)[3] != 0);
+    return n;
+}
+
+int hitsIn(const cv::Mat& m) {
+    int n = 0;
+    for (int y = 0; y < m.rows; ++y)
+        for (int x = 0; x < m.cols; ++x) n += m.at<cv::Vec4b>(y, x)[3] != 0;
+    return n;
+}
+
+TEST_F(NodeCli, StereoLenticularAndQuiltDisplaysWriteTheirNamedImages) {
+    // A cube centred on the world origin: the display models are mirror-symmetric about x = 0,
+    // so mirrored cameras must see mirrored silhouettes.
+    const fs::path store = makeStore("cube", {12, 12, 12}, {4, 4, 4}, [](V3) { return 7.0; });
+    const fs::path scene = writeText("scene.json", R"({"mode":"mip",
+        "camera":{"eye":[0,0,600],"look_at":[0,0,0],"up":[0,1,0],"fov_y_deg":10},
+        "model":{"matrix":[1,0,0,-22, 0,1,0,-22, 0,0,1,-22, 0,0,0,1]}})");
+    {
+        SCOPED_TRACE("stereo");
+        const fs::path out = dir_ / "stereo";
+        const auto r = render(store, sourceConfig() / "displays/stereo-1080p.json", scene, out);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        ASSERT_EQ(filesIn(out),
+                  (std::set<std::string>{"view-000.png", "view-001.png", "render-stats.json"}));
+        const cv::Mat left = readPng(out / "view-000.png"), right = readPng(out / "view-001.png");
+        ASSERT_EQ(left.cols, 1920);
+        ASSERT_EQ(left.rows, 1080);
+        EXPECT_GT(hitsIn(left), 10000);
+        EXPECT_LE(mirrorMismatches(left, right), hitsIn(left) / 1000);
+        // The left eye sits at -x, so it sees the cube right of where the right eye does.
+        double cl = 0, cr = 0;
+        for (int y = 0; y < left.rows; ++y)
+            for (int x = 0; x < left.cols; ++x) {
+                cl += x * (left.at<cv::Vec4b>(y, x)[3] != 0);
+                cr += x * (right.at<cv::Vec4b>(y, x)[3] != 0);
+            }
+        EXPECT_GT(cl / hitsIn(left), cr / hitsIn(right));
+    }
+    {
+        SCOPED_TRACE("lenticular");
+        const fs::path out = dir_ / "lenticular";
+        const auto r = render(store, sourceConfig() / "displays/lenticular-9view.json", scene, out);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        ASSERT_EQ(filesIn(out), (std::set<std::string>{"panel-000.png", "render-stats.json"}));
+        const cv::Mat panel = readPng(out / "panel-000.png");
+        EXPECT_EQ(panel.cols, 2560);
+        EXPECT_EQ(panel.rows, 1440);
+        EXPECT_GT(hitsIn(panel), 10000);
+    }
+    {
+        SCOPED_TRACE("quilt");
+        const fs::path display = sourceConfig() / "displays/quilt-45.json";
+        std::ifstream df(display);
+        const auto q = nlohmann::json::parse(df);
+        const int cols = q["columns"], rows = q["rows"], vw = q["view_width"],
+                  vh = q["view_height"];
+        const int last = int(q["views"]) - 1;
+        const fs::path out = dir_ / "quilt";
+        const auto r =
+            render(store, display, scene, out, {"--images", "0," + std::to_string(last)});
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        ASSERT_EQ(filesIn(out), (std::set<std::string>{"quilt-000.png", "render-stats.json"}));
+        const cv::Mat quilt = readPng(out / "quilt-000.png");
+        ASSERT_EQ(quilt.cols, cols * vw);
+        ASSERT_EQ(quilt.rows, rows * vh);
+        // View 0 is the bottom-left tile, the last view the top-right one; nothing else drawn.
+        const cv::Mat first = quilt(cv::Rect(0, (rows - 1) * vh, vw, vh));
+        const cv::Mat lastTile = quilt(cv::Rect((cols - 1) * vw, 0, vw, vh));
+        EXPECT_GT(hitsIn(first), 1000);
+        EXPECT_EQ(hitsIn(quilt), hitsIn(first) + hitsIn(lastTile));
+        // Views 0 and 44 are the outermost cameras, at -cone/2 and +cone/2: mirror images.
+        EXPECT_LE(mirrorMismatches(first, lastTile), hitsIn(first) / 1000);
+        EXPECT_GT(mirrorMismatches(first, first), 0) << "the test cube is not off-centre enough";
+    }
+}
+
+TEST_F(NodeCli, ColourModesWriteRgbPfmAndPresetsFollowTheSearchOrder) {
+    const fs::path store = makeStore("cube", {12, 12, 12}, {4, 4, 4}, [](V3) { return 7.0; });
+    auto preset = [&](const fs::path& folder, std::array<double, 3> rgb) {
+        fs::create_directories(folder);
+        std::ofstream(folder / "test-colour.json")
+            << nlohmann::json({{"name", "test-colour"},
+                               {"points",
+                                {{{"value", 0}, {"rgba", {rgb[0], rgb[1], rgb[2], 0.05}}},
+                                 {{"value", 10}, {"rgba", {rgb[0], rgb[1], rgb[2], 0.05}}}}}});
+    };
+    const fs::path config = dir_ / "config";
+    preset(config / "presets", {1, 0, 0});     // red through LIGHTBOX_CONFIG_DIR
+    preset(dir_ / "flag-presets", {0, 0, 1});  // blue through --presets
+    const fs::path scene = writeText("scene.json", R"({"mode":"dvr",
+        "camera":{"eye":[0,0,600],"look_at":[0,0,0],"up":[0,1,0],"fov_y_deg":10},
+        "transfer_function":{"preset":"test-colour"},
+        "model":{"matrix":[1,0,0,-22, 0,1,0,-22, 0,0,1,-22, 0,0,0,1]}})");
+    const fs::path mono = sourceConfig() / "displays/mono-256.json";
+    auto run = [&](const fs::path& out, std::vector<std::string> extra) {
+        std::vector<std::string> args{"env",       "LIGHTBOX_CONFIG_DIR=" + config.string(),
+                                      node(),      "render",
+                                      "--store",   store.string(),
+                                      "--display", mono.string(),
+                                      "--scene",   scene.string(),
+                                      "--out",     out.string(),
+                                      "--float"};
+        args.insert(args.end(), extra.begin(), extra.end());
+        return runProcess(args, dir_);
+    };
+    // Which channel is lit, in PFM order (R, G, B) and in the PNG (OpenCV's B, G, R, A).
+    for (const auto& [name, extra, channel] :
+         {std::tuple{"env", std::vector<std::string>{}, 0},
+          std::tuple{"flag",
+                     std::vector<std::string>{"--presets", (dir_ / "flag-presets").string()}, 2}}) {
+        SCOPED_TRACE(name);
+        const fs::path out = dir_ / name;
+        const auto r = run(out, extra);
+        ASSERT_EQ(r.exitCode, 0) << r.err;
+        const Pfm pfm = readPfm(out / "view-000.pfm");
+        ASSERT_EQ(pfm.channels, 3);
+        const cv::Mat peer = cv::imread((out / "view-000.pfm").string(), cv::IMREAD_UNCHANGED);
+        ASSERT_EQ(peer.type(), CV_32FC3);  // OpenCV hands colour back as BGR
+        const cv::Mat png = readPng(out / "view-000.png");
+        int lit = 0, worst = 0;
+        for (int y = 0; y < 256; ++y)
+            for (int x = 0; x < 256; ++x) {
+                const cv::Vec3f bgr = peer.at<cv::Vec3f>(y, x);
+                const cv::Vec4b c = png.at<cv::Vec4b>(y, x);
+                for (int k = 0; k < 3; ++k) {
+                    ASSERT_EQ(bgr[2 - k], pfm.at(x, y, k));
+                    if (k != channel) ASSERT_EQ(pfm.at(x, y, k), 0.0f);
+                    const double expect = 255 * std::clamp(double(pfm.at(x, y, k)), 0.0, 1.0);
+                    worst = std::max(worst, int(std::ceil(std::abs(c[2 - k] - expect) - 0.5)));
+                }
+                lit += pfm.at(x, y, channel) > 0.1f;
+            }
+        EXPECT_GT(lit, 500);
+        EXPECT_LE(worst, 1);
+    }
+}
+
 TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
     const fs::path store = makeStore("small", {40, 36, 20}, {1, 1, 1}, [](V3 p) {
         return 100 + 50 * std::sin(p[0] * 0.3) * std::cos(p[1] * 0.2) + p[2];
     });
     const fs::path mono = sourceConfig() / "displays/mono-256.json";
-    const fs::path good = writeText("good.json", R"({"mode":"mip","camera":{"eye":[20,18,-300],"look_at":[20,18,10]}})");
+    const fs::path good = writeText(
+        "good.json", R"({"mode":"mip","camera":{"eye":[20,18,-300],"look_at":[20,18,10]}})");
     ASSERT_EQ(render(store, mono, good, dir_ / "sanity").exitCode, 0) << "the good case must work";
 
     const fs::path truncated = dir_ / "truncated.lbx";
@@ -474,8 +641,8 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
         writeText("typo-display.json", R"({"type": "mono", "width": 64, "heigth": 64})");
     const fs::path badMode = writeText("bad-mode.json", R"({"mode":"xrya","camera":{}})");
     const fs::path noCamera = writeText("no-camera.json", R"({"mode":"xray"})");
-    const fs::path badPreset =
-        writeText("bad-preset.json", R"({"mode":"dvr","camera":{"eye":[20,18,-300],"look_at":[20,18,10]},
+    const fs::path badPreset = writeText(
+        "bad-preset.json", R"({"mode":"dvr","camera":{"eye":[20,18,-300],"look_at":[20,18,10]},
             "transfer_function":{"preset":"no-such-preset"}})");
     const fs::path aFile = writeText("a-file", "x");
 
@@ -498,7 +665,12 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
         {"image out of range", store, mono, good, dir_ / "o9", {"--images", "0-3"}},
         {"malformed image list", store, mono, good, dir_ / "o10", {"--images", "0,x"}},
         {"unknown preset", store, mono, badPreset, dir_ / "o11"},
-        {"missing presets folder", store, mono, badPreset, dir_ / "o12", {"--presets", "/nonexistent"}},
+        {"missing presets folder",
+         store,
+         mono,
+         badPreset,
+         dir_ / "o12",
+         {"--presets", "/nonexistent"}},
     };
     for (const Case& c : cases) {
         SCOPED_TRACE(c.name);
