@@ -55,25 +55,43 @@ bool ResidencyTable::wantedThisFrame(std::uint32_t node) const {
 
 std::optional<ResidencyTable::Assignment> ResidencyTable::assign(std::uint32_t node) {
     if (const auto s = slotOf(node)) return Assignment{*s, std::nullopt};
+    const bool pinnedNode = pinned_.count(node) != 0;
+
+    // Free slots that pinned nodes still need are theirs: a finer node decoded first must not
+    // take the slot the root's stand-in was waiting for.
+    int freeSlots = 0, firstFree = -1;
+    for (int s = 0; s < slotCount(); ++s)
+        if (!slots_[static_cast<std::size_t>(s)]) {
+            ++freeSlots;
+            if (firstFree < 0) firstFree = s;
+        }
+    int reserved = 0;
+    for (std::uint32_t p : pinOrder_) reserved += !slotOfNode_.count(p);
 
     int slot = -1;
-    for (int s = 0; s < slotCount() && slot < 0; ++s)
-        if (!slots_[static_cast<std::size_t>(s)]) slot = s;
+    if (freeSlots > 0 && (pinnedNode || freeSlots > reserved)) slot = firstFree;
 
     std::optional<std::uint32_t> evicted;
     if (slot < 0) {
         std::uint64_t oldest = std::numeric_limits<std::uint64_t>::max();
+        int wantedVictim = -1;
         for (int s = 0; s < slotCount(); ++s) {
-            const std::uint32_t held = *slots_[static_cast<std::size_t>(s)];
-            if (pinned_.count(held)) continue;
-            const auto it = lastWanted_.find(held);
+            const auto& held = slots_[static_cast<std::size_t>(s)];
+            if (!held || pinned_.count(*held)) continue;
+            const auto it = lastWanted_.find(*held);
             const std::uint64_t last = it == lastWanted_.end() ? 0 : it->second;
-            if (frame_ > 0 && last == frame_) continue;  // wanted this frame
+            if (frame_ > 0 && last == frame_) {  // wanted this frame
+                if (wantedVictim < 0) wantedVictim = s;
+                continue;
+            }
             if (last < oldest) {
                 oldest = last;
                 slot = s;
             }
         }
+        // Last resort, for a pin only: a pinned stand-in outranks a node wanted this frame
+        // (which beginFrame lists again next frame).
+        if (slot < 0 && pinnedNode) slot = wantedVictim;
         if (slot < 0) return std::nullopt;
         evicted = slots_[static_cast<std::size_t>(slot)];
         slotOfNode_.erase(*evicted);

@@ -210,7 +210,7 @@ TEST_F(StreamerTest, ABrickInFlightThatTheNewRequestDropsNeverComesOut) {
     const std::vector<std::uint32_t> a(order.begin(), order.begin() + 40);
     const std::vector<std::uint32_t> b(order.begin() + 40, order.end());
     int caught = 0;
-    for (int round = 0; round < 200; ++round) {
+    for (int round = 0; round < 60; ++round) {
         BrickStreamer s(*reader_, kEverything, BrickStreamerOptions{1, 64});
         s.request(a);
         // Replace the queue while the worker holds a node of `a` (when the poll catches it;

@@ -14,3 +14,12 @@ lightbox_add_gtest(loader_index_test
 lightbox_add_gtest(loader_stream_test
   SOURCES BrickStreamerTest.cpp ResidencyTableTest.cpp
   LIBS lightbox_loader lightbox_octree LABELS loader unit TIMEOUT 120)
+# The same on the bundled CT's light-field working set (ingested in the test).
+lightbox_add_gtest(loader_stream_ct_test
+  SOURCES BrickStreamerCtTest.cpp
+  LIBS lightbox_loader LABELS loader unit TIMEOUT 300)
+target_compile_definitions(loader_stream_ct_test PRIVATE
+  LIGHTBOX_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
+if(TARGET lightbox-ingest)
+  add_dependencies(loader_stream_ct_test lightbox-ingest)
+endif()

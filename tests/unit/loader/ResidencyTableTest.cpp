@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <map>
 #include <memory>
 #include <random>
@@ -100,7 +101,7 @@ TEST_F(ResidencyTest, MatchesABruteForceModelOverRandomWorkingSetSequences) {
         ResidencyTable table(slotCount);
         Model m;
         m.slots.resize(std::size_t(slotCount));
-        int evictions = 0, refusals = 0;
+        int evictions = 0, refusals = 0, pinOverWanted = 0;
         for (int frame = 0; frame < 300; ++frame) {
             // Pins change now and then: the root always, plus some coarse nodes.
             if (frame % 25 == 0) {
@@ -157,24 +158,36 @@ TEST_F(ResidencyTest, MatchesABruteForceModelOverRandomWorkingSetSequences) {
                                 std::uint32_t(rng() % nodeCount()));
 
             for (auto n : arrivals) {
-                // Model expectation: own slot, else the lowest free slot, else the least
-                // recently wanted evictable node (lowest slot among equals), else refusal.
+                // Model expectation: own slot; else the lowest free slot unless the pins
+                // not yet resident need every free one (a pin may always take it); else the
+                // least recently wanted evictable node (lowest slot among equals); else, for
+                // a pin only, the lowest slot of an unpinned node wanted now; else refusal.
                 std::optional<int> expSlot = m.slotOf(n);
                 std::optional<std::uint32_t> expEvicted;
+                bool evictsWanted = false;
                 if (!expSlot) {
-                    for (std::size_t s = 0; s < m.slots.size() && !expSlot; ++s)
-                        if (!m.slots[s]) expSlot = int(s);
+                    int freeSlots = 0, pinsMissing = 0;
+                    for (const auto& h : m.slots) freeSlots += !h.has_value();
+                    for (auto p : m.pinOrder) pinsMissing += !m.slotOf(p).has_value();
+                    if (freeSlots > 0 && (m.pinned(n) || freeSlots > pinsMissing)) {
+                        for (std::size_t s = 0; s < m.slots.size() && !expSlot; ++s)
+                            if (!m.slots[s]) expSlot = int(s);
+                    }
                 }
                 if (!expSlot) {
                     std::size_t best = ~std::size_t(0);
                     for (std::size_t s = 0; s < m.slots.size(); ++s) {
-                        const auto held = *m.slots[s];
-                        if (m.wantedNow(held)) continue;
-                        if (m.lastWanted(held) < best) {
-                            best = m.lastWanted(held);
+                        if (!m.slots[s] || m.wantedNow(*m.slots[s])) continue;
+                        if (m.lastWanted(*m.slots[s]) < best) {
+                            best = m.lastWanted(*m.slots[s]);
                             expSlot = int(s);
                         }
                     }
+                    for (std::size_t s = 0; s < m.slots.size() && !expSlot && m.pinned(n); ++s)
+                        if (m.slots[s] && !m.pinned(*m.slots[s])) {
+                            expSlot = int(s);
+                            evictsWanted = true;
+                        }
                     if (expSlot) expEvicted = m.slots[std::size_t(*expSlot)];
                 }
                 const auto a = table.assign(n);
@@ -189,7 +202,8 @@ TEST_F(ResidencyTest, MatchesABruteForceModelOverRandomWorkingSetSequences) {
                 if (a->evicted) {
                     ++evictions;
                     EXPECT_FALSE(m.pinned(*a->evicted));
-                    EXPECT_FALSE(m.wantedNow(*a->evicted));
+                    EXPECT_EQ(m.wantedNow(*a->evicted), evictsWanted);
+                    pinOverWanted += evictsWanted;
                 }
                 m.slots[std::size_t(a->slot)] = n;
             }
@@ -226,6 +240,8 @@ TEST_F(ResidencyTest, MatchesABruteForceModelOverRandomWorkingSetSequences) {
         if (slotCount == 3) {
             EXPECT_GT(refusals, 0);
         }
+        std::printf("[ residency ] %d slots: %d evictions, %d refusals, %d pins over wanted\n",
+                    slotCount, evictions, refusals, pinOverWanted);
     }
 }
 

@@ -17,7 +17,8 @@ namespace lightbox::loader {
 ///   missing = table.beginFrame(ws); streamer.request(missing);
 ///   for each brick taken: if (auto a = table.assign(brick.node)) upload into a->slot.
 /// Pinned nodes count as wanted in every frame, so beginFrame lists them until they are
-/// resident and assign never evicts them. Not thread safe (one render thread owns it).
+/// resident, assign keeps free slots for them and never evicts them. Not thread safe (one
+/// render thread owns it).
 class ResidencyTable {
 public:
     /// Throws std::invalid_argument for slotCount < 1.
@@ -42,8 +43,11 @@ public:
     /// A slot for a freshly decoded node: its own slot if already resident (no eviction),
     /// else a free slot (lowest first), else the slot of the least recently wanted node that
     /// is neither wanted this frame nor pinned (never-wanted nodes first, then lowest slot
-    /// among equals). nullopt, changing nothing, when every slot holds a wanted or pinned
-    /// node. O(slots).
+    /// among equals). Free slots are reserved for pinned nodes not yet resident: a node that
+    /// is not pinned takes a free slot only while more remain than those pins need, else it
+    /// evicts as above. A pinned node that finds no such victim evicts the lowest slot of an
+    /// unpinned node wanted this frame (the coarse stand-in comes first). nullopt, changing
+    /// nothing, when no rule gives a slot. O(slots + pins).
     std::optional<Assignment> assign(std::uint32_t node);
     /// Frees the node's slot (e.g. its upload failed); false when it was not resident.
     bool release(std::uint32_t node);
