@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 
 namespace fs = std::filesystem;
 
@@ -23,6 +24,13 @@ using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point t0) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+/// CPU time of every thread of the process, ms.
+double processCpuMs() {
+    timespec ts{};
+    ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
 }
 
 fs::path executableDir() {
@@ -134,9 +142,11 @@ nlohmann::json runRender(const RenderOptions& o) {
             const std::vector<int> ids(
                 images.begin() + std::ptrdiff_t(b),
                 images.begin() + std::ptrdiff_t(std::min(images.size(), b + batch)));
+            if (o.interrupted && *o.interrupted) throw Interrupted();
             const auto tr = Clock::now();
+            const double cpu0 = processCpuMs();
             const std::vector<raycast::RenderedImage> got = renderer->render(ids);
-            const double ms = msSince(tr);
+            const double ms = msSince(tr), cpuMs = processCpuMs() - cpu0;
             renderMs += ms;
             if (got.size() != ids.size())
                 throw std::runtime_error("renderer returned " + std::to_string(got.size()) +
@@ -144,11 +154,13 @@ nlohmann::json runRender(const RenderOptions& o) {
             const auto tw = Clock::now();
             for (std::size_t k = 0; k < ids.size(); ++k) {
                 writer.add(ids[k], got[k]);
-                perImage.push_back({{"image", ids[k]}, {"ms", ms / double(ids.size())}});
+                const double n = double(ids.size());
+                perImage.push_back({{"image", ids[k]}, {"ms", ms / n}, {"cpu_ms", cpuMs / n}});
             }
             writeMs += msSince(tw);
             spdlog::info("rendered images {}..{} in {:.1f} ms", ids.front(), ids.back(), ms);
         }
+        if (o.interrupted && *o.interrupted) throw Interrupted();
         const auto tw = Clock::now();
         writer.finish();
         writeMs += msSince(tw);

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <filesystem>
 #include <optional>
 #include <stdexcept>
@@ -18,6 +19,12 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+/// The run was stopped by SIGINT/SIGTERM; its files were removed.
+class Interrupted : public std::runtime_error {
+public:
+    Interrupted() : std::runtime_error("interrupted; the images of this run were removed") {}
+};
+
 struct RenderOptions {
     std::filesystem::path store, display, scene, out;
     std::string images;       ///< --images list; empty: all
@@ -25,6 +32,9 @@ struct RenderOptions {
     RendererChoice renderer = RendererChoice::Default;
     int threads = 0;
     std::optional<std::filesystem::path> presets;  ///< --presets
+    /// Set by a signal handler; checked between render calls (a run stops, cleaned up, with
+    /// Interrupted).
+    const std::atomic<bool>* interrupted = nullptr;
 };
 
 /// Where transfer-function presets are read from: --presets, else $LIGHTBOX_CONFIG_DIR/presets,

@@ -5,11 +5,18 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <atomic>
+#include <csignal>
 #include <cstdio>
 
 using namespace lightbox;
 
 namespace {
+
+std::atomic<bool> interrupted{false};
+extern "C" void onSignal(int) {
+    interrupted = true;
+}
 
 std::string oneLine(std::string s) {
     for (auto& c : s)
@@ -23,6 +30,9 @@ int main(int argc, char** argv) {
     // stdout carries the summary; logs go to stderr.
     spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
     spdlog::set_level(spdlog::level::warn);
+    // Stop between images and remove this run's files rather than leave a partial set.
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
     CLI::App app{
         "lightbox-node: ray-casts Lightbox brick stores onto monitors, stereo pairs, "
         "light-field, lenticular and quilt displays"};
@@ -67,6 +77,7 @@ int main(int argc, char** argv) {
         if (*render) {
             if (reference) o.renderer = node::RendererChoice::Reference;
             if (!presets.empty()) o.presets = presets;
+            o.interrupted = &interrupted;
             const auto stats = node::runRender(o);
             std::printf("wrote %zu images to %s (%s renderer, %.1f ms rendering)\n",
                         stats["images"].size(), o.out.c_str(),
@@ -74,6 +85,9 @@ int main(int argc, char** argv) {
                         stats["total_ms"].get<double>());
         }
         return 0;
+    } catch (const node::Interrupted& e) {
+        std::fprintf(stderr, "lightbox-node: %s\n", e.what());
+        return 130;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "lightbox-node: error: %s\n", oneLine(e.what()).c_str());
         return 1;

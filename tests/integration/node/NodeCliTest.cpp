@@ -11,12 +11,14 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <fstream>
 #include <functional>
 #include <set>
 #include <sstream>
+#include <thread>
 #include <tuple>
 
 namespace fs = std::filesystem;
@@ -601,6 +603,28 @@ TEST_F(NodeCli, ColourModesWriteRgbPfmAndPresetsFollowTheSearchOrder) {
         EXPECT_GT(lit, 500);
         EXPECT_LE(worst, 1);
     }
+}
+
+TEST_F(NodeCli, InterruptedRunRemovesItsImages) {
+    const fs::path store = blobStore();
+    const fs::path scene = writeText("scene.json", R"({"mode":"xray",
+        "model":{"matrix":[1,0,0,-64, 0,1,0,-64, 0,0,1,-64, 0,0,0,1]}})");
+    const fs::path out = dir_ / "out";
+    test::Subprocess p({node(), "render", "--store", store.string(), "--display",
+                        (sourceConfig() / "displays/holovizio-96.json").string(), "--scene",
+                        scene.string(), "--out", out.string(), "--float", "--threads", "1"},
+                       dir_);
+    // Interrupt once the first projector's PFM is in place (grey PNGs wait for the frame's
+    // window, so they come last).
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (!fs::exists(out / "projector-000.pfm") && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ASSERT_TRUE(fs::exists(out / "projector-000.pfm")) << "the run never wrote an image";
+    p.kill(SIGINT);
+    const auto r = p.wait();
+    EXPECT_EQ(r.exitCode, 130) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_FALSE(fs::exists(out)) << "left: " << filesIn(out).size() << " files";
 }
 
 TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
