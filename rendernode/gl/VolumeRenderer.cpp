@@ -58,10 +58,21 @@ std::uint64_t decodedBytesPerNode(const brick::StoreMetadata& m, const loader::C
 VolumeRenderer::VolumeRenderer(const HeadlessEglPlatform& platform,
                                const brick::BrickStoreReader& store,
                                VolumeRendererOptions options)
-    : store_(store),
-      options_(std::move(options)),
-      program_(ShaderLibrary(), "raycast.comp") {
-    (void)platform;  // the context must be current: constructing the program proves it is
+    : store_(store), options_(std::move(options)) {
+    (void)platform;  // its context must be current on this thread
+    program(LB_MODE_DVR, 0);  // compile errors surface here, not mid-frame
+}
+
+const ComputeProgram& VolumeRenderer::program(int mode, int flags) {
+    const auto key = std::make_pair(mode, flags);
+    auto it = programs_.find(key);
+    if (it == programs_.end())
+        it = programs_
+                 .emplace(key, ComputeProgram(library_, "raycast.comp",
+                                              {"LB_MODE " + std::to_string(mode),
+                                               "LB_FLAGS " + std::to_string(flags)}))
+                 .first;
+    return it->second;
 }
 
 VolumeRenderer::~VolumeRenderer() {
@@ -283,7 +294,8 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         ensureBuffer(results_, perImage * std::size_t(m));
 
         t = Clock::now();
-        program_.use();
+        const ComputeProgram& caster = program(int(scene.mode), flags);
+        caster.use();
         pool_->bind();
         glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
         params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
@@ -291,7 +303,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);
         labelBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_LABEL_STYLES_BINDING);
         results_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_RESULTS_BINDING);
-        program_.dispatchCovering({W, H, m});
+        caster.dispatchCovering({W, H, m});
         glFinish();
         checkGlError("casting rays");
         stats_.renderMs += msSince(t);

@@ -15,6 +15,7 @@
 #include "lightbox/raycast/ReferenceRenderer.h"
 
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <vector>
 
@@ -64,10 +65,13 @@ private:
     void ensurePool(const loader::ChannelNeeds& needs);
     void loadWorkingSet(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
+    /// The caster specialised for a mode and its feature flags (compiled once, then cached).
+    const ComputeProgram& program(int mode, int flags);
 
     const brick::BrickStoreReader& store_;
     VolumeRendererOptions options_;
-    ComputeProgram program_;
+    ShaderLibrary library_;
+    std::map<std::pair<int, int>, ComputeProgram> programs_;
     std::unique_ptr<BrickPool> pool_;
     std::unique_ptr<loader::ResidencyTable> residency_;
     std::unique_ptr<loader::BrickStreamer> streamer_;

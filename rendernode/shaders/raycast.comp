@@ -19,6 +19,18 @@ layout(std430, binding = LB_RAY_RESULTS_BINDING) writeonly buffer ResultBlock { 
 
 const float kInf = 1.0 / 0.0;
 
+// The mode and feature flags are compile-time constants (one program per combination): on
+// SIMD CPUs such as llvmpipe both sides of a branch run under a mask, so a runtime switch
+// would pay for every mode's shading on every sample.
+#ifndef LB_MODE
+#define LB_MODE LB_MODE_DVR
+#endif
+#ifndef LB_FLAGS
+#define LB_FLAGS 0
+#endif
+const int kMode = LB_MODE;
+const int kFlags = LB_FLAGS;
+
 struct Result {
     vec4 color;
     float value, depth;
@@ -45,18 +57,18 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
     t1 = min(t1, max(a, b));
 }
 
+// Piecewise linear over the points; a step (equal values) resolves to its right side. A
+// scan over every segment with the same index in every lane is cheaper on SIMD CPUs than a
+// binary search whose lanes diverge and gather.
 vec4 sampleTf(float value) {
     int n = P.modeInfo.z;
-    if (!(value >= tf[0].value.x)) return tf[0].rgba;
-    if (value >= tf[n - 1].value.x) return tf[n - 1].rgba;
-    // First point strictly above value (binary search); equal values resolve to the right.
-    int lo = 0, hi = n - 1;
-    while (hi - lo > 1) {
-        int mid = (lo + hi) / 2;
-        if (tf[mid].value.x <= value) lo = mid; else hi = mid;
+    vec4 c = tf[0].rgba;
+    for (int i = 1; i < n; ++i) {
+        float a = tf[i - 1].value.x, b = tf[i].value.x;
+        if (value >= b) c = tf[i].rgba;
+        else if (value >= a) c = mix(tf[i - 1].rgba, tf[i].rgba, (value - a) / (b - a));
     }
-    float w = (value - tf[lo].value.x) / (tf[hi].value.x - tf[lo].value.x);
-    return mix(tf[lo].rgba, tf[hi].rgba, w);
+    return c;
 }
 
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
@@ -69,50 +81,67 @@ vec4 shade(vec4 c, vec3 g, vec3 dir) {
     return vec4(c.rgb * k + spec, c.a);
 }
 
-// Where one brick sample coordinate of the slot lies for level-0 voxel point p.
+// Real value = atlas texel * gRealScale + gRealOffset (the pool's decode and the rescale).
+float gRealScale, gRealOffset;
+
+// One leaf's brick in texture space: level-0 voxel p0 -> atlas coordinate p0 * tScale +
+// tOffset, shared by the scalar, gradient and label atlases (same layout). Along a ray that
+// is one multiply-add per sample, and the clamp keeps trilinear reads inside the slot.
 struct BrickRef {
     int slot, level;
-    ivec3 brick;
     float scale;  // 2^-level
+    vec3 tScale, tOffset;
+    vec3 tLo, tHi;  // the slot's first and last sample centres, apron included
 };
 
 BrickRef brickRef(int slot) {
     BrickRef b;
     b.slot = slot;
-    b.level = lbBricks[slot].brick.w;
-    b.brick = lbBricks[slot].brick.xyz;
-    b.scale = exp2(-float(b.level));
+    ivec4 info = lbBricks[slot].brick;
+    b.level = info.w;
+    b.scale = exp2(-float(info.w));
+    vec3 atlas = vec3(lbPool.atlasSize.xyz);
+    vec3 origin = vec3(lbBricks[slot].atlasOrigin.xyz);
+    // Sample coordinate s = (p0 + 0.5) 2^-l - 0.5 - brick B + 1; texel centre origin + s + 0.5.
+    b.tScale = vec3(b.scale) / atlas;
+    b.tOffset = (origin + 0.5 * b.scale + 1.0 - vec3(info.xyz * P.volume.w)) / atlas;
+    b.tLo = (origin + 0.5) / atlas;
+    b.tHi = (origin + float(P.volume.w) + 1.5) / atlas;
     return b;
 }
 
-vec3 brickCoord(BrickRef b, vec3 p0) {
-    vec3 s = (p0 + 0.5) * b.scale - 0.5 - vec3(b.brick * P.volume.w) + 1.0;
-    return clamp(s, vec3(0.0), vec3(float(P.volume.w + 1)));
-}
+vec3 texCoord(BrickRef b, vec3 p0) { return clamp(p0 * b.tScale + b.tOffset, b.tLo, b.tHi); }
 
-float realValue(BrickRef b, vec3 s) { return lbRealValue(lbSampleScalar(b.slot, s)); }
+float realAt(vec3 t) { return textureLod(lbScalarAtlas, t, 0.0).r * gRealScale + gRealOffset; }
 
-// The world gradient at brick coordinate s: stored Sobel gradients (direction filtered, log
+// The world gradient at atlas coordinate t: stored Sobel gradients (direction filtered, log
 // magnitude filtered), or central differences of the trilinear field when none are stored.
-vec3 worldGradient(BrickRef b, vec3 s) {
-    if ((P.modeInfo.w & LB_FLAG_STORED_GRADIENTS) != 0) {
-        vec4 t = lbSampleGradientTexel(b.slot, s);
-        float len = length(t.xyz);
-        float code = t.w * 127.0;
+vec3 worldGradient(BrickRef b, vec3 t) {
+    if ((kFlags & LB_FLAG_STORED_GRADIENTS) != 0) {
+        vec4 gt = textureLod(lbGradientAtlas, t, 0.0);
+        float len = length(gt.xyz);
+        float code = gt.w * 127.0;
         if (!(len > 0.0) || !(code > 0.0)) return vec3(0.0);
-        vec3 g = t.xyz * (exp2((code - 64.0) * 0.25) / len);
+        // Shading needs the direction only; the magnitude (an exp2) only boundary enhancement.
+        vec3 g = (kFlags & LB_FLAG_BOUNDARY_ENHANCEMENT) != 0
+                     ? gt.xyz * (exp2((code - 64.0) * 0.25) / len)
+                     : gt.xyz;
         return vec3(dot(P.gradientToWorld[0].xyz, g), dot(P.gradientToWorld[1].xyz, g),
                     dot(P.gradientToWorld[2].xyz, g));
     }
-    vec3 lo = vec3(0.0), hi = vec3(float(P.volume.w + 1));
-    vec3 g = vec3(realValue(b, clamp(s + vec3(0.5, 0, 0), lo, hi)) -
-                      realValue(b, clamp(s - vec3(0.5, 0, 0), lo, hi)),
-                  realValue(b, clamp(s + vec3(0, 0.5, 0), lo, hi)) -
-                      realValue(b, clamp(s - vec3(0, 0.5, 0), lo, hi)),
-                  realValue(b, clamp(s + vec3(0, 0, 0.5), lo, hi)) -
-                      realValue(b, clamp(s - vec3(0, 0, 0.5), lo, hi))) * b.scale;
+    vec3 hs = 0.5 / vec3(lbPool.atlasSize.xyz);
+    vec3 g = vec3(realAt(clamp(t + vec3(hs.x, 0, 0), b.tLo, b.tHi)) -
+                      realAt(clamp(t - vec3(hs.x, 0, 0), b.tLo, b.tHi)),
+                  realAt(clamp(t + vec3(0, hs.y, 0), b.tLo, b.tHi)) -
+                      realAt(clamp(t - vec3(0, hs.y, 0), b.tLo, b.tHi)),
+                  realAt(clamp(t + vec3(0, 0, hs.z), b.tLo, b.tHi)) -
+                      realAt(clamp(t - vec3(0, 0, hs.z), b.tLo, b.tHi))) * b.scale;
     // d f / d world = J^T d f / d voxel, J the linear part of world -> voxel.
     return g.x * P.worldToVoxel[0].xyz + g.y * P.worldToVoxel[1].xyz + g.z * P.worldToVoxel[2].xyz;
+}
+
+uint labelAt(vec3 t) {
+    return texelFetch(lbLabelAtlas, ivec3(floor(t * vec3(lbPool.atlasSize.xyz))), 0).r;
 }
 
 Result trace(vec3 origin, vec3 dir, float tMin) {
@@ -142,7 +171,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     clipAxis(ov.z, dv.z, volLo.z, volHi.z, t0, t1);
     if (!(t0 <= t1)) return r;
 
-    int mode = P.modeInfo.x;
+    const int mode = kMode;
     float len = t1 - t0;
     float n = max(1.0, ceil(len / P.step.x));
     float dt0 = len / n;
@@ -173,6 +202,10 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         }
         float tb = min(tExit, t1);
         int slot = lbIndexTexel(at, 0).y;
+        // MIP: a brick whose maximum (apron included) cannot beat the best so far is skipped.
+        if (mode == LB_MODE_MIP && slot >= 0 &&
+            lbBricks[slot].range.y * lbPool.scalarDecode.z + lbPool.scalarDecode.w <= best)
+            slot = -1;
         if (slot >= 0 && tb > tCur) {
             BrickRef b = brickRef(slot);
             float hLeaf = dt0 * exp2(float(b.level));
@@ -186,30 +219,33 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             if (mode == LB_MODE_ISO && !isoStarted) {
                 isoStarted = true;
                 isoPrevT = t0;
-                isoPrevF = realValue(b, brickCoord(b, ov + dv * t0));
+                isoPrevF = realAt(texCoord(b, ov + dv * t0));
                 if (isoPrevF >= P.step.w) { isoFound = true; bestT = t0; lastSlot = slot; done = true; }
             }
-            for (int guard = 0; guard < 65536 && !done; ++guard) {
+            // Samples whose midpoint lies in this leaf; the leaf holding t1 takes the rest.
+            vec3 tRay0 = ov * b.tScale + b.tOffset, tRayD = dv * b.tScale;
+            int kEnd = tb >= t1 ? int(ceil((t1 - tBase) / h))
+                                : int(ceil((tb - tBase) / h - 0.5));
+            for (; k < kEnd && !done; ) {
                 float ts = tBase + float(k) * h;
                 float w = min(h, t1 - ts);
                 if (!(w > 0.0)) break;
                 float tm = ts + 0.5 * w;
-                if (tm >= tb) break;
-                vec3 s = brickCoord(b, ov + dv * tm);
+                vec3 s = clamp(tRay0 + tRayD * tm, b.tLo, b.tHi);
                 ++k;
                 if (mode == LB_MODE_XRAY) {
-                    sum += realValue(b, s) * w;
+                    sum += realAt(s) * w;
                 } else if (mode == LB_MODE_MIP) {
-                    float f = realValue(b, s);
+                    float f = realAt(s);
                     if (f > best) { best = f; bestT = tm; }
                 } else if (mode == LB_MODE_ISO) {
-                    float f = realValue(b, s);
+                    float f = realAt(s);
                     if (f >= P.step.w) {
                         // Bisection on the trilinear field between the bracketing samples.
                         float ta = isoPrevT, tbb = tm;
                         for (int it = 0; it < 24; ++it) {
                             float mid = 0.5 * (ta + tbb);
-                            if (realValue(b, brickCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
+                            if (realAt(texCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
                             else ta = mid;
                         }
                         bestT = tbb;
@@ -220,17 +256,17 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     isoPrevT = tm;
                     isoPrevF = f;
                 } else if (mode == LB_MODE_DVR) {
-                    float f = realValue(b, s);
+                    float f = realAt(s);
                     if (f < P.opaqueRange.x || f > P.opaqueRange.y) continue;
                     vec4 c = sampleTf(f);
                     if (!(c.a > 0.0)) continue;
                     vec3 g = worldGradient(b, s);
                     float a0 = c.a;
-                    if ((P.modeInfo.w & LB_FLAG_BOUNDARY_ENHANCEMENT) != 0) {
+                    if ((kFlags & LB_FLAG_BOUNDARY_ENHANCEMENT) != 0) {
                         float x = min(1.0, length(g) / P.boundary.w);
                         a0 *= P.boundary.x + P.boundary.y * pow(x, P.boundary.z);
                     }
-                    if ((P.modeInfo.w & LB_FLAG_VIEW_DEPENDENT) != 0) {
+                    if ((kFlags & LB_FLAG_VIEW_DEPENDENT) != 0) {
                         float gl = length(g);
                         float facing = gl > 1e-12 ? abs(dot(g, dir)) / gl : 0.0;
                         a0 *= P.viewDependent.x + P.viewDependent.y * pow(1.0 - facing, P.viewDependent.z);
@@ -242,7 +278,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     alpha += wt;
                     if (alpha >= P.step.z) done = true;
                 } else {  // labels
-                    uint id = lbNearestLabel(b.slot, s);
+                    uint id = labelAt(s);
                     if (id == 0u || int(id) >= P.image.w) continue;
                     vec4 c = labelRgba[id];
                     if (!(c.a > 0.0)) continue;
@@ -280,12 +316,12 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         if (!isoFound && lastSlot >= 0) {
             // The reference's last sample sits on the exit point.
             BrickRef b = brickRef(lastSlot);
-            float f = realValue(b, brickCoord(b, ov + dv * t1));
+            float f = realAt(texCoord(b, ov + dv * t1));
             if (f >= P.step.w) {
                 float ta = isoPrevT, tbb = t1;
                 for (int it = 0; it < 24; ++it) {
                     float mid = 0.5 * (ta + tbb);
-                    if (realValue(b, brickCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
+                    if (realAt(texCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
                     else ta = mid;
                 }
                 bestT = tbb;
@@ -294,9 +330,9 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         }
         if (isoFound) {
             BrickRef b = brickRef(lastSlot);
-            vec3 s = brickCoord(b, ov + dv * bestT);
+            vec3 s = texCoord(b, ov + dv * bestT);
             r.color = shade(vec4(P.isoColor.rgb, 1.0), worldGradient(b, s), dir);
-            r.value = realValue(b, s);
+            r.value = realAt(s);
             r.depth = bestT;
             r.hit = true;
         }
@@ -326,9 +362,11 @@ Result traceLenticularSubpixel(int x, int y, int sub) {
 
 void main() {
     ivec3 g = ivec3(gl_GlobalInvocationID);
+    gRealScale = lbPool.scalarDecode.x * lbPool.scalarDecode.z;
+    gRealOffset = lbPool.scalarDecode.y * lbPool.scalarDecode.z + lbPool.scalarDecode.w;
     if (g.x >= P.image.x || g.y >= P.image.y || g.z >= P.image.z) return;
     Result r;
-    if ((P.modeInfo.w & LB_FLAG_LENTICULAR) != 0) {
+    if ((kFlags & LB_FLAG_LENTICULAR) != 0) {
         Result red = traceLenticularSubpixel(g.x, g.y, 0);
         r = traceLenticularSubpixel(g.x, g.y, 1);
         Result blue = traceLenticularSubpixel(g.x, g.y, 2);
