@@ -274,3 +274,250 @@ TEST_F(GpuRenderer, MatchesTheCpuReferenceInEveryModeOnEveryDisplay) {
         }
     }
 }
+
+namespace {
+
+// A volume large enough that the blobs' tails lie inside it (the closed forms integrate the
+// whole line), viewed by a pinhole camera or the light field's projectors.
+std::vector<View> analyticViews() {
+    View pin = pinholeView(80, 64);
+    pin.camera->fovYDeg = 16;
+    View lf = everyDisplay()[3];
+    return {pin, lf};
+}
+
+}  // namespace
+
+TEST_F(GpuRenderer, XrayOfAnisotropicGaussiansEqualsTheClosedFormLineIntegrals) {
+    for (const View& v : analyticViews()) {
+        const auto blobs = blobsAt(v.centre);
+        // The reference's own analytic grid: 0.7 x 0.8 x 0.9 mm, fine enough for 1%.
+        const auto pv = raycast::test::placeVolume(
+            {144, 136, 120}, {0.7, 0.8, 0.9}, rotation({0, 0, 1}, 20), {10, -20, 35},
+            rotation({1, 0.3, 0}, 15), v.centre, [&](Vec3 p) {
+                double s = 0;
+                for (const auto& g : blobs) s += g(p);
+                return s;
+            });
+        const Store s = makeStore("xray-" + v.name, pv, 32);
+        display::Scene scene = sceneFor(RenderMode::Xray, s.model);
+        scene.quality.stepVoxels = 0.25;
+        const auto images = gpu(s, v, scene);
+        double maxExact = 0;
+        std::vector<std::pair<double, double>> pairs;
+        for (std::size_t i = 0; i < images.size(); ++i)
+            for (int y = 0; y < images[i].height; ++y)
+                for (int x = 0; x < images[i].width; ++x) {
+                    const Ray ray =
+                        displayRay(v.d, v.camera ? &*v.camera : nullptr, v.images[i], x, y);
+                    double exact = 0;
+                    for (const auto& g : blobs)
+                        exact += g.lineIntegral(ray.origin, ray.dir, ray.tMin, ray.tMax);
+                    maxExact = std::max(maxExact, exact);
+                    pairs.emplace_back(exact, images[i].at(x, y).value);
+                }
+        int significant = 0;
+        double worst = 0;
+        for (auto [exact, got] : pairs) {
+            if (exact < 0.05 * maxExact) continue;
+            ++significant;
+            worst = std::max(worst, std::abs(got - exact) / exact);
+        }
+        EXPECT_GT(significant, 80) << v.name;
+        EXPECT_LT(worst, kAnalyticXrayRelative) << v.name;
+    }
+}
+
+TEST_F(GpuRenderer, MipOfOneGaussianAndIsoSurfaceOfASphereMatchTheirClosedForms) {
+    for (const View& v : analyticViews()) {
+        const Gaussian g(v.centre + Vec3{4, -3, 5}, {12, 10, 14}, rotation({1, 1, 0}, 40), 1000);
+        const auto pvMip = placed({100, 90, 80}, v.centre, [&](Vec3 p) { return g(p); });
+        const Store mip = makeStore("mip-" + v.name, pvMip, 32);
+        const auto mipImages = gpu(mip, v, sceneFor(RenderMode::Mip, mip.model));
+        // A sphere as a signed distance (mm): the iso surface 0 is exactly |p - c| = radius.
+        const Vec3 c = v.centre + Vec3{3, -2, 4};
+        const double radius = 25;
+        const auto pvIso = placed({100, 90, 80}, v.centre,
+                                  [&](Vec3 p) { return radius - display::length(p - c); });
+        const Store iso = makeStore("iso-" + v.name, pvIso, 32);
+        display::Scene isoScene = sceneFor(RenderMode::Iso, iso.model);
+        isoScene.iso.value = 0;
+        const auto isoImages = gpu(iso, v, isoScene);
+        int mipChecked = 0, isoChecked = 0;
+        double mipWorst = 0, isoWorst = 0;
+        for (std::size_t i = 0; i < mipImages.size(); ++i)
+            for (int y = 0; y < mipImages[i].height; ++y)
+                for (int x = 0; x < mipImages[i].width; ++x) {
+                    const Ray ray =
+                        displayRay(v.d, v.camera ? &*v.camera : nullptr, v.images[i], x, y);
+                    RenderSetup setup = makeRenderSetup(sceneFor(RenderMode::Mip, mip.model),
+                                                        mip.reference.geometry, {}, &v.d);
+                    const Interval inside = volumeInterval(setup, mip.reference, ray);
+                    if (!inside.empty()) {
+                        const double exact = g.maxAlong(ray.origin, ray.dir, inside.t0, inside.t1);
+                        if (exact > 50) {
+                            ++mipChecked;
+                            mipWorst = std::max(
+                                mipWorst, std::abs(mipImages[i].at(x, y).value - exact) / exact);
+                        }
+                    }
+                    // Ray-sphere: |o + t d - c| = r, first root.
+                    const Vec3 oc = ray.origin - c;
+                    const double b = dot(oc, ray.dir), q = dot(oc, oc) - radius * radius;
+                    const double disc = b * b - q;
+                    const RayResult& hit = isoImages[i].at(x, y);
+                    // Away from the silhouette (incidence cosine > 0.3), where a depth error is
+                    // the field's interpolation error over a grazing gradient.
+                    if (disc > 0.09 * radius * radius) {
+                        const double t = -b - std::sqrt(disc);
+                        ASSERT_TRUE(hit.hit) << v.name << " pixel " << x << "," << y;
+                        ++isoChecked;
+                        isoWorst = std::max(isoWorst, std::abs(hit.depth - t));
+                    } else if (disc < -0.09 * radius * radius) {
+                        EXPECT_FALSE(hit.hit);
+                    }
+                }
+        EXPECT_GT(mipChecked, 200) << v.name;
+        EXPECT_LT(mipWorst, kMipRelative) << v.name;
+        EXPECT_GT(isoChecked, 100) << v.name;
+        EXPECT_LT(isoWorst, kIsoDepthMm) << v.name;
+    }
+}
+
+TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
+    // The same volume as 16^3 bricks and as one 64^3 brick: every sample is the same, so the
+    // images may differ only by float rounding (no apron, offset or step seam).
+    View v = pinholeView(128, 104);
+    const auto blobs = blobsAt(v.centre);
+    const auto pv = placed({60, 52, 44}, v.centre, [&](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    });
+    const Store bricked = makeStore("seam-16", pv, 16);
+    const Store single = makeStore("seam-64", pv, 64);
+    ASSERT_EQ(single.reader->layout().levelCount(), 1);
+    ASSERT_GT(bricked.reader->nodes().size(), 30u);
+    for (RenderMode mode : {RenderMode::Xray, RenderMode::Dvr, RenderMode::Iso}) {
+        const auto a = gpu(bricked, v, sceneFor(mode, bricked.model));
+        const auto b = gpu(single, v, sceneFor(mode, single.model));
+        double worst = 0;
+        const double f = outlierFraction(mode, a, b, &worst);
+        EXPECT_EQ(f, 0.0) << display::renderModeName(mode) << " worst " << worst;
+    }
+}
+
+TEST_F(GpuRenderer, StaysFiniteAndAccurateWhereCastersBreak) {
+    const View base = pinholeView(64, 48);
+    const auto blobs = blobsAt(base.centre);
+    auto field = [&](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    };
+    const auto pv = placed({60, 52, 44}, base.centre, field);
+    const Store s = makeStore("stable", pv, 16);
+    auto compare = [&](const View& v, const display::Scene& scene, const std::string& what) {
+        display::Scene withCam = scene;
+        if (v.camera) withCam.camera = v.camera;
+        double worst = 0;
+        const double f = outlierFraction(scene.mode, gpu(s, v, scene), cpu(s, v, withCam), &worst);
+        EXPECT_LT(f, kOutlierFraction) << what << " worst " << worst;
+    };
+    // The camera inside the volume.
+    View inside = base;
+    inside.camera->eye = base.centre + Vec3{2, 3, -5};
+    inside.camera->fovYDeg = 70;
+    for (RenderMode m : {RenderMode::Xray, RenderMode::Dvr, RenderMode::Mip})
+        compare(inside, sceneFor(m, s.model), "camera inside");
+    // Huge steps.
+    display::Scene huge = sceneFor(RenderMode::Dvr, s.model);
+    huge.quality.stepVoxels = 40;
+    compare(base, huge, "huge steps");
+    huge.mode = RenderMode::Xray;
+    compare(base, huge, "huge steps x-ray");
+    // A one-value spike in the transfer function.
+    display::Scene spike = sceneFor(RenderMode::Dvr, s.model);
+    spike.transferFunction.points = {{499.5, {1, 1, 1, 0}}, {500, {1, 0.5, 0.2, 1}},
+                                     {500, {1, 1, 1, 0}}};
+    compare(base, spike, "spike");
+}
+
+TEST_F(GpuRenderer, AxisParallelRaysOneSliceVolumesAndZeroGradients) {
+    // An axis-aligned volume seen by an orthographic camera along +z: every ray is exactly
+    // axis-parallel and half of them run along brick faces (the volume is not a multiple of
+    // the brick size either).
+    for (brick::Index3 dims : {brick::Index3{37, 33, 21}, brick::Index3{37, 33, 1}}) {
+        auto pv = raycast::test::placeVolume(dims, {1, 1, 1}, display::Mat4{}, {0, 0, 0},
+                                             display::Mat4{}, {0, 0, 0}, [](Vec3 p) {
+                                                 return 600 + 10 * p.x - 4 * p.y;
+                                             });
+        const Store s = makeStore("axis-" + std::to_string(dims[2]), pv, 16);
+        View v = pinholeView(48, 40);
+        v.camera->type = display::CameraType::Orthographic;
+        v.camera->eye = {0.0, 0.0, -100};
+        v.camera->lookAt = {0.0, 0.0, 0};
+        v.camera->up = {0, -1, 0};
+        v.camera->heightMm = 40;  // 1 mm pixels: ray centres on voxel faces and centres
+        for (RenderMode m : {RenderMode::Xray, RenderMode::Mip, RenderMode::Dvr}) {
+            display::Scene scene = sceneFor(m, s.model);
+            display::Scene withCam = scene;
+            withCam.camera = v.camera;
+            double worst = 0;
+            EXPECT_LT(outlierFraction(m, gpu(s, v, scene), cpu(s, v, withCam), &worst),
+                      kOutlierFraction)
+                << dims[2] << " slices " << display::renderModeName(m) << " worst " << worst;
+        }
+    }
+    // Zero gradients: a homogeneous volume shades as its unlit colour, never NaN.
+    auto flat = raycast::test::placeVolume({40, 40, 40}, {1, 1, 1}, display::Mat4{}, {0, 0, 0},
+                                           display::Mat4{}, {64, 64, 64},
+                                           [](Vec3) { return 900.0; });
+    const Store s = makeStore("flat", flat, 16);
+    View v = pinholeView(48, 40);
+    display::Scene scene = sceneFor(RenderMode::Dvr, s.model);
+    scene.boundaryEnhancement = {true, 0.2, 1, 1, 100};
+    scene.viewDependentTransparency = {true, 1, 0.5, 2, 100};
+    display::Scene withCam = scene;
+    withCam.camera = v.camera;
+    double worst = 0;
+    EXPECT_LT(outlierFraction(RenderMode::Dvr, gpu(s, v, scene), cpu(s, v, withCam), &worst),
+              kOutlierFraction)
+        << "flat worst " << worst;
+}
+
+TEST_F(GpuRenderer, UnderBudgetPressureCoarseStandInsLeaveNoHoles) {
+    View v = pinholeView(80, 64);
+    const auto blobs = blobsAt(v.centre);
+    const auto pv = placed({100, 90, 80}, v.centre, [&](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    });
+    const Store s = makeStore("budget", pv, 16);
+    const display::Scene scene = sceneFor(RenderMode::Xray, s.model);
+    gl::RenderStats full, tight;
+    const auto reference = gpu(s, v, scene, true, 256ull << 20, &full);
+    // Room for a handful of bricks: coarse ancestors stand in for most of the volume.
+    const std::uint64_t slot = std::uint64_t(18 * 18 * 18) * 4 + 48;
+    const auto pressured = gpu(s, v, scene, true, 12 * slot, &tight);
+    EXPECT_FALSE(full.budgetLimited);
+    EXPECT_TRUE(tight.budgetLimited);
+    EXPECT_LE(tight.poolSlots, 12);
+    double maxRef = 0;
+    for (const auto& p : reference[0].pixels) maxRef = std::max(maxRef, p.value);
+    int compared = 0;
+    double worst = 0;
+    for (std::size_t k = 0; k < reference[0].pixels.size(); ++k) {
+        const auto& r = reference[0].pixels[k];
+        const auto& p = pressured[0].pixels[k];
+        ASSERT_TRUE(std::isfinite(p.value));
+        if (r.value < 0.05 * maxRef) continue;
+        ++compared;
+        // No hole: every ray that sees the volume still integrates it, from coarser bricks.
+        EXPECT_GT(p.value, 0.5 * r.value);
+        worst = std::max(worst, std::abs(p.value - r.value) / r.value);
+    }
+    EXPECT_GT(compared, 200);
+    EXPECT_LT(worst, 0.5);  // coarse levels blur the blobs; they never drop them
+}
