@@ -1,5 +1,6 @@
 /// @brief Which node each GPU brick-pool slot holds, what a frame still needs loaded and which
-/// slot to reuse: least recently wanted first, never a pinned node or one wanted this frame.
+/// slot to reuse: least recently wanted first, never a pinned node (nor, but for a pin, one
+/// wanted this frame).
 #pragma once
 
 #include "lightbox/brick/BrickStoreReader.h"
