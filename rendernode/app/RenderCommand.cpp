@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <thread>
 
 namespace fs = std::filesystem;
 
@@ -178,7 +179,8 @@ nlohmann::json runRender(const RenderOptions& o) {
             {"image_height", d.imageHeight()},
             {"setup_ms", setupMs},
             {"write_ms", writeMs},
-            {"threads", o.threads},
+            {"threads",
+             o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()))},
             {"files", writer.written().size() + 1},
         };
         if (auto extra = renderer->details(); !extra.is_null()) stats["renderer_stats"] = extra;
