@@ -80,17 +80,30 @@ VolumeRenderer::~VolumeRenderer() {
     if (indexTexture_) glDeleteTextures(1, &indexTexture_);
 }
 
-void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs) {
-    if (pool_ && poolChannels_.gradient == needs.gradient && poolChannels_.label == needs.label &&
-        poolChannels_.scalar == needs.scalar)
-        return;
+int VolumeRenderer::budgetSlots(const loader::ChannelNeeds& needs) const {
+    GLint max3D = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
+    const auto g = slotGridForBudget(store_.metadata(), needs.gradient, needs.label,
+                                     options_.poolBudgetBytes, max3D);
+    return g[0] * g[1] * g[2];
+}
+
+void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int slots) {
+    const bool sameChannels = pool_ && poolChannels_.gradient == needs.gradient &&
+                              poolChannels_.label == needs.label &&
+                              poolChannels_.scalar == needs.scalar;
+    if (sameChannels && pool_->capacity() >= slots) return;
     const auto& meta = store_.metadata();
     GLint max3D = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
     BrickPoolOptions po;
     po.gradient = needs.gradient;
     po.labels = needs.label;
-    po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels, options_.poolBudgetBytes, max3D);
+    const std::uint64_t perSlot = bytesPerSlot(meta, po.gradient, po.labels) +
+                                  sizeof(layout::BrickInfo);
+    const std::uint64_t want = std::uint64_t(slots) * perSlot + sizeof(layout::PoolHeader);
+    po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels,
+                                    std::min(want, options_.poolBudgetBytes), max3D);
     pool_.reset();  // free the old atlases before allocating the new ones
     pool_ = std::make_unique<BrickPool>(meta, po);
     residency_ = std::make_unique<loader::ResidencyTable>(pool_->capacity());
@@ -172,7 +185,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
                                     " clip planes, display depth clip included");
     const loader::ChannelNeeds needs = loader::channelsForMode(scene.mode, meta);
-    ensurePool(needs);
+    const int maxSlots = budgetSlots(needs);
 
     display::Scene selectionScene = scene;
     if (options_.fullQuality) selectionScene.quality.lodBias = -64;
@@ -182,9 +195,15 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     req.transferFunction = tf;
     req.tiles = images;
     req.channels = needs;
-    req.budgetBytes = std::uint64_t(pool_->capacity()) * decodedBytesPerNode(meta, needs);
+    req.budgetBytes = std::uint64_t(maxSlots) * decodedBytesPerNode(meta, needs);
     const loader::WorkingSet ws = loader::selectWorkingSet(store_, req);
     stats_.selectMs = msSince(t);
+
+    t = Clock::now();
+    // Headroom for the pinned coarse levels and for the next frames' refinements.
+    const int wanted = int(ws.resident.size());
+    ensurePool(needs, std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
+    stats_.poolMs = msSince(t);
     stats_.residentNodes = int(ws.resident.size());
     stats_.leaves = int(ws.leaves.size());
     stats_.residentBytes = ws.totalResident();

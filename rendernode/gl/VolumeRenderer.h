@@ -22,7 +22,8 @@
 namespace lightbox::gl {
 
 struct VolumeRendererOptions {
-    /// GPU memory for the brick pool's atlases; the working set is fitted to it by priority.
+    /// Most GPU memory for the brick pool's atlases; the working set is fitted to it by
+    /// priority, and the pool is only as large as the working set asks (plus headroom).
     std::uint64_t poolBudgetBytes = 512ull << 20;
     int decodeThreads = 2;
     /// Level 0 everywhere (no LOD), as the CPU reference renders: for tests and references.
@@ -34,7 +35,7 @@ struct VolumeRendererOptions {
 
 /// What the last render() did, for logs, the cluster's node table and benchmarks.
 struct RenderStats {
-    double selectMs = 0, loadMs = 0, indexMs = 0, renderMs = 0, readbackMs = 0;
+    double selectMs = 0, poolMs = 0, loadMs = 0, indexMs = 0, renderMs = 0, readbackMs = 0;
     int residentNodes = 0, uploadedBricks = 0, leaves = 0, indexEntries = 0;
     std::uint64_t residentBytes = 0, fullResolutionBytes = 0;  ///< decoded, needed channels
     bool budgetLimited = false;
@@ -62,7 +63,11 @@ public:
     const brick::BrickStoreReader& store() const { return store_; }
 
 private:
-    void ensurePool(const loader::ChannelNeeds& needs);
+    /// Slots the budget allows for these channels (no GL objects made).
+    int budgetSlots(const loader::ChannelNeeds& needs) const;
+    /// A pool for these channels with at least `slots` slots (never more than the budget):
+    /// sized to the scene, so a small working set never allocates the whole budget.
+    void ensurePool(const loader::ChannelNeeds& needs, int slots);
     void loadWorkingSet(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
     /// The caster specialised for a mode and its feature flags (compiled once, then cached).
