@@ -47,6 +47,7 @@ import bench_common as bc  # noqa: E402
 ROOT = bc.ROOT
 DATA = pathlib.Path(os.environ.get("LIGHTBOX_DATA_DIR", ROOT.parent / "shared" / "data"))
 CT_DICOM = DATA / "dicom" / "ct-abdomen-philips"
+TORSO_LABELS = DATA / "volumes" / "niivue" / "torsoLabel.nii.gz"
 MONO = HERE / "mono-320x240.json"
 HOLOVIZIO = ROOT / "config" / "displays" / "holovizio-96.json"
 W, H = 320, 240
@@ -197,23 +198,29 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bin", type=pathlib.Path, default=ROOT / "build" / "bin",
                     help="folder with lightbox-ingest and lightbox-node")
+    ap.add_argument("--ingest", type=pathlib.Path,
+                    help="lightbox-ingest to use (default: the one in --bin)")
     ap.add_argument("--work", type=pathlib.Path, default=pathlib.Path("/tmp/lightbox-bench/render"))
     ap.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "benchmarks" / "render")
     ap.add_argument("--store", type=pathlib.Path, help="existing store of the bundled CT")
     ap.add_argument("--labels-store", type=pathlib.Path,
-                    help="a store with a label channel for the labels row of modes.csv")
+                    help="a store with a label channel for the labels row of modes.csv "
+                         "(default: the bundled torso label map, ingested under --work)")
     ap.add_argument("--frames", type=int, default=5, help="VTK: timed frames after a warm-up")
     ap.add_argument("--repeats", type=int, default=3,
                     help="Lightbox GPU: runs per configuration (median of the per-image ms)")
     ap.add_argument("--rounds", type=int, default=3,
                     help="interleaved rounds of VTK and Lightbox at the matched configuration")
+    ap.add_argument("--holovizio-with-reference", action="store_true",
+                    help="time the 96-projector frames even when no GPU path exists")
     ap.add_argument("--no-holovizio", action="store_true", help="skip the 96-projector frames")
     args = ap.parse_args()
     args.work = args.work.resolve()
     args.out = args.out.resolve()
     args.out.mkdir(parents=True, exist_ok=True)
 
-    ingest = args.bin / "lightbox-ingest"
+    ingest = args.ingest or args.bin / "lightbox-ingest"
+    args.ingest_bin = ingest
     if not ingest.exists():
         bc.fail(f"{ingest} is not built (./deploy/build.sh --target lightbox-ingest)")
     log(run([sys.executable, HERE / "check_reference.py"]).stdout.strip())
@@ -302,14 +309,17 @@ def main():
             for v in values:
                 configs.append((param, v, dict(BASE, **{param: v})))
         renderer_seen = set()
+        repeats = args.repeats
         for param, v, q in configs:
             path = scene("dvr", q, f"lb-dvr-{param}{v:g}")
             ms, img, stats = [], None, None
-            for _ in range(args.repeats):
+            for _ in range(repeats):
                 stats, img = node.render(store, MONO, path, args.work / "lb-run")
                 if stats is None:
                     break
                 ms.append(image_ms(stats))
+                if stats.get("renderer") != "gpu":
+                    repeats = 1  # the CPU reference stands in: one run each is plenty
             if stats is None:
                 missing.append(f"lightbox-node render {param}={v:g} failed: {img}")
                 continue
@@ -339,15 +349,18 @@ def main():
         rep = vtk_run(args, nii, [matched_vtk], args.frames)[matched_vtk.stem]
         entry = {k: {"ms": m["ms"], "cpu_ms": m["cpu_ms"]} for k, m in rep["mappers"].items()}
         if node.exists:
-            ms = []
+            ms, good = [], None
             for _ in range(args.repeats):
                 stats, img = node.render(store, MONO, matched_lb, args.work / "lb-run")
                 if stats is None:
                     break
+                good = stats
                 ms.append(image_ms(stats))
+                if stats.get("renderer") != "gpu":
+                    break
             if ms:
-                entry["lightbox"] = {"ms": statistics.median(ms), "cpu_ms": image_cpu_ms(stats),
-                                     "renderer": stats.get("renderer")}
+                entry["lightbox"] = {"ms": statistics.median(ms), "cpu_ms": image_cpu_ms(good),
+                                     "renderer": good.get("renderer")}
         rounds.append(entry)
         log(f"round {r + 1}/{args.rounds}: " + ", ".join(
             f"{k} {v['ms']:.1f} ms" for k, v in entry.items()))
@@ -442,17 +455,23 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
     for m in MODES:
         st = store
         if m == "labels":
-            if not args.labels_store:
+            st = args.labels_store or labels_store(args)
+            if st is None:
                 rows.append({"mode": m, "renderer": "lightbox",
-                             "note": "skipped: the bundled CT store has no labels "
-                                     "(pass --labels-store)"})
-                missing.append("labels mode not timed: no store with labels given")
+                             "note": "skipped: the bundled CT has no labels and "
+                                     f"{TORSO_LABELS} is absent (pass --labels-store)"})
+                missing.append("labels mode not timed: no store with labels")
                 continue
-            st = args.labels_store
         row = {"mode": m, "renderer": "lightbox"}
-        tile = scene_file(args.work, f"mode-{m}", bc.make_scene(m, camera, **BASE))
+        cam, model = camera, lf_model
+        if m == "labels":
+            lvol, lvox = labels_level0(args, st)
+            cam, model = bc.bench_camera(lvol, lvox), bc.light_field_model(lvol, lvox)
+            row["volume"] = f"{st.name} {'x'.join(map(str, lvol.shape[::-1]))}"
+            del lvol
+        tile = scene_file(args.work, f"mode-{m}", bc.make_scene(m, cam, **BASE))
         ms, stats = [], None
-        for _ in range(args.repeats):
+        for _ in range(args.repeats if node.gpu else 1):
             stats, img = node.render(st, MONO, tile, args.work / "mode-run")
             if stats is None:
                 break
@@ -460,15 +479,20 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
         if stats is None:
             row["note"] = f"tile failed: {img}"
             rows.append(row)
+            missing.append(f"{m} tile failed: {img}")
             continue
         row["renderer"] = f"lightbox-{stats.get('renderer', '?')}"
         row["tile_ms"] = statistics.median(ms)
         n = samples_of(stats)
         if n:
             row["tile_samples_per_s"] = n / (row["tile_ms"] / 1000.0)
-        if not args.no_holovizio:
+        if not args.no_holovizio and not node.gpu and not args.holovizio_with_reference:
+            row["note"] = ("holovizio-96 frame skipped: the default renderer is the CPU "
+                           "reference (96 images of about a tile each; "
+                           "--holovizio-with-reference runs it anyway)")
+        elif not args.no_holovizio:
             lf = scene_file(args.work, f"mode-{m}-lf",
-                            bc.make_scene(m, camera, model=lf_model, **BASE))
+                            bc.make_scene(m, cam, model=model, **BASE))
             stats, img = node.render(st, HOLOVIZIO, lf, args.work / "mode-run-lf")
             if stats is None:
                 row["note"] = f"holovizio-96 failed: {img}"
@@ -479,10 +503,31 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
                 if n and stats.get("total_ms"):
                     row["frame_samples_per_s"] = n / (stats["total_ms"] / 1000.0)
         if "tile_samples_per_s" not in row:
-            row.setdefault("note", "render-stats.json reports no sample count")
+            row["note"] = "; ".join(filter(None, [row.get("note"),
+                                                  "render-stats.json reports no sample count"]))
         rows.append(row)
         log(f"mode {m}: {row}")
     return rows
+
+
+def labels_store(args):
+    """The labels row needs a store with a label channel: the bundled torso label map
+    (niivue), ingested as its own scalar and label channel, unless --labels-store is given."""
+    if not TORSO_LABELS.exists():
+        return None
+    store = args.work / "torso-labels.lbx"
+    if not store.exists():
+        log(f"ingesting {TORSO_LABELS} with itself as labels -> {store}")
+        run([args.ingest_bin, TORSO_LABELS, "--labels", TORSO_LABELS, "-o", store,
+             "--progress", "none"])
+    return store
+
+
+def labels_level0(args, store):
+    nii = args.work / f"{store.stem}.nii"
+    if not nii.exists() or nii.stat().st_mtime < store.stat().st_mtime:
+        run([args.ingest_bin, "extract", store, "--level", "0", "-o", nii])
+    return bc.read_nifti(nii)
 
 
 def write_csv(path, rows):
