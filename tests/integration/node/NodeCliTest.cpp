@@ -488,7 +488,8 @@ TEST_F(NodeCli, StereoLenticularAndQuiltDisplaysWriteTheirNamedImages) {
     {
         SCOPED_TRACE("stereo");
         const fs::path out = dir_ / "stereo";
-        const auto r = render(store, sourceConfig() / "displays/stereo-1080p.json", scene, out);
+        const auto r = render(store, sourceConfig() / "displays/stereo-1080p.json", scene, out,
+                              {"--images", "1,0-1"});  // a range, a repeat, out of order
         ASSERT_EQ(r.exitCode, 0) << r.err;
         ASSERT_EQ(filesIn(out),
                   (std::set<std::string>{"view-000.png", "view-001.png", "render-stats.json"}));
