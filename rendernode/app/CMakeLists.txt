@@ -1,4 +1,4 @@
-# lightbox-node: the standalone render command over the display, raycast (and later gl) modules.
+# lightbox-node: the standalone render command over the display, raycast and gl modules.
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs)
 
 # Everything but main, so that the GPU renderer and tests can link it.
@@ -6,6 +6,7 @@ add_library(lightbox_node_app STATIC
   FrameWriter.cpp
   ImageSelection.cpp
   ReferenceImageRenderer.cpp
+  GpuImageRenderer.cpp
   RendererFactory.cpp
   RenderCommand.cpp
 )
@@ -15,7 +16,7 @@ target_include_directories(lightbox_node_app SYSTEM PRIVATE ${OpenCV_INCLUDE_DIR
 target_compile_definitions(lightbox_node_app PRIVATE
   LIGHTBOX_SOURCE_PRESET_DIR="${PROJECT_SOURCE_DIR}/config/presets")
 target_link_libraries(lightbox_node_app
-  PUBLIC lightbox_raycast lightbox_display lightbox_brick nlohmann_json::nlohmann_json
+  PUBLIC lightbox_gl lightbox_raycast lightbox_display lightbox_brick nlohmann_json::nlohmann_json
   PRIVATE ${OpenCV_LIBS} spdlog::spdlog)
 
 add_executable(lightbox-node main.cpp)

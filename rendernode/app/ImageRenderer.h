@@ -29,6 +29,11 @@ struct RenderInputs {
     int threads = 0;  ///< CPU worker threads; <= 0: all cores
     /// Where the scene's preset was (or would be) read from; empty when none was found.
     std::filesystem::path presetDir;
+    /// GPU renderer settings (--gpu-budget, --full-quality).
+    struct Gpu {
+        std::uint64_t poolBudgetBytes = 1024ull << 20;
+        bool fullQuality = false;
+    } gpu;
 };
 
 class ImageRenderer {
@@ -49,7 +54,7 @@ public:
 };
 
 enum class RendererChoice {
-    Default,    ///< the GPU renderer once it lands; the reference until then
+    Default,    ///< the GPU renderer
     Reference,  ///< --reference
 };
 

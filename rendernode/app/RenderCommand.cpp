@@ -130,7 +130,7 @@ nlohmann::json runRender(const RenderOptions& o) {
     FrameWriter writer(o.out, d, scene.mode, scene.window, o.writeFloat, images);
     try {
         const auto t0 = Clock::now();
-        RenderInputs in{store, o.store, d, scene, tf, o.threads, presets};
+        RenderInputs in{store, o.store, d, scene, tf, o.threads, presets, o.gpu};
         const std::unique_ptr<ImageRenderer> renderer = makeImageRenderer(o.renderer, in);
         const double setupMs = msSince(t0);
 

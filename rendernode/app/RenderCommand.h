@@ -30,6 +30,7 @@ struct RenderOptions {
     std::string images;       ///< --images list; empty: all
     bool writeFloat = false;  ///< --float: .pfm beside each .png
     RendererChoice renderer = RendererChoice::Default;
+    RenderInputs::Gpu gpu;  ///< --gpu-budget, --full-quality
     int threads = 0;
     std::optional<std::filesystem::path> presets;  ///< --presets
     /// Set by a signal handler; checked between render calls (a run stops, cleaned up, with

@@ -1,5 +1,5 @@
-/// @brief Which ImageRenderer a run gets. The GPU renderer (rendernode/gl) becomes the
-/// default here once it lands; until then the default is the CPU reference.
+/// @brief Which ImageRenderer a run gets: the GPU caster by default, the CPU reference on ask.
+#include "app/GpuImageRenderer.h"
 #include "app/ImageRenderer.h"
 #include "app/ReferenceImageRenderer.h"
 
@@ -7,9 +7,8 @@ namespace lightbox::node {
 
 std::unique_ptr<ImageRenderer> makeImageRenderer(RendererChoice choice, const RenderInputs& in) {
     switch (choice) {
-        case RendererChoice::Default:
-        case RendererChoice::Reference:
-            return std::make_unique<ReferenceImageRenderer>(in);
+        case RendererChoice::Default: return std::make_unique<GpuImageRenderer>(in, in.gpu);
+        case RendererChoice::Reference: return std::make_unique<ReferenceImageRenderer>(in);
     }
     return nullptr;
 }

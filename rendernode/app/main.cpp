@@ -1,5 +1,6 @@
 /// @brief lightbox-node: renders a brick store onto a display model, standalone (no server).
 #include "app/RenderCommand.h"
+#include "gl/HeadlessEglPlatform.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -55,7 +56,15 @@ int main(int argc, char** argv) {
     render->add_flag("--float", o.writeFloat, "Also write linear float32 .pfm images");
     render->add_flag("--reference", reference,
                      "Render with the CPU reference (level 0, double precision, no LOD)");
-    render->add_option("--threads", o.threads, "CPU threads (default: all cores)");
+    render->add_option("--threads", o.threads, "CPU threads: reference workers, GPU decode "
+                                               "workers (default: all cores)");
+    std::uint64_t budgetMiB = o.gpu.poolBudgetBytes >> 20;
+    render->add_option("--gpu-budget", budgetMiB,
+                       "Most GPU memory for the brick pool, MiB (default 1024)")
+        ->check(CLI::Range(std::uint64_t(1), std::uint64_t(1) << 20));
+    render->add_flag("--full-quality", o.gpu.fullQuality,
+                     "GPU: level 0 everywhere, no level of detail (what --reference renders)");
+    auto* info = app.add_subcommand("info", "Print the headless GL context this machine gives");
     render->add_option("--presets", presets,
                        "Transfer-function presets folder (default: $LIGHTBOX_CONFIG_DIR/presets, "
                        "then the built-in config/presets)");
@@ -76,6 +85,7 @@ int main(int argc, char** argv) {
     try {
         if (*render) {
             if (reference) o.renderer = node::RendererChoice::Reference;
+            o.gpu.poolBudgetBytes = budgetMiB << 20;
             if (!presets.empty()) o.presets = presets;
             o.interrupted = &interrupted;
             const auto stats = node::runRender(o);
@@ -83,6 +93,10 @@ int main(int argc, char** argv) {
                         stats["images"].size(), o.out.c_str(),
                         stats["renderer"].get<std::string>().c_str(),
                         stats["total_ms"].get<double>());
+        }
+        if (*info) {
+            const gl::HeadlessEglPlatform platform;
+            std::printf("%s\n", gl::toJson(platform.capabilities()).dump(2).c_str());
         }
         return 0;
     } catch (const node::Interrupted& e) {

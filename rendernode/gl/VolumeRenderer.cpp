@@ -128,6 +128,7 @@ void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
         for (auto& b : streamer_->take(32)) {
             ++settled;
             if (!b.error.empty()) {
+                if (options_.corruptBrickIsError) throw brick::StoreError(b.error);
                 // Never render a brick that failed its checksum: its ancestor stands in.
                 spdlog::warn("lightbox-node: {}", b.error);
                 continue;

@@ -29,6 +29,10 @@ struct VolumeRendererOptions {
     /// Level 0 everywhere (no LOD), as the CPU reference renders: for tests and references.
     bool fullQuality = false;
     std::filesystem::path presetDir;
+    /// A brick that fails its checksum stops the frame (brick::StoreError), as a standalone
+    /// render of a damaged file must; false: log it and let its ancestor stand in (a cluster
+    /// node refetches it instead). Such a brick is never rendered either way.
+    bool corruptBrickIsError = true;
     /// Images per dispatch are capped so that one dispatch's results stay within this.
     std::size_t resultBudgetBytes = 64ull << 20;
 };
