@@ -88,11 +88,11 @@ int VolumeRenderer::budgetSlots(const loader::ChannelNeeds& needs) const {
     return g[0] * g[1] * g[2];
 }
 
-void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int slots) {
+void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots, int slots) {
     const bool sameChannels = pool_ && poolChannels_.gradient == needs.gradient &&
                               poolChannels_.label == needs.label &&
                               poolChannels_.scalar == needs.scalar;
-    if (sameChannels && pool_->capacity() >= slots) return;
+    if (sameChannels && pool_->capacity() >= minSlots) return;
     const auto& meta = store_.metadata();
     GLint max3D = 0;
     glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
@@ -185,7 +185,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     if (setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
         throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
                                     " clip planes, display depth clip included");
-    const loader::ChannelNeeds needs = loader::channelsForMode(scene.mode, meta);
+    const loader::ChannelNeeds needs = loader::channelsForScene(scene, meta);
     const int maxSlots = budgetSlots(needs);
 
     display::Scene selectionScene = scene;
@@ -203,7 +203,8 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     t = Clock::now();
     // Headroom for the pinned coarse levels and for the next frames' refinements.
     const int wanted = int(ws.resident.size());
-    ensurePool(needs, std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
+    ensurePool(needs, std::min(maxSlots, wanted + 1),
+               std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
     stats_.poolMs = msSince(t);
     stats_.residentNodes = int(ws.resident.size());
     stats_.leaves = int(ws.leaves.size());
@@ -245,6 +246,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     if (setup.viewDependentTransparency.enabled) flags |= LB_FLAG_VIEW_DEPENDENT;
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
     if (lenticular) flags |= LB_FLAG_LENTICULAR;
+    if (loader::shadingUsesGradients(setup.shading)) flags |= LB_FLAG_SHADED;
     p.modeInfo = {int(scene.mode), int(setup.clipPlanes.size()),
                   int(setup.transferFunction.points().size()), flags};
     p.step = {float(setup.stepMm), float(setup.voxelMm), float(setup.earlyTermination),
@@ -262,6 +264,40 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     // Widened by float rounding so that a one-value spike is never rejected by the test.
     const double pad = 1e-5 * std::max({1.0, std::abs(lo), std::abs(hi)});
     p.opaqueRange = lo <= hi ? vec4{float(lo - pad), float(hi + pad), 0, 0} : vec4{1, 0, 0, 0};
+    // The table holds the function at texel centres over [first, last point]; linear filtering
+    // between them is exact inside a segment, so it is used only when every segment spans at
+    // least 8 texels (a narrow spike or a step keeps the exact scan).
+    const auto& tfp = setup.transferFunction.points();
+    if (scene.mode == display::RenderMode::Dvr && tfp.size() >= 2 &&
+        tfp.back().value > tfp.front().value) {
+        const double v0 = tfp.front().value, v1 = tfp.back().value;
+        const double texel = (v1 - v0) / (LB_TF_TABLE_SIZE - 1);
+        bool fine = true;
+        for (std::size_t i = 1; i < tfp.size(); ++i)
+            fine = fine && tfp[i].value - tfp[i - 1].value >= 8 * texel;
+        if (fine) {
+            std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4);
+            for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
+                const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
+                table[std::size_t(i) * 4 + 0] = float(c.r);
+                table[std::size_t(i) * 4 + 1] = float(c.g);
+                table[std::size_t(i) * 4 + 2] = float(c.b);
+                table[std::size_t(i) * 4 + 3] = float(c.a);
+            }
+            if (!tfTable_.id()) {
+                tfTable_ = Texture(GL_TEXTURE_2D, GL_RGBA32F, {LB_TF_TABLE_SIZE, 1, 1});
+                tfTable_.setFilter(GL_LINEAR);
+            }
+            glTextureSubImage2D(tfTable_.id(), 0, 0, 0, LB_TF_TABLE_SIZE, 1, GL_RGBA, GL_FLOAT,
+                                table.data());
+            checkGlError("uploading the transfer-function table");
+            // Texel i's centre (i + 0.5) / N sits at value v0 + i * texel.
+            p.opaqueRange.z = float(1.0 / (texel * LB_TF_TABLE_SIZE));
+            p.opaqueRange.w = float(0.5 / LB_TF_TABLE_SIZE - v0 / (texel * LB_TF_TABLE_SIZE));
+            flags |= LB_FLAG_TF_TABLE;
+        }
+    }
+    p.modeInfo.w = flags;
     for (std::size_t i = 0; i < setup.clipPlanes.size(); ++i)
         p.clipPlanes[i] = v4(setup.clipPlanes[i].normal, setup.clipPlanes[i].offset);
     const int W = d.imageWidth(), H = d.imageHeight();
@@ -318,6 +354,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         caster.use();
         pool_->bind();
         glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
+        if (flags & LB_FLAG_TF_TABLE) glBindTextureUnit(LB_TF_TABLE_UNIT, tfTable_.id());
         params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
         frames_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_FRAMES_BINDING);
         tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);

@@ -69,9 +69,10 @@ public:
 private:
     /// Slots the budget allows for these channels (no GL objects made).
     int budgetSlots(const loader::ChannelNeeds& needs) const;
-    /// A pool for these channels with at least `slots` slots (never more than the budget):
-    /// sized to the scene, so a small working set never allocates the whole budget.
-    void ensurePool(const loader::ChannelNeeds& needs, int slots);
+    /// A pool for these channels with at least `minSlots` slots; a new one is made with about
+    /// `slots` (never more than the budget): sized to the scene, so a small working set never
+    /// allocates the whole budget, and a little growth does not rebuild it.
+    void ensurePool(const loader::ChannelNeeds& needs, int minSlots, int slots);
     void loadWorkingSet(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
     /// The caster specialised for a mode and its feature flags (compiled once, then cached).
@@ -87,6 +88,7 @@ private:
     loader::ChannelNeeds poolChannels_;
     Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
     GLuint indexTexture_ = 0;
+    Texture tfTable_;
     RenderStats stats_;
 };
 

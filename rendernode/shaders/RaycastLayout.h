@@ -18,6 +18,8 @@ LB_CONST(int, LB_TRANSFER_FUNCTION_BINDING, 2)
 LB_CONST(int, LB_LABEL_STYLES_BINDING, 3)
 LB_CONST(int, LB_RAY_RESULTS_BINDING, 4)
 LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree index
+LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // sampler2D (N x 1) of the transfer function
+LB_CONST(int, LB_TF_TABLE_SIZE, 4096)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
 
 // Modes, as display::RenderMode orders them.
@@ -32,6 +34,8 @@ LB_CONST(int, LB_FLAG_STORED_GRADIENTS, 1)
 LB_CONST(int, LB_FLAG_BOUNDARY_ENHANCEMENT, 2)
 LB_CONST(int, LB_FLAG_VIEW_DEPENDENT, 4)
 LB_CONST(int, LB_FLAG_LENTICULAR, 8)
+LB_CONST(int, LB_FLAG_SHADED, 16)  // diffuse or specular light: the gradient matters
+LB_CONST(int, LB_FLAG_TF_TABLE, 32)  // the table reproduces the function: no per-sample scan
 
 /// Per frame: everything rendering::RenderSetup holds, in float.
 struct RaycastParams {
@@ -44,7 +48,8 @@ struct RaycastParams {
     vec4 boundary;            // kc, ks, ke, gradient scale
     vec4 viewDependent;       // kc, ks, ke, 0
     vec4 isoColor;            // rgb, 0
-    vec4 opaqueRange;         // x, y: real values where the transfer function has alpha > 0
+    vec4 opaqueRange;         // x, y: real values where the transfer function has alpha > 0;
+                              // z, w: table coordinate = value * z + w
     vec4 clipPlanes[8];       // world: xyz normal, w offset; keeps dot(n, p) + w >= 0
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |

@@ -57,10 +57,15 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
     t1 = min(t1, max(a, b));
 }
 
-// Piecewise linear over the points; a step (equal values) resolves to its right side. A
-// scan over every segment with the same index in every lane is cheaper on SIMD CPUs than a
-// binary search whose lanes diverge and gather.
+// Piecewise linear over the points; a step (equal values) resolves to its right side. A table
+// of LB_TF_TABLE_SIZE texels holds it exactly enough whenever every breakpoint is several
+// texels from the next (VolumeRenderer decides); otherwise a scan over every segment, with the
+// same index in every lane, which SIMD CPUs run faster than a diverging binary search.
+layout(binding = LB_TF_TABLE_UNIT) uniform sampler2D tfTable;
+
 vec4 sampleTf(float value) {
+    if ((kFlags & LB_FLAG_TF_TABLE) != 0)
+        return textureLod(tfTable, vec2(value * P.opaqueRange.z + P.opaqueRange.w, 0.5), 0.0);
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
     for (int i = 1; i < n; ++i) {
@@ -73,6 +78,7 @@ vec4 sampleTf(float value) {
 
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
 vec4 shade(vec4 c, vec3 g, vec3 dir) {
+    if ((kFlags & LB_FLAG_SHADED) == 0) return vec4(c.rgb * P.shading.x, c.a);
     float len = length(g);
     if (!(len > 1e-12)) return c;
     float ndl = abs(dot(g, dir)) / len;
@@ -260,7 +266,11 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     if (f < P.opaqueRange.x || f > P.opaqueRange.y) continue;
                     vec4 c = sampleTf(f);
                     if (!(c.a > 0.0)) continue;
-                    vec3 g = worldGradient(b, s);
+                    // Unlit and unmodulated: no gradient is read at all.
+                    const bool needsGradient =
+                        (kFlags & (LB_FLAG_SHADED | LB_FLAG_BOUNDARY_ENHANCEMENT |
+                                   LB_FLAG_VIEW_DEPENDENT)) != 0;
+                    vec3 g = needsGradient ? worldGradient(b, s) : vec3(0.0);
                     float a0 = c.a;
                     if ((kFlags & LB_FLAG_BOUNDARY_ENHANCEMENT) != 0) {
                         float x = min(1.0, length(g) / P.boundary.w);
@@ -331,7 +341,8 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         if (isoFound) {
             BrickRef b = brickRef(lastSlot);
             vec3 s = texCoord(b, ov + dv * bestT);
-            r.color = shade(vec4(P.isoColor.rgb, 1.0), worldGradient(b, s), dir);
+            vec3 g = (kFlags & LB_FLAG_SHADED) != 0 ? worldGradient(b, s) : vec3(0.0);
+            r.color = shade(vec4(P.isoColor.rgb, 1.0), g, dir);
             r.value = realAt(s);
             r.depth = bestT;
             r.hit = true;

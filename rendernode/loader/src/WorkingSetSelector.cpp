@@ -38,6 +38,17 @@ ChannelNeeds channelsForMode(RenderMode mode, const brick::StoreMetadata& store)
     return n;
 }
 
+bool shadingUsesGradients(const display::Shading& s) { return s.diffuse != 0 || s.specular != 0; }
+
+ChannelNeeds channelsForScene(const display::Scene& scene, const brick::StoreMetadata& store) {
+    ChannelNeeds n = channelsForMode(scene.mode, store);
+    const bool modulated = scene.mode == RenderMode::Dvr &&
+                           (scene.boundaryEnhancement.enabled ||
+                            scene.viewDependentTransparency.enabled);
+    if (!shadingUsesGradients(scene.shading) && !modulated) n.gradient = false;
+    return n;
+}
+
 std::uint64_t WorkingSet::totalResident() const {
     std::uint64_t s = 0;
     for (auto b : residentBytes) s += b;

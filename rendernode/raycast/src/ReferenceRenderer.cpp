@@ -50,7 +50,10 @@ Vec3 worldGradient(const RenderSetup& s, const DenseVolume& v, Vec3 pv) {
 }
 
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
+// Without diffuse and specular terms the light is the constant ambient factor.
 Rgba shade(const display::Shading& sh, Rgba c, Vec3 gradient, Vec3 dir) {
+    if (sh.diffuse == 0 && sh.specular == 0)
+        return {c.r * sh.ambient, c.g * sh.ambient, c.b * sh.ambient, c.a};
     const double g = length(gradient);
     if (!(g > 1e-12)) return c;
     const double ndl = std::abs(dot(gradient, dir)) / g;

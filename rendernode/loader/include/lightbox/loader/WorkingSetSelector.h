@@ -22,6 +22,11 @@ struct ChannelNeeds {
 /// DVR and iso shade from stored gradients when the store has them; MIP and X-ray never
 /// fetch gradients; label mode fetches labels only.
 ChannelNeeds channelsForMode(display::RenderMode mode, const brick::StoreMetadata& store);
+/// What this scene samples: as channelsForMode, but gradients only where shading (diffuse or
+/// specular), boundary enhancement or view-dependent transparency uses them.
+ChannelNeeds channelsForScene(const display::Scene& scene, const brick::StoreMetadata& store);
+/// Whether the scene's lighting depends on the gradient (diffuse or specular terms).
+bool shadingUsesGradients(const display::Shading& shading);
 
 struct SelectionRequest {
     const display::DisplayModel* display = nullptr;
