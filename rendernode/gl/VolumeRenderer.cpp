@@ -120,11 +120,27 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
 void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
     const std::vector<std::uint32_t> missing = residency_->beginFrame(ws);
     stats_.uploadedBricks = 0;
+    stats_.converged = true;
     if (missing.empty()) return;
     streamer_->request(missing);
+    // Missing pinned nodes come first: the coarse stand-ins are always waited for, the rest
+    // only within the frame's load budget (later frames pick up what keeps decoding).
+    std::size_t mustHave = 0;
+    while (mustHave < missing.size() && residency_->isPinned(missing[mustHave])) ++mustHave;
+    const auto start = Clock::now();
+    const double budget = options_.frameLoadBudgetMs;
     std::size_t settled = 0;
-    while (settled < missing.size()) {
-        if (!streamer_->wait(std::chrono::milliseconds(200)) && streamer_->queued() == 0) break;
+    for (bool first = true; settled < missing.size(); first = false) {
+        // Take what is decoded already; then wait for more while the budget allows.
+        if (!first) {
+            const double spent = msSince(start);
+            if (settled >= mustHave && budget >= 0 && spent >= budget) break;
+            const double wait = settled >= mustHave && budget >= 0 ? budget - spent : 200.0;
+            if (!streamer_->wait(std::chrono::milliseconds(
+                    std::max(1, int(std::min(wait, 200.0))))) &&
+                streamer_->queued() == 0)
+                break;
+        }
         for (auto& b : streamer_->take(32)) {
             ++settled;
             if (!b.error.empty()) {
@@ -149,6 +165,7 @@ void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
             ++stats_.uploadedBricks;
         }
     }
+    stats_.converged = settled >= missing.size();
 }
 
 void VolumeRenderer::uploadIndex(const loader::OctreeIndex& index) {

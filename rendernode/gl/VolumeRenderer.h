@@ -28,6 +28,10 @@ struct VolumeRendererOptions {
     int decodeThreads = 2;
     /// Level 0 everywhere (no LOD), as the CPU reference renders: for tests and references.
     bool fullQuality = false;
+    /// Milliseconds a frame waits for bricks beyond the pinned coarse levels; negative: wait
+    /// for the whole working set (the converged image, as the standalone CLI renders). With a
+    /// budget, nearest resident ancestors stand in and frames converge as decodes finish.
+    double frameLoadBudgetMs = -1;
     std::filesystem::path presetDir;
     /// A brick that fails its checksum stops the frame (brick::StoreError), as a standalone
     /// render of a damaged file must; false: log it and let its ancestor stand in (a cluster
@@ -43,6 +47,7 @@ struct RenderStats {
     int residentNodes = 0, uploadedBricks = 0, leaves = 0, indexEntries = 0;
     std::uint64_t residentBytes = 0, fullResolutionBytes = 0;  ///< decoded, needed channels
     bool budgetLimited = false;
+    bool converged = true;  ///< every brick the working set wants was resident for this frame
     int poolSlots = 0;
     std::uint64_t poolGpuBytes = 0;
 };
@@ -56,9 +61,9 @@ public:
     ~VolumeRenderer();
 
     /// Renders `images` of the display (every image when empty), in order. Selects the working
-    /// set for those images, waits until every brick it wants is resident (the converged
-    /// image; nearest resident ancestors stand in only where the budget ends), builds the
-    /// index and casts. Throws GlError, display::ConfigError or std::invalid_argument.
+    /// set for those images, loads what it misses (all of it, or within frameLoadBudgetMs with
+    /// nearest resident ancestors standing in), builds the index and casts. Throws GlError,
+    /// brick::StoreError, display::ConfigError or std::invalid_argument.
     std::vector<raycast::RenderedImage> render(const display::DisplayModel& d,
                                                const display::Scene& scene,
                                                std::vector<int> images = {});

@@ -521,3 +521,46 @@ TEST_F(GpuRenderer, UnderBudgetPressureCoarseStandInsLeaveNoHoles) {
     EXPECT_GT(compared, 200);
     EXPECT_LT(worst, 0.5);  // coarse levels blur the blobs; they never drop them
 }
+
+TEST_F(GpuRenderer, ProgressiveFramesAreNeverHoledAndConvergeToTheFullImage) {
+    View v = pinholeView(80, 64);
+    const auto blobs = blobsAt(v.centre);
+    const auto pv = placed({100, 90, 80}, v.centre, [&](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    });
+    const Store s = makeStore("progressive", pv, 16);
+    display::Scene scene = sceneFor(RenderMode::Xray, s.model);
+    scene.camera = v.camera;
+    const auto converged = gpu(s, v, scene);
+
+    gl::VolumeRendererOptions o;
+    o.fullQuality = true;
+    o.decodeThreads = 1;
+    o.frameLoadBudgetMs = 0;  // only the pinned coarse levels are waited for
+    gl::VolumeRenderer r(*platform_, *s.reader, o);
+    double maxRef = 0;
+    for (const auto& p : converged[0].pixels) maxRef = std::max(maxRef, p.value);
+    bool sawPartial = false;
+    for (int frame = 0; frame < 400; ++frame) {
+        const auto img = r.render(v.d, scene, v.images);
+        for (std::size_t k = 0; k < img[0].pixels.size(); ++k) {
+            const double want = converged[0].pixels[k].value;
+            ASSERT_TRUE(std::isfinite(img[0].pixels[k].value));
+            // Never holed: coarse stand-ins integrate what the converged image shows.
+            if (want > 0.05 * maxRef) ASSERT_GT(img[0].pixels[k].value, 0.5 * want) << frame;
+        }
+        if (!r.stats().converged) {
+            sawPartial = true;
+            continue;
+        }
+        // Converged: the same bricks, the same samples as the frame that waited for all.
+        for (std::size_t k = 0; k < img[0].pixels.size(); ++k)
+            ASSERT_NEAR(img[0].pixels[k].value, converged[0].pixels[k].value,
+                        1e-5 * maxRef + 1e-6);
+        EXPECT_TRUE(sawPartial) << "the first frame should not have had every brick";
+        return;
+    }
+    FAIL() << "did not converge in 400 frames";
+}
