@@ -564,3 +564,25 @@ TEST_F(GpuRenderer, ProgressiveFramesAreNeverHoledAndConvergeToTheFullImage) {
     }
     FAIL() << "did not converge in 400 frames";
 }
+
+TEST_F(GpuRenderer, BoundaryEnhancementAndViewDependentTransparencyMatchTheReference) {
+    const View v = pinholeView(96, 80);
+    const auto blobs = blobsAt(v.centre);
+    const auto pv = placed({60, 52, 44}, v.centre, [&](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    });
+    const Store s = makeStore("modulation", pv, 16);
+    for (int which = 0; which < 3; ++which) {
+        display::Scene scene = sceneFor(RenderMode::Dvr, s.model);
+        if (which != 1) scene.boundaryEnhancement = {true, 0.3, 1.5, 1.0, 150};
+        if (which != 0) scene.viewDependentTransparency = {true, 0.4, 1.0, 2.0, 100};
+        display::Scene withCam = scene;
+        withCam.camera = v.camera;
+        double worst = 0;
+        EXPECT_LT(outlierFraction(RenderMode::Dvr, gpu(s, v, scene), cpu(s, v, withCam), &worst),
+                  kOutlierFraction)
+            << "modulation " << which << " worst " << worst;
+    }
+}
