@@ -56,12 +56,15 @@ BASE = {"step_voxels": 0.5, "lod_bias": 0.0, "early_termination": 0.99}  # SCENE
 REFERENCE_QUALITY = {"step_voxels": 0.25, "lod_bias": 0.0, "early_termination": 1.0}
 SWEEPS = {
     "step_voxels": [0.25, 0.5, 1.0, 2.0, 4.0],
-    "lod_bias": [0.0, 1.0, 2.0, 3.0],
+    "lod_bias": [-1.0, 0.0, 1.0, 2.0, 3.0],
     "early_termination": [0.9, 0.95, 0.98, 0.99, 1.0],
 }
 VTK_STEPS = [0.25, 0.5, 1.0, 2.0, 4.0]
 MODES = ["dvr", "mip", "xray", "iso", "labels"]
 TARGETS = {"gpu": 5.0, "fixed": 1.5}  # VTK ms / Lightbox ms, at equal or better quality
+# lightbox-node variants: its default (display LOD rule) and, where the build has it, the GPU
+# at level 0 everywhere (`--full-quality`), VTK's like-for-like.
+VARIANTS = {"lightbox": [], "lightbox-full-quality": ["--full-quality"]}
 
 
 def log(msg):
@@ -87,6 +90,7 @@ class Node:
         self.missing = []
         self.gpu = False
         self.reference = False
+        self.full_quality = False
         if not self.exists:
             self.missing.append(f"{binary} is not built: no Lightbox renders, no modes table; "
                                 "the numpy stand-in is the reference")
@@ -98,6 +102,8 @@ class Node:
             self.exists = False
             return
         self.reference = "--reference" in self.help
+        # GPU at level 0 everywhere (no LOD): the like-for-like setting against VTK's mappers.
+        self.full_quality = "--full-quality" in self.help
         if not self.reference:
             self.missing.append("lightbox-node render has no --reference: the numpy stand-in "
                                 "is the reference")
@@ -105,7 +111,7 @@ class Node:
             self.missing.append("lightbox-node render has no --float: no PFM to score")
             self.exists = False
 
-    def render(self, store, display, scene, out, reference=False):
+    def render(self, store, display, scene, out, reference=False, extra=()):
         """Render once; returns (stats, first image as float32) or (None, reason)."""
         if out.exists():
             shutil.rmtree(out)
@@ -113,6 +119,7 @@ class Node:
                "--out", out, "--float"]
         if reference:
             cmd.append("--reference")
+        cmd += list(extra)
         t = time.perf_counter()
         p = run(cmd, check=False)
         wall = (time.perf_counter() - t) * 1000.0
@@ -139,6 +146,33 @@ def image_cpu_ms(stats):
     """Per-image CPU ms, when render-stats.json reports it (not part of the contract yet)."""
     ms = [im["cpu_ms"] for im in stats.get("images", []) if "cpu_ms" in im]
     return statistics.median(ms) if ms else None
+
+
+def image_caster_ms(stats):
+    """Per-image ms of the caster alone (GPU dispatch + read-back, from renderer_stats.calls):
+    the part of a frame that repeats once the working set is resident. `ms` also holds the
+    first frame's brick loading and uploads, which VTK's dropped warm-up frame hides."""
+    calls = (stats.get("renderer_stats") or {}).get("calls") or []
+    if not calls or any("gpu_ms" not in c for c in calls):
+        return None
+    images = sum(c.get("images", 1) for c in calls)
+    return sum(c["gpu_ms"] + c.get("readback_ms", 0.0) for c in calls) / max(images, 1)
+
+
+def timed_renders(node, repeats, *render_args, extra=()):
+    """Up to `repeats` runs (one if the renderer is the CPU reference): (last stats, last
+    image, medians of ms / cpu_ms / caster_ms), or (None, reason, None)."""
+    got, stats, img = [], None, None
+    for _ in range(repeats):
+        stats, img = node.render(*render_args, extra=extra)
+        if stats is None:
+            return None, img, None
+        got.append((image_ms(stats), image_cpu_ms(stats), image_caster_ms(stats)))
+        if stats.get("renderer") != "gpu":
+            break
+    med = [statistics.median(x) if all(v is not None for v in x) else None
+           for x in zip(*got)]
+    return stats, img, {"ms": med[0], "cpu_ms": med[1], "caster_ms": med[2]}
 
 
 def samples_of(stats):
@@ -236,6 +270,12 @@ def main():
         "cpus": os.cpu_count(), "load_average_at_start": os.getloadavg(),
         "volume": {"dims": list(vol.shape[::-1]), "voxel_mm": bc.voxel_mm(vox2lps)},
         "image": [W, H], "camera": camera,
+        "lightbox_node": str(node.binary) if node.exists else None,
+        "lightbox_node_version": run([node.binary, "--version"], check=False).stdout.strip()
+        if node.exists else None,
+        # Uncommitted edits under rendernode/ mean the node binary may not match the commit.
+        "rendernode_dirty": bool(run(["git", "-C", ROOT, "status", "--porcelain", "--",
+                                      "rendernode"], check=False).stdout.strip()),
     }
 
     # ---- scenes
@@ -307,30 +347,30 @@ def main():
         configs = []
         for param, values in SWEEPS.items():
             for v in values:
-                configs.append((param, v, dict(BASE, **{param: v})))
+                configs.append(("lightbox", param, v, dict(BASE, **{param: v})))
         renderer_seen = set()
-        repeats = args.repeats
-        for param, v, q in configs:
+        for variant, param, v, q in configs:
             path = scene("dvr", q, f"lb-dvr-{param}{v:g}")
-            ms, img, stats = [], None, None
-            for _ in range(repeats):
-                stats, img = node.render(store, MONO, path, args.work / "lb-run")
-                if stats is None:
-                    break
-                ms.append(image_ms(stats))
-                if stats.get("renderer") != "gpu":
-                    repeats = 1  # the CPU reference stands in: one run each is plenty
+            repeats = args.repeats if "reference" not in renderer_seen else 1
+            stats, img, t = timed_renders(node, repeats, store, MONO, path, args.work / "lb-run",
+                                          extra=VARIANTS[variant])
+            if (node.full_quality and variant == "lightbox" and param == "step_voxels"
+                    and v == SWEEPS["step_voxels"][-1]):
+                # After the last plain step, the same steps with --full-quality.
+                configs += [("lightbox-full-quality", "step_voxels", x,
+                             dict(BASE, step_voxels=x)) for x in SWEEPS["step_voxels"]]
             if stats is None:
-                missing.append(f"lightbox-node render {param}={v:g} failed: {img}")
+                missing.append(f"{variant} {param}={v:g} failed: {img}")
                 continue
             renderer_seen.add(stats.get("renderer", "?"))
             p, s = score(ref8["dvr"], img, "dvr", None)
-            rows.append({"series": f"lightbox {param}", "renderer":
-                         f"lightbox-{stats.get('renderer', '?')}", "parameter": param,
-                         "value": v, "ms": statistics.median(ms), "psnr_db": p, "ssim": s, **q})
+            rows.append({"series": f"{variant} {param}", "renderer":
+                         f"{variant}-{stats.get('renderer', '?')}", "parameter": param,
+                         "value": v, **t, "psnr_db": p, "ssim": s, **q})
             if q == BASE:
-                lb_images["base"] = img
-            log(f"lightbox {param}={v:g}: {statistics.median(ms):.1f} ms, PSNR {p:.2f} dB, "
+                lb_images.setdefault(variant, img)
+            caster = "" if t["caster_ms"] is None else f" (caster {t['caster_ms']:.1f} ms)"
+            log(f"{variant} {param}={v:g}: {t['ms']:.1f} ms{caster}, PSNR {p:.2f} dB, "
                 f"SSIM {s:.4f} ({stats.get('renderer')})")
         if "gpu" not in renderer_seen:
             missing.append("lightbox-node render has no GPU path yet (render-stats.json says "
@@ -348,19 +388,13 @@ def main():
     for r in range(args.rounds):
         rep = vtk_run(args, nii, [matched_vtk], args.frames)[matched_vtk.stem]
         entry = {k: {"ms": m["ms"], "cpu_ms": m["cpu_ms"]} for k, m in rep["mappers"].items()}
-        if node.exists:
-            ms, good = [], None
-            for _ in range(args.repeats):
-                stats, img = node.render(store, MONO, matched_lb, args.work / "lb-run")
-                if stats is None:
-                    break
-                good = stats
-                ms.append(image_ms(stats))
-                if stats.get("renderer") != "gpu":
-                    break
-            if ms:
-                entry["lightbox"] = {"ms": statistics.median(ms), "cpu_ms": image_cpu_ms(good),
-                                     "renderer": good.get("renderer")}
+        for variant, extra in VARIANTS.items():
+            if not node.exists or (extra and not node.full_quality):
+                continue
+            stats, img, t = timed_renders(node, args.repeats, store, MONO, matched_lb,
+                                          args.work / "lb-run", extra=extra)
+            if stats is not None:
+                entry[variant] = dict(t, renderer=stats.get("renderer"))
         rounds.append(entry)
         log(f"round {r + 1}/{args.rounds}: " + ", ".join(
             f"{k} {v['ms']:.1f} ms" for k, v in entry.items()))
@@ -374,7 +408,7 @@ def main():
     plot_speed_accuracy(args.out / "speed_accuracy.png", rows, comparison)
     write_csv(args.out / "vtk_comparison.csv", comparison["rows"])
     write_csv(args.out / "modes.csv", modes)
-    plot_images(args.out / "dvr_images.png", refs["dvr"][0], vtk, lb_images.get("base"))
+    plot_images(args.out / "dvr_images.png", refs["dvr"][0], vtk, lb_images)
     result = {"environment": env, "reference": {m: refs[m][1] for m in refs},
               "reference_quality": REFERENCE_QUALITY, "matched_quality": BASE,
               "reference_cross_check": cross, "alignment": alignment, "comparison": comparison,
@@ -393,51 +427,60 @@ def build_comparison(rows, rounds, alignment, node):
     quality = {}
     for r in rows:
         if r["parameter"] == "step_voxels" and r["value"] == BASE["step_voxels"]:
-            key = r["series"].split()[0][4:] if r["series"].startswith("vtk-") else "lightbox"
-            quality[key] = r
+            name = r["series"].split()[0]
+            quality[name[4:] if name.startswith("vtk-") else name] = r
     med = lambda xs: statistics.median(xs) if xs else None  # noqa: E731
+    config = "step 0.5, LOD bias 0, ET 0.99 (matched)"
     for kind in ("gpu", "fixed"):
         if kind not in quality:
             continue
         q = quality[kind]
         out["rows"].append({
-            "renderer": q["renderer"], "config": "step 0.5, LOD 0, ET 0.99 (matched)",
+            "renderer": q["renderer"], "config": config,
             "ms": med([x[kind]["ms"] for x in rounds if kind in x]),
             "cpu_ms": med([x[kind]["cpu_ms"] for x in rounds if kind in x]),
             "psnr_db": q["psnr_db"], "ssim": q["ssim"],
             "aligned": alignment.get(kind, {}).get("aligned")})
-    lb_rounds = [x for x in rounds if "lightbox" in x]
-    if "lightbox" not in quality or not lb_rounds:
-        out["note"] = "no Lightbox render: no ratios"
-        return out
-    lb = quality["lightbox"]
-    lb_ms = med([x["lightbox"]["ms"] for x in lb_rounds])
-    cpu = [x["lightbox"]["cpu_ms"] for x in lb_rounds if x["lightbox"].get("cpu_ms")]
-    out["rows"].append({"renderer": lb["renderer"], "config": "step 0.5, LOD 0, ET 0.99 (matched)",
-                        "ms": lb_ms, "cpu_ms": med(cpu), "psnr_db": lb["psnr_db"],
-                        "ssim": lb["ssim"]})
-    lb_all = [r for r in rows if r["series"].startswith("lightbox")]
-    for kind in ("gpu", "fixed"):
-        if kind not in quality:
+    for variant in VARIANTS:
+        lb_rounds = [x for x in rounds if variant in x]
+        if variant not in quality or not lb_rounds:
             continue
-        v = quality[kind]
-        vtk_ms = med([x[kind]["ms"] for x in lb_rounds])
-        ratio = med([x[kind]["ms"] / x["lightbox"]["ms"] for x in lb_rounds])
-        equal_q = lb["psnr_db"] >= v["psnr_db"] and lb["ssim"] >= v["ssim"]
-        # The fastest Lightbox setting of any sweep at least as good as VTK at the matched step
-        # (sweep times are single-pass, so this ratio is less robust than the paired one).
-        good = [r for r in lb_all if r["psnr_db"] >= v["psnr_db"] and r["ssim"] >= v["ssim"]]
-        best = min(good, key=lambda r: r["ms"]) if good else None
-        out["ratios"][kind] = {
-            "vtk_ms": vtk_ms, "lightbox_ms": lb_ms, "vtk_over_lightbox": ratio,
-            "lightbox_quality_at_least_vtk": equal_q, "target": TARGETS[kind],
-            "target_met": bool(node.gpu and equal_q and ratio >= TARGETS[kind]),
-            "best_at_equal_quality": None if best is None else {
-                "config": f"{best['parameter']}={best['value']:g}", "ms": best["ms"],
-                "vtk_over_lightbox": vtk_ms / best["ms"], "psnr_db": best["psnr_db"],
-                "ssim": best["ssim"],
-                "target_met": bool(node.gpu and vtk_ms / best["ms"] >= TARGETS[kind])},
-        }
+        lb = quality[variant]
+        col = lambda key: [x[variant][key] for x in lb_rounds  # noqa: E731
+                           if x[variant].get(key) is not None]
+        lb_ms = med(col("ms"))
+        out["rows"].append({"renderer": lb["renderer"], "config": config, "ms": lb_ms,
+                            "cpu_ms": med(col("cpu_ms")), "caster_ms": med(col("caster_ms")),
+                            "psnr_db": lb["psnr_db"], "ssim": lb["ssim"]})
+        lb_all = [r for r in rows if r["series"].startswith(variant + " ")]
+        for kind in ("gpu", "fixed"):
+            if kind not in quality:
+                continue
+            v = quality[kind]
+            paired = lambda key, vkey: med([  # noqa: E731
+                x[kind][vkey] / x[variant][key] for x in lb_rounds
+                if x[variant].get(key) and x[kind].get(vkey)])
+            vtk_ms = med([x[kind]["ms"] for x in lb_rounds])
+            ratio = paired("ms", "ms")
+            equal_q = lb["psnr_db"] >= v["psnr_db"] and lb["ssim"] >= v["ssim"]
+            # The fastest setting of this variant's sweeps at least as good as VTK at the
+            # matched step (sweep times are single-pass: less robust than the paired ratio).
+            good = [r for r in lb_all if r["psnr_db"] >= v["psnr_db"] and r["ssim"] >= v["ssim"]]
+            best = min(good, key=lambda r: r["ms"]) if good else None
+            out["ratios"][f"{variant} vs vtk-{kind}"] = {
+                "vtk_ms": vtk_ms, "lightbox_ms": lb_ms, "vtk_over_lightbox": ratio,
+                "vtk_over_lightbox_caster_only": paired("caster_ms", "ms"),
+                "vtk_cpu_over_lightbox_cpu": paired("cpu_ms", "cpu_ms"),
+                "lightbox_quality_at_least_vtk": equal_q, "target": TARGETS[kind],
+                "target_met": bool(node.gpu and equal_q and ratio >= TARGETS[kind]),
+                "best_at_equal_quality": None if best is None else {
+                    "config": f"{best['parameter']}={best['value']:g}", "ms": best["ms"],
+                    "vtk_over_lightbox": vtk_ms / best["ms"], "psnr_db": best["psnr_db"],
+                    "ssim": best["ssim"],
+                    "target_met": bool(node.gpu and vtk_ms / best["ms"] >= TARGETS[kind])},
+            }
+    if not out["ratios"]:
+        out["note"] = "no Lightbox render: no ratios"
     return out
 
 
@@ -470,19 +513,16 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
             row["volume"] = f"{st.name} {'x'.join(map(str, lvol.shape[::-1]))}"
             del lvol
         tile = scene_file(args.work, f"mode-{m}", bc.make_scene(m, cam, **BASE))
-        ms, stats = [], None
-        for _ in range(args.repeats if node.gpu else 1):
-            stats, img = node.render(st, MONO, tile, args.work / "mode-run")
-            if stats is None:
-                break
-            ms.append(image_ms(stats))
+        stats, img, t = timed_renders(node, args.repeats, st, MONO, tile,
+                                      args.work / "mode-run")
         if stats is None:
             row["note"] = f"tile failed: {img}"
             rows.append(row)
             missing.append(f"{m} tile failed: {img}")
             continue
         row["renderer"] = f"lightbox-{stats.get('renderer', '?')}"
-        row["tile_ms"] = statistics.median(ms)
+        row["tile_ms"] = t["ms"]
+        row["tile_caster_ms"] = t["caster_ms"]
         n = samples_of(stats)
         if n:
             row["tile_samples_per_s"] = n / (row["tile_ms"] / 1000.0)
@@ -498,6 +538,8 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
                 row["note"] = f"holovizio-96 failed: {img}"
             else:
                 row["frame_96_ms"] = stats.get("total_ms")
+                c = image_caster_ms(stats)
+                row["frame_96_caster_ms"] = None if c is None else c * len(stats["images"])
                 row["frame_96_wall_ms"] = stats["wall_ms"]
                 n = samples_of(stats)
                 if n and stats.get("total_ms"):
@@ -545,7 +587,7 @@ def plot_speed_accuracy(path, rows, comparison):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8))
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5.6))
     series = []
     for r in rows:
         if r["series"] not in series:
@@ -559,6 +601,12 @@ def plot_speed_accuracy(path, rows, comparison):
             for r in pts:
                 ax.annotate(f"{r['value']:g}", (r["ms"], r[key]), fontsize=7,
                             textcoords="offset points", xytext=(3, 3))
+        for variant, grey in (("lightbox", "0.45"), ("lightbox-full-quality", "0.7")):
+            pts = sorted((r for r in rows if r["series"] == f"{variant} step_voxels"
+                          and r.get("caster_ms")), key=lambda r: r["value"])
+            if pts:
+                ax.plot([r["caster_ms"] for r in pts], [r[key] for r in pts], marker="o",
+                        linestyle=":", color=grey, label=f"{variant} step_voxels, caster only")
         for r in rows:
             if r["series"].startswith("vtk") and r["value"] == BASE["step_voxels"]:
                 ax.scatter([r["ms"]], [r[key]], s=160, facecolors="none", edgecolors="k")
@@ -566,23 +614,24 @@ def plot_speed_accuracy(path, rows, comparison):
         ax.set_xlabel("ms per 320x240 frame (log)")
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
     fig.suptitle("DVR of the bundled CT against the full-quality reference "
                  "(circled: VTK at the matched step 0.5)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.13, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
-def plot_images(path, ref, vtk, lb):
+def plot_images(path, ref, vtk, lb_images):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     rep = vtk[f"vtk-dvr-step{BASE['step_voxels']:g}"]["mappers"]
     panels = [("reference", ref), ("vtkGPUVolumeRayCastMapper", rep["gpu"]["image"]),
               ("vtkFixedPointVolumeRayCastMapper", rep["fixed"]["image"])]
-    if lb is not None:
-        panels.append(("lightbox-node", lb))
+    for variant, img in lb_images.items():
+        panels.append((f"{variant} (lightbox-node)", img))
     fig, axes = plt.subplots(1, len(panels), figsize=(3.4 * len(panels), 2.9))
     for ax, (title, img) in zip(axes, panels):
         ax.imshow(np.clip(img, 0, 1))
@@ -599,6 +648,8 @@ def write_summary(path, result, rows, modes):
              f"Generated by `tests/bench/render/render_bench.py`. {env['cpus']} CPUs, load "
              f"average at start {env['load_average_at_start'][0]:.1f}; GL: "
              f"{env.get('gl_renderer')}; VTK {env.get('vtk')}; image {W}x{H}; "
+             f"lightbox-node {env.get('lightbox_node_version')}"
+             f"{' (rendernode/ had uncommitted edits)' if env.get('rendernode_dirty') else ''}; "
              f"reference: {result['reference']['dvr']} at step "
              f"{REFERENCE_QUALITY['step_voxels']}, no early termination.", ""]
     if result["missing"]:
@@ -610,35 +661,46 @@ def write_summary(path, result, rows, modes):
         lines.append(f"| vtk {k} | {a['shift_px'][0]:+.3f}, {a['shift_px'][1]:+.3f} | "
                      f"{a['psnr_db']:.2f} | {a['ssim']:.4f} | {a['aligned']} |")
     lines += ["", "## DVR at the matched configuration (step 0.5 voxel, LOD 0, ET 0.99)", "",
-              "| renderer | ms (median of rounds) | CPU ms | PSNR (dB) | SSIM |",
-              "|---|---:|---:|---:|---:|"]
+              "| renderer | ms (median of rounds) | CPU ms | caster-only ms | PSNR (dB) | SSIM |",
+              "|---|---:|---:|---:|---:|---:|"]
+    opt = lambda v, f: "" if v is None else format(v, f)  # noqa: E731
     for r in result["comparison"]["rows"]:
-        cpu = "" if r.get("cpu_ms") is None else f"{r['cpu_ms']:.0f}"
-        lines.append(f"| {r['renderer']} | {r['ms']:.1f} | {cpu} | {r['psnr_db']:.2f} | "
+        lines.append(f"| {r['renderer']} | {r['ms']:.1f} | {opt(r.get('cpu_ms'), '.0f')} | "
+                     f"{opt(r.get('caster_ms'), '.1f')} | {r['psnr_db']:.2f} | "
                      f"{r['ssim']:.4f} |")
     if result["comparison"].get("ratios"):
-        lines += ["", "| VTK mapper | VTK ms / Lightbox ms (paired) | target | quality >= VTK | "
-                  "met | fastest Lightbox at >= VTK quality |", "|---|---:|---:|---|---|---|"]
+        lines += ["", "| comparison | VTK ms / Lightbox ms (paired) | caster only | CPU / CPU | "
+                  "target | quality >= VTK | met | fastest Lightbox at >= VTK quality |",
+                  "|---|---:|---:|---:|---:|---|---|---|"]
         for k, r in result["comparison"]["ratios"].items():
             b = r["best_at_equal_quality"]
             best = "none" if b is None else (f"{b['config']}: {b['ms']:.1f} ms, "
                                              f"ratio {b['vtk_over_lightbox']:.2f}")
-            lines.append(f"| {k} | {r['vtk_over_lightbox']:.2f} | {r['target']} | "
+            lines.append(f"| {k} | {r['vtk_over_lightbox']:.2f} | "
+                         f"{opt(r['vtk_over_lightbox_caster_only'], '.2f')} | "
+                         f"{opt(r['vtk_cpu_over_lightbox_cpu'], '.2f')} | {r['target']} | "
                          f"{r['lightbox_quality_at_least_vtk']} | {r['target_met']} | {best} |")
+        lines += ["", "Ratios and `met` use the contract's `ms` (the whole render call, "
+                  "including the first frame's brick loading and uploads); `caster only` uses "
+                  "GPU dispatch + read-back from `renderer_stats`."]
     else:
         lines += ["", "No Lightbox render in this run: no ratios."]
     lines += ["", "## Speed against accuracy (speed_accuracy.csv)", "",
-              "| series | value | ms | PSNR (dB) | SSIM |", "|---|---:|---:|---:|---:|"]
+              "| series | value | ms | caster-only ms | PSNR (dB) | SSIM |",
+              "|---|---:|---:|---:|---:|---:|"]
     for r in rows:
-        lines.append(f"| {r['series']} | {r['value']:g} | {r['ms']:.1f} | {r['psnr_db']:.2f} | "
+        lines.append(f"| {r['series']} | {r['value']:g} | {r['ms']:.1f} | "
+                     f"{opt(r.get('caster_ms'), '.1f')} | {r['psnr_db']:.2f} | "
                      f"{r['ssim']:.4f} |")
     lines += ["", "## Modes (modes.csv)", "", "| mode | renderer | ms / 320x240 tile | "
-              "96-projector frame ms | samples/s | note |", "|---|---|---:|---:|---:|---|"]
-    fmt = lambda v, f: "" if v is None else format(v, f)  # noqa: E731
+              "caster-only ms | 96-projector frame ms | caster-only | samples/s | note |",
+              "|---|---|---:|---:|---:|---:|---:|---|"]
     for r in modes:
-        lines.append(f"| {r['mode']} | {r['renderer']} | {fmt(r.get('tile_ms'), '.1f')} | "
-                     f"{fmt(r.get('frame_96_ms'), '.0f')} | "
-                     f"{fmt(r.get('tile_samples_per_s'), '.3g')} | {r.get('note', '')} |")
+        lines.append(f"| {r['mode']} | {r['renderer']} | {opt(r.get('tile_ms'), '.1f')} | "
+                     f"{opt(r.get('tile_caster_ms'), '.1f')} | "
+                     f"{opt(r.get('frame_96_ms'), '.0f')} | "
+                     f"{opt(r.get('frame_96_caster_ms'), '.0f')} | "
+                     f"{opt(r.get('tile_samples_per_s'), '.3g')} | {r.get('note', '')} |")
     path.write_text("\n".join(lines) + "\n")
 
 
