@@ -25,7 +25,9 @@ GpuImageRenderer::~GpuImageRenderer() = default;
 std::vector<raycast::RenderedImage> GpuImageRenderer::render(const std::vector<int>& images) {
     auto out = renderer_->render(display_, scene_, images);
     const gl::RenderStats& s = renderer_->stats();
+    samplesPerBatch_[images] = s.samples;
     calls_.push_back({{"images", images.size()},
+                      {"samples", s.samples},
                       {"select_ms", s.selectMs},
                       {"pool_ms", s.poolMs},
                       {"load_ms", s.loadMs},
@@ -44,8 +46,16 @@ std::vector<raycast::RenderedImage> GpuImageRenderer::render(const std::vector<i
     return out;
 }
 
+std::uint64_t GpuImageRenderer::frameSamples() const {
+    std::uint64_t n = 0;
+    for (const auto& [images, samples] : samplesPerBatch_) n += samples;
+    return n;
+}
+
 nlohmann::json GpuImageRenderer::details() const {
-    return {{"gl", gl::toJson(platform_->capabilities())}, {"calls", calls_}};
+    return {{"gl", gl::toJson(platform_->capabilities())},
+            {"samples", frameSamples()},
+            {"calls", calls_}};
 }
 
 }  // namespace lightbox::node

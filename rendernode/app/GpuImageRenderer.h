@@ -4,6 +4,7 @@
 
 #include "app/ImageRenderer.h"
 
+#include <map>
 #include <memory>
 
 namespace lightbox::gl {
@@ -34,6 +35,9 @@ private:
     std::unique_ptr<gl::HeadlessEglPlatform> platform_;
     std::unique_ptr<gl::VolumeRenderer> renderer_;
     nlohmann::json calls_ = nlohmann::json::array();
+    /// Volume samples of the latest render of each batch (the shader counts them): a frame's.
+    std::map<std::vector<int>, std::uint64_t> samplesPerBatch_;
+    std::uint64_t frameSamples() const;
 };
 
 }  // namespace lightbox::node

@@ -146,8 +146,24 @@ nlohmann::json runRender(const RenderOptions& o) {
             if (o.interrupted && *o.interrupted) throw Interrupted();
             const auto tr = Clock::now();
             const double cpu0 = processCpuMs();
-            const std::vector<raycast::RenderedImage> got = renderer->render(ids);
-            const double ms = msSince(tr), cpuMs = processCpuMs() - cpu0;
+            std::vector<raycast::RenderedImage> got = renderer->render(ids);
+            double ms = msSince(tr), cpuMs = processCpuMs() - cpu0;
+            const double coldMs = ms;
+            if (o.warmRepeats > 0) {
+                // Warm frames (bricks resident, programs compiled): report their median, as
+                // benchmarks of other renderers time frames after a warm-up.
+                std::vector<std::pair<double, double>> warm;
+                for (int r = 0; r < o.warmRepeats; ++r) {
+                    if (o.interrupted && *o.interrupted) throw Interrupted();
+                    const auto tr2 = Clock::now();
+                    const double c0 = processCpuMs();
+                    got = renderer->render(ids);
+                    warm.emplace_back(msSince(tr2), processCpuMs() - c0);
+                }
+                std::sort(warm.begin(), warm.end());
+                ms = warm[warm.size() / 2].first;
+                cpuMs = warm[warm.size() / 2].second;
+            }
             renderMs += ms;
             if (got.size() != ids.size())
                 throw std::runtime_error("renderer returned " + std::to_string(got.size()) +
@@ -156,7 +172,10 @@ nlohmann::json runRender(const RenderOptions& o) {
             for (std::size_t k = 0; k < ids.size(); ++k) {
                 writer.add(ids[k], got[k]);
                 const double n = double(ids.size());
-                perImage.push_back({{"image", ids[k]}, {"ms", ms / n}, {"cpu_ms", cpuMs / n}});
+                perImage.push_back({{"image", ids[k]},
+                                    {"ms", ms / n},
+                                    {"cpu_ms", cpuMs / n},
+                                    {"cold_ms", coldMs / n}});
             }
             writeMs += msSince(tw);
             spdlog::info("rendered images {}..{} in {:.1f} ms", ids.front(), ids.back(), ms);
@@ -183,7 +202,11 @@ nlohmann::json runRender(const RenderOptions& o) {
              o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()))},
             {"files", writer.written().size() + 1},
         };
-        if (auto extra = renderer->details(); !extra.is_null()) stats["renderer_stats"] = extra;
+        if (auto extra = renderer->details(); !extra.is_null()) {
+            // Benchmarks read the frame's sample count at the top level.
+            if (extra.contains("samples")) stats["samples"] = extra["samples"];
+            stats["renderer_stats"] = extra;
+        }
         if (scene.mode == display::RenderMode::Mip || scene.mode == display::RenderMode::Xray)
             stats["grey_window"] = {w.lo, w.hi};
         writeFileAtomically(o.out / "render-stats.json", stats.dump(2) + "\n");

@@ -32,6 +32,9 @@ struct RenderOptions {
     RendererChoice renderer = RendererChoice::Default;
     RenderInputs::Gpu gpu;  ///< --gpu-budget, --full-quality
     int threads = 0;
+    /// --warm N: render each batch N more times once loaded and report the median of those
+    /// (images[].ms; the first, loading call is images[].cold_ms).
+    int warmRepeats = 0;
     std::optional<std::filesystem::path> presets;  ///< --presets
     /// Set by a signal handler; checked between render calls (a run stops, cleaned up, with
     /// Interrupted).

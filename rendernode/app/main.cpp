@@ -64,6 +64,10 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(std::uint64_t(1), std::uint64_t(1) << 20));
     render->add_flag("--full-quality", o.gpu.fullQuality,
                      "GPU: level 0 everywhere, no level of detail (what --reference renders)");
+    render->add_option("--warm", o.warmRepeats,
+                       "Render each batch N more times, bricks resident, and report the median "
+                       "of those as images[].ms (benchmarks)")
+        ->check(CLI::Range(0, 1000));
     auto* info = app.add_subcommand("info", "Print the headless GL context this machine gives");
     render->add_option("--presets", presets,
                        "Transfer-function presets folder (default: $LIGHTBOX_CONFIG_DIR/presets, "

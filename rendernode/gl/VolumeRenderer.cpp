@@ -397,6 +397,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                 px.value = src[k].valueDepthHit.x;
                 px.depth = src[k].valueDepthHit.y;
                 px.hit = src[k].valueDepthHit.z > 0.5f;
+                stats_.samples += std::uint64_t(src[k].valueDepthHit.w);
             }
             out.push_back(std::move(img));
         }

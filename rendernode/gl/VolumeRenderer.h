@@ -48,6 +48,7 @@ struct RenderStats {
     std::uint64_t residentBytes = 0, fullResolutionBytes = 0;  ///< decoded, needed channels
     bool budgetLimited = false;
     bool converged = true;  ///< every brick the working set wants was resident for this frame
+    std::uint64_t samples = 0;  ///< volume samples the rays took (counted per ray by the shader)
     int poolSlots = 0;
     std::uint64_t poolGpuBytes = 0;
 };

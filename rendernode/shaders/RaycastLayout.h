@@ -66,7 +66,8 @@ struct TfPointGpu {
     vec4 value;  // x
 };
 
-/// What one ray gives back (raycast::RayResult): premultiplied colour, then value, depth, hit.
+/// What one ray gives back (raycast::RayResult): premultiplied colour, then value, depth, hit
+/// and the number of volume samples it took.
 struct RayResultGpu {
     vec4 color;
     vec4 valueDepthHit;

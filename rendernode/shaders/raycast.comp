@@ -35,6 +35,7 @@ struct Result {
     vec4 color;
     float value, depth;
     bool hit;
+    int samples;  // volume samples taken (benchmarks' samples per second)
 };
 
 vec3 toVoxelPoint(vec3 p) {
@@ -156,6 +157,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     r.value = 0.0;
     r.depth = 0.0;
     r.hit = false;
+    r.samples = 0;
     float t0 = tMin, t1 = kInf;
     for (int i = 0; i < P.modeInfo.y; ++i) {
         vec4 pl = P.clipPlanes[i];
@@ -239,6 +241,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 float tm = ts + 0.5 * w;
                 vec3 s = clamp(tRay0 + tRayD * tm, b.tLo, b.tHi);
                 ++k;
+                ++r.samples;
                 if (mode == LB_MODE_XRAY) {
                     sum += realAt(s) * w;
                 } else if (mode == LB_MODE_MIP) {
@@ -383,6 +386,7 @@ void main() {
         Result blue = traceLenticularSubpixel(g.x, g.y, 2);
         r.color = vec4(red.color.r, r.color.g, blue.color.b,
                        max(max(red.color.a, r.color.a), blue.color.a));
+        r.samples += red.samples + blue.samples;
     } else {
         RayFrameGpu f = frames[g.z];
         vec2 u = vec2(g.xy) + 0.5;
@@ -392,5 +396,5 @@ void main() {
     }
     int at = (g.z * P.image.y + g.y) * P.image.x + g.x;
     results[at].color = r.color;
-    results[at].valueDepthHit = vec4(r.value, r.depth, r.hit ? 1.0 : 0.0, 0.0);
+    results[at].valueDepthHit = vec4(r.value, r.depth, r.hit ? 1.0 : 0.0, float(r.samples));
 }
