@@ -114,6 +114,10 @@ nlohmann::json runRender(const RenderOptions& o) {
     std::error_code ec;
     if (!fs::exists(o.store, ec)) throw CommandError(o.store.string() + ": no such brick store");
     const brick::BrickStoreReader store(o.store);
+    if (scene.mode == display::RenderMode::Labels && !store.metadata().hasLabels)
+        throw CommandError(o.store.string() +
+                           ": the scene's mode is labels but the store has no label channel "
+                           "(ingest with --labels)");
 
     // The reference needs a preset only for DVR; the folder is handed on either way.
     const fs::path presets = presetDirectory(o.presets);

@@ -670,6 +670,9 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
         "bad-preset.json", R"({"mode":"dvr","camera":{"eye":[20,18,-300],"look_at":[20,18,10]},
             "transfer_function":{"preset":"no-such-preset"}})");
     const fs::path aFile = writeText("a-file", "x");
+    const fs::path labelsScene = writeText(
+        "labels-scene.json",
+        R"({"mode":"labels","camera":{"eye":[20,18,-300],"look_at":[20,18,10]}})");
 
     struct Case {
         std::string name;
@@ -690,6 +693,7 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
         {"image out of range", store, mono, good, dir_ / "o9", {"--images", "0-3"}},
         {"malformed image list", store, mono, good, dir_ / "o10", {"--images", "0,x"}},
         {"unknown preset", store, mono, badPreset, dir_ / "o11"},
+        {"labels mode on a store without labels", store, mono, labelsScene, dir_ / "o13"},
         {"missing presets folder",
          store,
          mono,
