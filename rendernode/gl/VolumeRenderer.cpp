@@ -293,24 +293,36 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         for (std::size_t i = 1; i < tfp.size(); ++i)
             fine = fine && tfp[i].value - tfp[i - 1].value >= 8 * texel;
         if (fine) {
-            std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4);
-            for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
-                const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
-                table[std::size_t(i) * 4 + 0] = float(c.r);
-                table[std::size_t(i) * 4 + 1] = float(c.g);
-                table[std::size_t(i) * 4 + 2] = float(c.b);
-                table[std::size_t(i) * 4 + 3] = float(c.a);
+            // Rows 0..levels-1: alpha corrected for a full step at that level (unmodulated DVR
+            // then needs no pow per sample); the last row: the function itself.
+            const bool corrected =
+                !setup.boundaryEnhancement.enabled && !setup.viewDependentTransparency.enabled;
+            const int levels = store_.layout().levelCount();
+            const int rows = levels + 1;
+            std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4 * std::size_t(rows));
+            for (int row = 0; row < rows; ++row) {
+                const double exponent = setup.stepMm * std::ldexp(1.0, row) / setup.voxelMm;
+                for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
+                    const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
+                    const double a = std::clamp(c.a, 0.0, 1.0);
+                    float* t = &table[(std::size_t(row) * LB_TF_TABLE_SIZE + std::size_t(i)) * 4];
+                    t[0] = float(c.r);
+                    t[1] = float(c.g);
+                    t[2] = float(c.b);
+                    t[3] = float(row < levels ? 1.0 - std::pow(1.0 - a, exponent) : c.a);
+                }
             }
-            if (!tfTable_.id()) {
-                tfTable_ = Texture(GL_TEXTURE_2D, GL_RGBA32F, {LB_TF_TABLE_SIZE, 1, 1});
+            if (!tfTable_.id() || tfTable_.size()[1] != rows) {
+                tfTable_ = Texture(GL_TEXTURE_2D, GL_RGBA32F, {LB_TF_TABLE_SIZE, rows, 1});
                 tfTable_.setFilter(GL_LINEAR);
             }
-            glTextureSubImage2D(tfTable_.id(), 0, 0, 0, LB_TF_TABLE_SIZE, 1, GL_RGBA, GL_FLOAT,
+            glTextureSubImage2D(tfTable_.id(), 0, 0, 0, LB_TF_TABLE_SIZE, rows, GL_RGBA, GL_FLOAT,
                                 table.data());
             checkGlError("uploading the transfer-function table");
             // Texel i's centre (i + 0.5) / N sits at value v0 + i * texel.
             p.opaqueRange.z = float(1.0 / (texel * LB_TF_TABLE_SIZE));
             p.opaqueRange.w = float(0.5 / LB_TF_TABLE_SIZE - v0 / (texel * LB_TF_TABLE_SIZE));
+            if (corrected) flags |= LB_FLAG_TF_CORRECTED;
             flags |= LB_FLAG_TF_TABLE;
         }
     }

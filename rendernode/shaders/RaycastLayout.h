@@ -18,7 +18,7 @@ LB_CONST(int, LB_TRANSFER_FUNCTION_BINDING, 2)
 LB_CONST(int, LB_LABEL_STYLES_BINDING, 3)
 LB_CONST(int, LB_RAY_RESULTS_BINDING, 4)
 LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree index
-LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // sampler2D (N x 1) of the transfer function
+LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // sampler2D (N x levels + 1) of the transfer function
 LB_CONST(int, LB_TF_TABLE_SIZE, 4096)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
 
@@ -36,6 +36,8 @@ LB_CONST(int, LB_FLAG_VIEW_DEPENDENT, 4)
 LB_CONST(int, LB_FLAG_LENTICULAR, 8)
 LB_CONST(int, LB_FLAG_SHADED, 16)  // diffuse or specular light: the gradient matters
 LB_CONST(int, LB_FLAG_TF_TABLE, 32)  // the table reproduces the function: no per-sample scan
+LB_CONST(int, LB_FLAG_TF_CORRECTED, 64)  // DVR without modulation: table rows per level hold
+                                         // alpha corrected for a full step
 
 /// Per frame: everything rendering::RenderSetup holds, in float.
 struct RaycastParams {

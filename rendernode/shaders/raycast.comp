@@ -64,9 +64,13 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
 // same index in every lane, which SIMD CPUs run faster than a diverging binary search.
 layout(binding = LB_TF_TABLE_UNIT) uniform sampler2D tfTable;
 
-vec4 sampleTf(float value) {
+// Row r of the table: rows below the last hold alpha already corrected for a full step at
+// level r; the last row holds the function itself (see VolumeRenderer).
+vec4 sampleTf(float value, int row) {
     if ((kFlags & LB_FLAG_TF_TABLE) != 0)
-        return textureLod(tfTable, vec2(value * P.opaqueRange.z + P.opaqueRange.w, 0.5), 0.0);
+        return textureLod(tfTable, vec2(value * P.opaqueRange.z + P.opaqueRange.w,
+                                        (float(row) + 0.5) / float(textureSize(tfTable, 0).y)),
+                          0.0);
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
     for (int i = 1; i < n; ++i) {
@@ -180,10 +184,13 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     if (!(t0 <= t1)) return r;
 
     const int mode = kMode;
-    float len = t1 - t0;
-    float n = max(1.0, ceil(len / P.step.x));
-    float dt0 = len / n;
+    // Steps of the level-0 step from the entry, the last one cut at the exit (as the CPU
+    // reference marches), so a full step's opacity correction is a constant per level.
+    float dt0 = max(P.step.x, (t1 - t0) * 1e-9);
     float invVoxel = 1.0 / P.step.y;
+    const bool corrected = (kFlags & LB_FLAG_TF_CORRECTED) != 0;
+    int rawRow = textureSize(tfTable, 0).y - 1;
+    int finalSlot = -1;
 
     float sum = 0.0, best = -kInf, bestT = t0;
     vec3 rgb = vec3(0.0);
@@ -232,7 +239,10 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             }
             // Samples whose midpoint lies in this leaf; the leaf holding t1 takes the rest.
             vec3 tRay0 = ov * b.tScale + b.tOffset, tRayD = dv * b.tScale;
-            int kEnd = tb >= t1 ? int(ceil((t1 - tBase) / h))
+            // With corrected alpha the loop takes full steps only; the cut last step follows
+            // the walk, so no sample in the loop pays for a pow.
+            int kEnd = tb >= t1 ? (corrected ? int(floor((t1 - tBase) / h))
+                                             : int(ceil((t1 - tBase) / h)))
                                 : int(ceil((tb - tBase) / h - 0.5));
             for (; k < kEnd && !done; ) {
                 float ts = tBase + float(k) * h;
@@ -267,7 +277,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 } else if (mode == LB_MODE_DVR) {
                     float f = realAt(s);
                     if (f < P.opaqueRange.x || f > P.opaqueRange.y) continue;
-                    vec4 c = sampleTf(f);
+                    vec4 c = sampleTf(f, corrected ? b.level : rawRow);
                     if (!(c.a > 0.0)) continue;
                     // Unlit and unmodulated: no gradient is read at all.
                     const bool needsGradient =
@@ -284,7 +294,8 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                         float facing = gl > 1e-12 ? abs(dot(g, dir)) / gl : 0.0;
                         a0 *= P.viewDependent.x + P.viewDependent.y * pow(1.0 - facing, P.viewDependent.z);
                     }
-                    float aStep = 1.0 - pow(1.0 - clamp(a0, 0.0, 1.0), w * invVoxel);
+                    float aStep = corrected ? a0
+                                            : 1.0 - pow(1.0 - clamp(a0, 0.0, 1.0), w * invVoxel);
                     vec4 lit = shade(c, g, dir);
                     float wt = (1.0 - alpha) * aStep;
                     rgb += wt * lit.rgb;
@@ -306,6 +317,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             }
             lastSlot = slot;
         }
+        finalSlot = slot;
         if (done || exitAxis < 0 || tExit >= t1) break;
         bool forward = dv[exitAxis] > 0.0;
         int next = lbIndexNeighbour(at, 2 * exitAxis + (forward ? 1 : 0));
@@ -314,6 +326,25 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         p[exitAxis] = forward ? hi[exitAxis] : lo[exitAxis];
         at = lbIndexDescend(next, p, dims, B);
         tCur = max(tCur, tExit);
+    }
+
+    if (mode == LB_MODE_DVR && corrected && !done && finalSlot >= 0 && h > 0.0) {
+        // The cut last step, with the exact correction for its width.
+        float ts = tBase + float(k) * h;
+        float w = min(h, t1 - ts);
+        BrickRef b = brickRef(finalSlot);
+        vec3 s = texCoord(b, ov + dv * (ts + 0.5 * w));
+        float f = realAt(s);
+        vec4 c = sampleTf(f, rawRow);
+        if (w > 0.0 && c.a > 0.0 && f >= P.opaqueRange.x && f <= P.opaqueRange.y) {
+            ++r.samples;
+            vec3 g = (kFlags & LB_FLAG_SHADED) != 0 ? worldGradient(b, s) : vec3(0.0);
+            float aStep = 1.0 - pow(1.0 - clamp(c.a, 0.0, 1.0), w * invVoxel);
+            vec4 lit = shade(c, g, dir);
+            float wt = (1.0 - alpha) * aStep;
+            rgb += wt * lit.rgb;
+            alpha += wt;
+        }
     }
 
     if (mode == LB_MODE_XRAY) {

@@ -23,19 +23,25 @@ Mat4 voxelToPatient(const brick::VolumeGeometry& g) {
     return m;
 }
 
-// Samples of the clipped segment: midpoints of n equal sub-intervals no longer than the step.
+// Samples of the clipped segment: midpoints of steps of stepMm from its entry, the last one
+// cut at the exit. Fixed steps keep each full step's opacity correction a constant (the GPU
+// folds it into its transfer-function table).
 struct Marching {
-    double t0 = 0, dt = 0;
-    long n = 0;
+    double t0 = 0, t1 = 0, dt = 0;
+    long n = 0;  ///< pieces, the last possibly shorter
+    double width(long k) const { return std::min(dt, t1 - (t0 + double(k) * dt)); }
+    double mid(long k) const { return t0 + double(k) * dt + 0.5 * width(k); }
 };
 
 Marching marching(const Interval& iv, double stepMm) {
     const double len = iv.t1 - iv.t0;
-    const double steps = std::ceil(len / stepMm);
     Marching m;
     m.t0 = iv.t0;
-    m.n = std::max(1L, static_cast<long>(std::min(steps, 1e9)));
-    m.dt = len / double(m.n);
+    m.t1 = iv.t1;
+    // A cap on the sample count (a degenerate huge segment) widens the step instead.
+    m.dt = std::max(stepMm, len / 1e9);
+    m.n = std::max(1L, static_cast<long>(std::ceil(len / m.dt)));
+    if (!(len > 0)) m.dt = 0;
     return m;
 }
 
@@ -64,12 +70,9 @@ Rgba shade(const display::Shading& sh, Rgba c, Vec3 gradient, Vec3 dir) {
 
 RayResult traceXray(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Marching m) {
     double sum = 0;
-    for (long k = 0; k < m.n; ++k) {
-        const double t = m.t0 + (double(k) + 0.5) * m.dt;
-        sum += sampleTrilinear(v, ov + dv * t);
-    }
+    for (long k = 0; k < m.n; ++k) sum += sampleTrilinear(v, ov + dv * m.mid(k)) * m.width(k);
     RayResult r;
-    r.value = sum * m.dt;
+    r.value = sum;
     r.color = {r.value, r.value, r.value, 1};
     r.hit = true;
     return r;
@@ -79,7 +82,7 @@ RayResult traceMip(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
     double best = -std::numeric_limits<double>::infinity();
     double bestT = m.t0;
     for (long k = 0; k < m.n; ++k) {
-        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const double t = m.mid(k);
         const double f = sampleTrilinear(v, ov + dv * t);
         if (f > best) {
             best = f;
@@ -105,7 +108,7 @@ RayResult traceIso(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
     bool found = fPrev >= iso;
     if (found) tHit = tPrev;
     for (long k = 0; !found && k <= m.n; ++k) {
-        const double t = std::min(m.t0 + (double(k) + 0.5) * m.dt, m.t0 + m.n * m.dt);
+        const double t = k < m.n ? m.mid(k) : m.t1;  // the exit point last
         const double f = sampleTrilinear(v, ov + dv * t);
         if (f >= iso) {
             // Bisection on the trilinear field between the bracketing samples.
@@ -134,10 +137,10 @@ RayResult traceIso(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
 RayResult traceDvr(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
                    Marching m) {
     // TF alpha is per reference step (one voxel); correct it for the actual step.
-    const double ratio = m.dt / s.voxelMm;
     double cr = 0, cg = 0, cb = 0, a = 0;
     for (long k = 0; k < m.n && a < s.earlyTermination; ++k) {
-        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const double t = m.mid(k);
+        const double ratio = m.width(k) / s.voxelMm;
         const Vec3 pv = ov + dv * t;
         const Rgba c = s.transferFunction.sample(sampleTrilinear(v, pv));
         if (!(c.a > 0)) continue;
@@ -172,12 +175,12 @@ RayResult traceDvr(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
 
 RayResult traceLabels(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
                       Marching m) {
-    const double ratio = m.dt / s.voxelMm;
     double cr = 0, cg = 0, cb = 0, a = 0;
     double firstT = 0;
     bool any = false;
     for (long k = 0; k < m.n && a < s.earlyTermination; ++k) {
-        const double t = m.t0 + (double(k) + 0.5) * m.dt;
+        const double t = m.mid(k);
+        const double ratio = m.width(k) / s.voxelMm;
         const std::uint16_t id = sampleLabel(v, ov + dv * t);
         if (id == 0 || id >= s.labels.size() || !s.labels[id].visible) continue;
         const auto& c = s.labels[id].rgba;
