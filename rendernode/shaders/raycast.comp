@@ -5,7 +5,8 @@
 // level is that of the brick sampled. While the level stays the same the grid is the CPU
 // reference's, so at full quality both take the same samples. Leaves with nothing to sample
 // (transparent, culled) are skipped whole.
-layout(local_size_x = 8, local_size_y = 8, local_size_z = 1) in;
+// 16 consecutive pixels per row: llvmpipe's SIMD lanes run along x (4x16 was 1.6x slower).
+layout(local_size_x = 16, local_size_y = 16, local_size_z = 1) in;
 
 #include "brick_pool.glsl"
 #include "RaycastLayout.h"
