@@ -245,14 +245,15 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             int kEnd = tb >= t1 ? (corrected ? int(floor((t1 - tBase) / h))
                                              : int(ceil((t1 - tBase) / h)))
                                 : int(ceil((tb - tBase) / h - 0.5));
+            int kFirst = k;
             for (; k < kEnd && !done; ) {
                 float ts = tBase + float(k) * h;
-                float w = min(h, t1 - ts);
-                if (!(w > 0.0)) break;
+                // Corrected DVR takes full steps only; other modes also the cut last one.
+                float w = corrected ? h : min(h, t1 - ts);
+                if (!corrected && !(w > 0.0)) break;
                 float tm = ts + 0.5 * w;
                 vec3 s = clamp(tRay0 + tRayD * tm, b.tLo, b.tHi);
                 ++k;
-                ++r.samples;
                 if (mode == LB_MODE_XRAY) {
                     sum += realAt(s) * w;
                 } else if (mode == LB_MODE_MIP) {
@@ -277,7 +278,8 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     isoPrevF = f;
                 } else if (mode == LB_MODE_DVR) {
                     float f = realAt(s);
-                    if (f < P.opaqueRange.x || f > P.opaqueRange.y) continue;
+                    // (The table is exactly 0 there already.)
+                    if (!corrected && (f < P.opaqueRange.x || f > P.opaqueRange.y)) continue;
                     vec4 c = sampleTf(f, corrected ? b.level : rawRow);
                     if (!(c.a > 0.0)) continue;
                     // Unlit and unmodulated: no gradient is read at all.
@@ -316,6 +318,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     if (alpha >= P.step.z) done = true;
                 }
             }
+            r.samples += k - kFirst;
             lastSlot = slot;
         }
         finalSlot = slot;
