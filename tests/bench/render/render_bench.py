@@ -104,6 +104,9 @@ class Node:
         self.reference = "--reference" in self.help
         # GPU at level 0 everywhere (no LOD): the like-for-like setting against VTK's mappers.
         self.full_quality = "--full-quality" in self.help
+        # `--warm N`: N more frames with the bricks resident, images[].ms their median.
+        self.warm_flag = "--warm" in self.help
+        self.warm = 0
         if not self.reference:
             self.missing.append("lightbox-node render has no --reference: the numpy stand-in "
                                 "is the reference")
@@ -111,7 +114,7 @@ class Node:
             self.missing.append("lightbox-node render has no --float: no PFM to score")
             self.exists = False
 
-    def render(self, store, display, scene, out, reference=False, extra=()):
+    def render(self, store, display, scene, out, reference=False, extra=(), warm=True):
         """Render once; returns (stats, first image as float32) or (None, reason)."""
         if out.exists():
             shutil.rmtree(out)
@@ -119,6 +122,8 @@ class Node:
                "--out", out, "--float"]
         if reference:
             cmd.append("--reference")
+        elif warm and self.warm_flag and self.warm > 0:
+            cmd += ["--warm", self.warm]
         cmd += list(extra)
         t = time.perf_counter()
         p = run(cmd, check=False)
@@ -148,15 +153,21 @@ def image_cpu_ms(stats):
     return statistics.median(ms) if ms else None
 
 
-def image_caster_ms(stats):
+def image_caster_ms(stats, warm=0):
     """Per-image ms of the caster alone (GPU dispatch + read-back, from renderer_stats.calls):
-    the part of a frame that repeats once the working set is resident. `ms` also holds the
-    first frame's brick loading and uploads, which VTK's dropped warm-up frame hides."""
+    the part of a frame that repeats once the working set is resident. Without --warm, `ms`
+    also holds the first frame's brick loading and uploads, which VTK's dropped warm-up frame
+    hides. With --warm W the node makes 1 + W calls per batch, the first one cold: only the
+    warm calls count."""
     calls = (stats.get("renderer_stats") or {}).get("calls") or []
     if not calls or any("gpu_ms" not in c for c in calls):
         return None
-    images = sum(c.get("images", 1) for c in calls)
-    return sum(c["gpu_ms"] + c.get("readback_ms", 0.0) for c in calls) / max(images, 1)
+    if warm > 0 and len(calls) % (1 + warm) == 0:
+        calls = [c for i, c in enumerate(calls) if i % (1 + warm) != 0]
+    per = [(c["gpu_ms"] + c.get("readback_ms", 0.0)) / max(c.get("images", 1), 1) for c in calls]
+    return statistics.median(per) if warm > 0 else sum(
+        c["gpu_ms"] + c.get("readback_ms", 0.0) for c in calls) / max(
+        sum(c.get("images", 1) for c in calls), 1)
 
 
 def timed_renders(node, repeats, *render_args, extra=()):
@@ -167,7 +178,8 @@ def timed_renders(node, repeats, *render_args, extra=()):
         stats, img = node.render(*render_args, extra=extra)
         if stats is None:
             return None, img, None
-        got.append((image_ms(stats), image_cpu_ms(stats), image_caster_ms(stats)))
+        warm = node.warm if node.warm_flag and stats.get("renderer") == "gpu" else 0
+        got.append((image_ms(stats), image_cpu_ms(stats), image_caster_ms(stats, warm)))
         if stats.get("renderer") != "gpu":
             break
     med = [statistics.median(x) if all(v is not None for v in x) else None
@@ -241,8 +253,12 @@ def main():
                     help="a store with a label channel for the labels row of modes.csv "
                          "(default: the bundled torso label map, ingested under --work)")
     ap.add_argument("--frames", type=int, default=5, help="VTK: timed frames after a warm-up")
-    ap.add_argument("--repeats", type=int, default=3,
-                    help="Lightbox GPU: runs per configuration (median of the per-image ms)")
+    ap.add_argument("--repeats", type=int, default=None,
+                    help="Lightbox GPU: runs per configuration (median of the per-image ms; "
+                         "default 1 with the node's --warm, else 3)")
+    ap.add_argument("--warm", type=int, default=3,
+                    help="Lightbox GPU tiles: lightbox-node --warm N (warm frames after the "
+                         "cold one; 0: cold frames only)")
     ap.add_argument("--rounds", type=int, default=3,
                     help="interleaved rounds of VTK and Lightbox at the matched configuration")
     ap.add_argument("--holovizio-with-reference", action="store_true",
@@ -259,6 +275,12 @@ def main():
         bc.fail(f"{ingest} is not built (./deploy/build.sh --target lightbox-ingest)")
     log(run([sys.executable, HERE / "check_reference.py"]).stdout.strip())
     node = Node(args.bin / "lightbox-node")
+    node.warm = args.warm
+    if args.repeats is None:
+        args.repeats = 1 if node.warm_flag and args.warm > 0 else 3
+    if node.exists and not node.warm_flag:
+        node.missing.append("lightbox-node has no --warm: Lightbox tile times are cold frames "
+                            "(brick loading and uploads included), VTK's are warm")
     missing = list(node.missing)
     store, nii = prepare(args, ingest)
     vol, vox2lps = bc.read_nifti(nii)
@@ -271,6 +293,7 @@ def main():
         "volume": {"dims": list(vol.shape[::-1]), "voxel_mm": bc.voxel_mm(vox2lps)},
         "image": [W, H], "camera": camera,
         "lightbox_node": str(node.binary) if node.exists else None,
+        "lightbox_warm_frames": node.warm if node.warm_flag else 0,
         "lightbox_node_version": run([node.binary, "--version"], check=False).stdout.strip()
         if node.exists else None,
         # Uncommitted edits under rendernode/ mean the node binary may not match the commit.
@@ -533,13 +556,15 @@ def mode_table(args, node, store, camera, vol, vox2lps, vtk, missing):
         elif not args.no_holovizio:
             lf = scene_file(args.work, f"mode-{m}-lf",
                             bc.make_scene(m, cam, model=model, **BASE))
-            stats, img = node.render(st, HOLOVIZIO, lf, args.work / "mode-run-lf")
+            # Cold (no --warm): 96 images in batches, so loading is spread over the frame.
+            stats, img = node.render(st, HOLOVIZIO, lf, args.work / "mode-run-lf", warm=False)
             if stats is None:
                 row["note"] = f"holovizio-96 failed: {img}"
             else:
                 row["frame_96_ms"] = stats.get("total_ms")
                 c = image_caster_ms(stats)
                 row["frame_96_caster_ms"] = None if c is None else c * len(stats["images"])
+                row["frame_96_warm"] = False
                 row["frame_96_wall_ms"] = stats["wall_ms"]
                 n = samples_of(stats)
                 if n and stats.get("total_ms"):
@@ -644,12 +669,16 @@ def plot_images(path, ref, vtk, lb_images):
 
 def write_summary(path, result, rows, modes):
     env = result["environment"]
+    warm_note = "" if not env.get("lightbox_warm_frames") else (
+        f", tiles timed with --warm {env['lightbox_warm_frames']} (median of the warm frames), "
+        "96-projector frames cold")
     lines = [f"# Render benchmark results ({env['date_utc']} UTC, commit {env['commit']})", "",
              f"Generated by `tests/bench/render/render_bench.py`. {env['cpus']} CPUs, load "
              f"average at start {env['load_average_at_start'][0]:.1f}; GL: "
              f"{env.get('gl_renderer')}; VTK {env.get('vtk')}; image {W}x{H}; "
              f"{env.get('lightbox_node_version') or 'no lightbox-node'}"
-             f"{' (rendernode/ had uncommitted edits)' if env.get('rendernode_dirty') else ''}; "
+             f"{' (rendernode/ had uncommitted edits)' if env.get('rendernode_dirty') else ''}"
+             f"{warm_note}; "
              f"reference: {result['reference']['dvr']} at step "
              f"{REFERENCE_QUALITY['step_voxels']}, no early termination.", ""]
     if result["missing"]:
