@@ -199,6 +199,8 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     bool any = false;
     float isoPrevT = t0, isoPrevF = 0.0;
     bool isoStarted = false, isoFound = false;
+    float isoBracketT = 0.0;
+    bool isoBracketed = false;  // false with isoFound: the hit is the entry point itself
     int lastSlot = -1;
 
     float h = 0.0, tBase = t0;
@@ -262,20 +264,17 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 } else if (mode == LB_MODE_ISO) {
                     float f = realAt(s);
                     if (f >= P.step.w) {
-                        // Bisection on the trilinear field between the bracketing samples.
-                        float ta = isoPrevT, tbb = tm;
-                        for (int it = 0; it < 24; ++it) {
-                            float mid = 0.5 * (ta + tbb);
-                            if (realAt(texCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
-                            else ta = mid;
-                        }
-                        bestT = tbb;
+                        // Bracketed: the bisection runs once after the walk (a loop in here
+                        // would run masked on every sample of a SIMD CPU).
+                        isoBracketT = tm;
+                        isoBracketed = true;
                         isoFound = true;
                         lastSlot = slot;
                         done = true;
+                    } else {
+                        isoPrevT = tm;
+                        isoPrevF = f;
                     }
-                    isoPrevT = tm;
-                    isoPrevF = f;
                 } else if (mode == LB_MODE_DVR) {
                     float f = realAt(s);
                     // (The table is exactly 0 there already.)
@@ -364,17 +363,22 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         if (!isoFound && lastSlot >= 0) {
             // The reference's last sample sits on the exit point.
             BrickRef b = brickRef(lastSlot);
-            float f = realAt(texCoord(b, ov + dv * t1));
-            if (f >= P.step.w) {
-                float ta = isoPrevT, tbb = t1;
-                for (int it = 0; it < 24; ++it) {
-                    float mid = 0.5 * (ta + tbb);
-                    if (realAt(texCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
-                    else ta = mid;
-                }
-                bestT = tbb;
+            if (realAt(texCoord(b, ov + dv * t1)) >= P.step.w) {
+                isoBracketT = t1;
+                isoBracketed = true;
                 isoFound = true;
             }
+        }
+        if (isoBracketed) {
+            // Bisection on the trilinear field between the bracketing samples.
+            BrickRef b = brickRef(lastSlot);
+            float ta = isoPrevT, tbb = isoBracketT;
+            for (int it = 0; it < 24; ++it) {
+                float mid = 0.5 * (ta + tbb);
+                if (realAt(texCoord(b, ov + dv * mid)) >= P.step.w) tbb = mid;
+                else ta = mid;
+            }
+            bestT = tbb;
         }
         if (isoFound) {
             BrickRef b = brickRef(lastSlot);

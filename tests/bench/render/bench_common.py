@@ -2,7 +2,8 @@
 ray caster that follows protocol/display/SCENE.md and rendernode/raycast (the stand-in reference).
 
 The numpy caster mirrors `lightbox::raycast::traceRay` for pinhole cameras: box [-0.5, dims-0.5]
-in voxel space, n = ceil(L / step) equal pieces sampled at their midpoints, trilinear samples
+in voxel space, steps of `step` from the entry (the last cut at the exit) sampled at their
+midpoints, each weighted or opacity-corrected by its own width, trilinear samples
 clamped to the outer voxel centres, TF alpha per level-0 voxel corrected by dt / voxelMm, front to
 back until `early_termination`. It is an independent implementation of the same maths, written
 from SCENE.md, used to check VTK's placement (MIP) and as the reference while `lightbox-node
@@ -285,11 +286,12 @@ def reference_render(vol, vox2lps, scene, width, height, progress=None):
     hit = t0 <= t1
     length = np.where(hit, t1 - t0, 0.0)
     n = np.where(hit, np.maximum(1, np.ceil(length / step)), 0).astype(np.int64)
-    dt = np.where(n > 0, length / np.maximum(n, 1), 0.0)
+    dt = np.where(n > 0, step, 0.0)
 
     # Rays sorted by sample count, longest first: at step k the live rays are a prefix.
     order = np.argsort(-n, kind="stable")
     n_s, t0_s, dt_s, dv_s = n[order], t0[order], dt[order], dv[order]
+    len_s = length[order]
     count = len(n_s)
     acc = np.zeros((count, 3)) if mode == "dvr" else None
     alpha = np.zeros(count)
@@ -306,17 +308,18 @@ def reference_render(vol, vox2lps, scene, width, height, progress=None):
         if live == 0:
             break
         sl = slice(0, live)
-        t = t0_s[sl] + (k + 0.5) * dt_s[sl]
+        wk = np.minimum(dt_s[sl], len_s[sl] - k * dt_s[sl])  # the last step is cut
+        t = t0_s[sl] + k * dt_s[sl] + 0.5 * wk
         p = ov[None, :] + dv_s[sl] * t[:, None]
         f = _trilinear(flat, dims, p)
         if mode == "xray":
-            out[sl] += f * dt_s[sl]
+            out[sl] += f * wk
         elif mode == "mip":
             np.maximum(out[sl], f, out=out[sl])
         else:
             a0 = np.interp(f, pts, tfc[:, 3])
             go = (alpha[sl] < et) & (a0 > 0)
-            a = 1.0 - np.power(1.0 - np.clip(a0, 0.0, 1.0), dt_s[sl] / vmm)
+            a = 1.0 - np.power(1.0 - np.clip(a0, 0.0, 1.0), wk / vmm)
             w = np.where(go, (1.0 - alpha[sl]) * a, 0.0)
             for c in range(3):
                 acc[sl, c] += w * np.interp(f, pts, tfc[:, c])
