@@ -225,6 +225,10 @@ void BrickPool::upload(int slot, const brick::BrickStoreReader& reader, std::uin
     put(Channel::Scalar);
     if (gradient_.id()) put(Channel::Gradient);
     if (labels_.id()) put(Channel::Label);
+    setBrickInfo(slot, rec, node);
+}
+
+void BrickPool::setBrickInfo(int slot, const brick::NodeRecord& rec, std::uint32_t node) {
     setBrickInfo(
         slot, {{0, 0, 0, static_cast<std::int32_t>(node)},
                {static_cast<std::int32_t>(rec.brick[0]), static_cast<std::int32_t>(rec.brick[1]),

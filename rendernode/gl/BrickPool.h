@@ -67,6 +67,8 @@ public:
     void uploadChannel(int slot, brick::Channel channel, std::span<const std::byte> decoded);
     /// Records which brick a slot holds (upload() does this from the node record).
     void setBrickInfo(int slot, const layout::BrickInfo& info);
+    /// The same from the store's record of `node`: brick, level, min/max, gradient scale.
+    void setBrickInfo(int slot, const brick::NodeRecord& record, std::uint32_t node);
 
     /// Binds the atlases to their LB_*_ATLAS_UNIT units and the buffer to LB_BRICK_POOL_BINDING.
     void bind() const;

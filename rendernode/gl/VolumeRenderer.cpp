@@ -44,13 +44,10 @@ void ensureBuffer(Buffer& b, std::size_t bytes) {
     if (b.size() < bytes) b = Buffer(bytes);
 }
 
-std::uint64_t decodedBytesPerNode(const brick::StoreMetadata& m, const loader::ChannelNeeds& n) {
-    const std::uint64_t edge = std::uint64_t(m.brickSize) + 2 * brick::kApron;
-    std::uint64_t per = 0;
-    if (n.scalar) per += brick::bytesPerVoxel(m.scalarType);
-    if (n.gradient) per += 4;
-    if (n.label) per += 2;
-    return edge * edge * edge * per;
+int max3DTextureSize() {
+    GLint n = 0;
+    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &n);
+    return n;
 }
 
 }  // namespace
@@ -81,10 +78,8 @@ VolumeRenderer::~VolumeRenderer() {
 }
 
 int VolumeRenderer::budgetSlots(const loader::ChannelNeeds& needs) const {
-    GLint max3D = 0;
-    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
     const auto g = slotGridForBudget(store_.metadata(), needs.gradient, needs.label,
-                                     options_.poolBudgetBytes, max3D);
+                                     options_.poolBudgetBytes, max3DTextureSize());
     return g[0] * g[1] * g[2];
 }
 
@@ -94,8 +89,6 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
                               poolChannels_.scalar == needs.scalar;
     if (sameChannels && pool_->capacity() >= minSlots) return;
     const auto& meta = store_.metadata();
-    GLint max3D = 0;
-    glGetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3D);
     BrickPoolOptions po;
     po.gradient = needs.gradient;
     po.labels = needs.label;
@@ -103,7 +96,7 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
                                   sizeof(layout::BrickInfo);
     const std::uint64_t want = std::uint64_t(slots) * perSlot + sizeof(layout::PoolHeader);
     po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels,
-                                    std::min(want, options_.poolBudgetBytes), max3D);
+                                    std::min(want, options_.poolBudgetBytes), max3DTextureSize());
     pool_.reset();  // free the old atlases before allocating the new ones
     pool_ = std::make_unique<BrickPool>(meta, po);
     residency_ = std::make_unique<loader::ResidencyTable>(pool_->capacity());
@@ -155,13 +148,7 @@ void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
                 const auto& bytes = b.channels[std::size_t(c)];
                 if (!bytes.empty()) pool_->uploadChannel(a->slot, c, bytes);
             }
-            const auto& rec = store_.nodes()[b.node];
-            pool_->setBrickInfo(
-                a->slot,
-                {{0, 0, 0, std::int32_t(b.node)},
-                 {std::int32_t(rec.brick[0]), std::int32_t(rec.brick[1]),
-                  std::int32_t(rec.brick[2]), rec.level},
-                 {float(rec.minValue), float(rec.maxValue), rec.gradientMax, 0.f}});
+            pool_->setBrickInfo(a->slot, store_.nodes()[b.node], b.node);
             ++stats_.uploadedBricks;
         }
     }
@@ -213,7 +200,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     req.transferFunction = tf;
     req.tiles = images;
     req.channels = needs;
-    req.budgetBytes = std::uint64_t(maxSlots) * decodedBytesPerNode(meta, needs);
+    req.budgetBytes = std::uint64_t(maxSlots) * loader::decodedBytesPerNode(meta, needs);
     const loader::WorkingSet ws = loader::selectWorkingSet(store_, req);
     stats_.selectMs = msSince(t);
 
@@ -320,8 +307,9 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                                 table.data());
             checkGlError("uploading the transfer-function table");
             // Texel i's centre (i + 0.5) / N sits at value v0 + i * texel.
-            p.opaqueRange.z = float(1.0 / (texel * LB_TF_TABLE_SIZE));
-            p.opaqueRange.w = float(0.5 / LB_TF_TABLE_SIZE - v0 / (texel * LB_TF_TABLE_SIZE));
+            p.tfTable = {float(1.0 / (texel * LB_TF_TABLE_SIZE)),
+                         float(0.5 / LB_TF_TABLE_SIZE - v0 / (texel * LB_TF_TABLE_SIZE)),
+                         float(rows), 0};
             if (corrected) flags |= LB_FLAG_TF_CORRECTED;
             flags |= LB_FLAG_TF_TABLE;
         }

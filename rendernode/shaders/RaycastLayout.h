@@ -50,8 +50,8 @@ struct RaycastParams {
     vec4 boundary;            // kc, ks, ke, gradient scale
     vec4 viewDependent;       // kc, ks, ke, 0
     vec4 isoColor;            // rgb, 0
-    vec4 opaqueRange;         // x, y: real values where the transfer function has alpha > 0;
-                              // z, w: table coordinate = value * z + w
+    vec4 opaqueRange;         // x, y: real values where the transfer function has alpha > 0
+    vec4 tfTable;             // x, y: table coordinate = value * x + y; z: rows; w: 0
     vec4 clipPlanes[8];       // world: xyz normal, w offset; keeps dot(n, p) + w >= 0
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |
@@ -76,7 +76,8 @@ struct RayResultGpu {
 };
 
 #ifdef __cplusplus
-static_assert(sizeof(RaycastParams) == 16 * (3 + 3 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 8 + 1 + 3));
+static_assert(sizeof(RaycastParams) ==
+              16 * (3 + 3 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 8 + 1 + 3));
 static_assert(sizeof(RayFrameGpu) == 96 && sizeof(TfPointGpu) == 32 && sizeof(RayResultGpu) == 32);
 }  // namespace lightbox::gl::layout
 #endif

@@ -69,8 +69,8 @@ layout(binding = LB_TF_TABLE_UNIT) uniform sampler2D tfTable;
 // level r; the last row holds the function itself (see VolumeRenderer).
 vec4 sampleTf(float value, int row) {
     if ((kFlags & LB_FLAG_TF_TABLE) != 0)
-        return textureLod(tfTable, vec2(value * P.opaqueRange.z + P.opaqueRange.w,
-                                        (float(row) + 0.5) / float(textureSize(tfTable, 0).y)),
+        return textureLod(tfTable, vec2(value * P.tfTable.x + P.tfTable.y,
+                                        (float(row) + 0.5) / P.tfTable.z),
                           0.0);
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
@@ -190,7 +190,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     float dt0 = max(P.step.x, (t1 - t0) * 1e-9);
     float invVoxel = 1.0 / P.step.y;
     const bool corrected = (kFlags & LB_FLAG_TF_CORRECTED) != 0;
-    int rawRow = textureSize(tfTable, 0).y - 1;
+    int rawRow = int(P.tfTable.z) - 1;
     int finalSlot = -1;
 
     float sum = 0.0, best = -kInf, bestT = t0;

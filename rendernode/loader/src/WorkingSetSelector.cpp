@@ -38,6 +38,14 @@ ChannelNeeds channelsForMode(RenderMode mode, const brick::StoreMetadata& store)
     return n;
 }
 
+std::uint64_t decodedBytesPerNode(const brick::StoreMetadata& m, const ChannelNeeds& needs) {
+    const std::uint64_t edge = std::uint64_t(m.brickSize) + 2 * brick::kApron;
+    std::uint64_t perSample = 0;
+    for (int c = 0; c < brick::kChannelCount; ++c)
+        if (needs.needs(Channel(c))) perSample += brick::channelElementSize(m, Channel(c));
+    return edge * edge * edge * perSample;
+}
+
 bool shadingUsesGradients(const display::Shading& s) { return s.diffuse != 0 || s.specular != 0; }
 
 ChannelNeeds channelsForScene(const display::Scene& scene, const brick::StoreMetadata& store) {

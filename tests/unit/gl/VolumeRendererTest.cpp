@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 #include <memory>
 
 using namespace lightbox;
@@ -79,6 +80,15 @@ std::vector<Gaussian> blobsAt(Vec3 c) {
     const display::Mat4 r1 = rotation({1, 2, 3}, 35), r2 = rotation({-2, 1, 0.5}, 70);
     return {Gaussian(c, {9, 6, 8}, r1, 1000.0), Gaussian(c + Vec3{10, -6, 4}, {5, 7, 5}, r2, 700),
             Gaussian(c + Vec3{-9, 7, -7}, {6, 5, 8}, r1, 1300)};
+}
+
+/// Their sum as a world field.
+std::function<double(Vec3)> blobField(std::vector<Gaussian> blobs) {
+    return [blobs = std::move(blobs)](Vec3 p) {
+        double s = 0;
+        for (const auto& g : blobs) s += g(p);
+        return s;
+    };
 }
 
 struct View {
@@ -234,12 +244,7 @@ double outlierFraction(RenderMode mode, const std::vector<RenderedImage>& a,
 
 TEST_F(GpuRenderer, MatchesTheCpuReferenceInEveryModeOnEveryDisplay) {
     for (const View& v : everyDisplay()) {
-        const auto blobs = blobsAt(v.centre);
-        const auto pv = placed({60, 52, 44}, v.centre, [&](Vec3 p) {
-            double s = 0;
-            for (const auto& g : blobs) s += g(p);
-            return s;
-        });
+        const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
         const Store s = makeStore("modes-" + v.name, pv, 16, [&](int i, int j, int k) {
             const double f = pv.volume.values[std::size_t((k * 52 + j) * 60 + i)];
             return std::uint16_t(f > 800 ? 2 : (f > 300 ? 1 : 0));
@@ -294,11 +299,7 @@ TEST_F(GpuRenderer, XrayOfAnisotropicGaussiansEqualsTheClosedFormLineIntegrals) 
         // The reference's own analytic grid: 0.7 x 0.8 x 0.9 mm, fine enough for 1%.
         const auto pv = raycast::test::placeVolume(
             {144, 136, 120}, {0.7, 0.8, 0.9}, rotation({0, 0, 1}, 20), {10, -20, 35},
-            rotation({1, 0.3, 0}, 15), v.centre, [&](Vec3 p) {
-                double s = 0;
-                for (const auto& g : blobs) s += g(p);
-                return s;
-            });
+            rotation({1, 0.3, 0}, 15), v.centre, blobField(blobs));
         const Store s = makeStore("xray-" + v.name, pv, 32);
         display::Scene scene = sceneFor(RenderMode::Xray, s.model);
         scene.quality.stepVoxels = 0.25;
@@ -388,12 +389,7 @@ TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
     // The same volume as 16^3 bricks and as one 64^3 brick: every sample is the same, so the
     // images may differ only by float rounding (no apron, offset or step seam).
     View v = pinholeView(128, 104);
-    const auto blobs = blobsAt(v.centre);
-    const auto pv = placed({60, 52, 44}, v.centre, [&](Vec3 p) {
-        double s = 0;
-        for (const auto& g : blobs) s += g(p);
-        return s;
-    });
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
     const Store bricked = makeStore("seam-16", pv, 16);
     const Store single = makeStore("seam-64", pv, 64);
     ASSERT_EQ(single.reader->layout().levelCount(), 1);
@@ -409,13 +405,7 @@ TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
 
 TEST_F(GpuRenderer, StaysFiniteAndAccurateWhereCastersBreak) {
     const View base = pinholeView(64, 48);
-    const auto blobs = blobsAt(base.centre);
-    auto field = [&](Vec3 p) {
-        double s = 0;
-        for (const auto& g : blobs) s += g(p);
-        return s;
-    };
-    const auto pv = placed({60, 52, 44}, base.centre, field);
+    const auto pv = placed({60, 52, 44}, base.centre, blobField(blobsAt(base.centre)));
     const Store s = makeStore("stable", pv, 16);
     auto compare = [&](const View& v, const display::Scene& scene, const std::string& what) {
         display::Scene withCam = scene;
@@ -488,12 +478,7 @@ TEST_F(GpuRenderer, AxisParallelRaysOneSliceVolumesAndZeroGradients) {
 
 TEST_F(GpuRenderer, UnderBudgetPressureCoarseStandInsLeaveNoHoles) {
     View v = pinholeView(80, 64);
-    const auto blobs = blobsAt(v.centre);
-    const auto pv = placed({100, 90, 80}, v.centre, [&](Vec3 p) {
-        double s = 0;
-        for (const auto& g : blobs) s += g(p);
-        return s;
-    });
+    const auto pv = placed({100, 90, 80}, v.centre, blobField(blobsAt(v.centre)));
     const Store s = makeStore("budget", pv, 16);
     const display::Scene scene = sceneFor(RenderMode::Xray, s.model);
     gl::RenderStats full, tight;
@@ -524,12 +509,7 @@ TEST_F(GpuRenderer, UnderBudgetPressureCoarseStandInsLeaveNoHoles) {
 
 TEST_F(GpuRenderer, ProgressiveFramesAreNeverHoledAndConvergeToTheFullImage) {
     View v = pinholeView(80, 64);
-    const auto blobs = blobsAt(v.centre);
-    const auto pv = placed({100, 90, 80}, v.centre, [&](Vec3 p) {
-        double s = 0;
-        for (const auto& g : blobs) s += g(p);
-        return s;
-    });
+    const auto pv = placed({100, 90, 80}, v.centre, blobField(blobsAt(v.centre)));
     const Store s = makeStore("progressive", pv, 16);
     display::Scene scene = sceneFor(RenderMode::Xray, s.model);
     scene.camera = v.camera;
@@ -567,12 +547,7 @@ TEST_F(GpuRenderer, ProgressiveFramesAreNeverHoledAndConvergeToTheFullImage) {
 
 TEST_F(GpuRenderer, BoundaryEnhancementAndViewDependentTransparencyMatchTheReference) {
     const View v = pinholeView(96, 80);
-    const auto blobs = blobsAt(v.centre);
-    const auto pv = placed({60, 52, 44}, v.centre, [&](Vec3 p) {
-        double s = 0;
-        for (const auto& g : blobs) s += g(p);
-        return s;
-    });
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
     const Store s = makeStore("modulation", pv, 16);
     for (int which = 0; which < 3; ++which) {
         display::Scene scene = sceneFor(RenderMode::Dvr, s.model);

@@ -25,6 +25,8 @@ ChannelNeeds channelsForMode(display::RenderMode mode, const brick::StoreMetadat
 /// What this scene samples: as channelsForMode, but gradients only where shading (diffuse or
 /// specular), boundary enhancement or view-dependent transparency uses them.
 ChannelNeeds channelsForScene(const display::Scene& scene, const brick::StoreMetadata& store);
+/// Decoded bytes of one node's (B+2)^3 samples in the needed channels: what the budget counts.
+std::uint64_t decodedBytesPerNode(const brick::StoreMetadata& store, const ChannelNeeds& needs);
 /// Whether the scene's lighting depends on the gradient (diffuse or specular terms).
 bool shadingUsesGradients(const display::Shading& shading);
 
