@@ -1,5 +1,6 @@
 /// @brief The streamer and residency table on the bundled CT's light-field working set: every
 /// brick against the reader, no hole under a small pool, and decode throughput (printed).
+#include "BundledCt.h"
 #include "Subprocess.h"
 #include "TestData.h"
 
@@ -25,12 +26,8 @@ class StreamerCt : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
         dir_ = test::scratchDir("streamer-ct");
-        const auto store = dir_ / "ct.lbx";
-        const auto r = test::runProcess({(test::binDir() / "lightbox-ingest").string(),
-                                         (test::dataDir() / "dicom/ct-abdomen-philips").string(),
-                                         "-o", store.string(), "--no-gradients", "--threads",
-                                         "2", "--progress", "none"},
-                                        dir_);
+        test::ProcessResult r;
+        const auto store = test::ingestBundledCt(dir_, {"--no-gradients"}, r);
         ASSERT_EQ(r.exitCode, 0) << r.err;
         reader_ = std::make_unique<brick::BrickStoreReader>(store);
         display_ = display::loadDisplay(kConfig / "displays/holovizio-96.json");

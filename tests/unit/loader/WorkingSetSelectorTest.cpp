@@ -1,5 +1,6 @@
 /// @brief Working-set selection on the bundled CT (ingested here) against brute-force walks:
 /// LOD rule, frustum and clip culling, transparency, budget without holes, channels per mode.
+#include "BundledCt.h"
 #include "Subprocess.h"
 #include "TestData.h"
 
@@ -29,12 +30,8 @@ class LoaderCt : public ::testing::Test {
 protected:
     static void SetUpTestSuite() {
         dir_ = test::scratchDir("loader-ct");
-        const auto store = dir_ / "ct.lbx";
-        const auto r = test::runProcess({(test::binDir() / "lightbox-ingest").string(),
-                                         (test::dataDir() / "dicom/ct-abdomen-philips").string(),
-                                         "-o", store.string(), "--no-gradients", "--threads",
-                                         "2", "--progress", "none"},
-                                        dir_);
+        test::ProcessResult r;
+        const auto store = test::ingestBundledCt(dir_, {"--no-gradients"}, r);
         ASSERT_EQ(r.exitCode, 0) << r.err;
         reader_ = std::make_unique<brick::BrickStoreReader>(store);
         display_ = display::loadDisplay(kConfig / "displays/holovizio-96.json");
