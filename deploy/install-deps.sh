@@ -23,6 +23,10 @@ packages=(
   libopencv-dev
   # render benchmark (tests/bench/render): VTK's mappers under Xvfb, PSNR/SSIM with OpenCV
   python3-vtk9 python3-opencv xvfb xauth
+  # the cluster: gRPC + protobuf (transport), OpenSSL (dev CA, TLS), GLFW (DVI output windows),
+  # iproute2 (tc netem in the failover tests)
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler openssl libssl-dev
+  libglfw3-dev iproute2
 )
 
 missing=()

@@ -48,7 +48,7 @@ BrickStoreReader::BrickStoreReader(const std::filesystem::path& path) {
     }
     bytes_ = {static_cast<const std::byte*>(mapping_), mappingSize_};
     try {
-        validate();
+        validateFile();
     } catch (const StoreError& e) {
         ::munmap(mapping_, mappingSize_);
         mapping_ = nullptr;
@@ -56,16 +56,43 @@ BrickStoreReader::BrickStoreReader(const std::filesystem::path& path) {
     }
 }
 
-BrickStoreReader::BrickStoreReader(std::span<const std::byte> bytes) : bytes_(bytes) { validate(); }
+BrickStoreReader::BrickStoreReader(std::span<const std::byte> bytes) : bytes_(bytes) {
+    validateFile();
+}
+
+BrickStoreReader::BrickStoreReader(std::span<const std::byte> skeleton, BlobFetcher fetcher)
+    : skeleton_(skeleton.begin(), skeleton.end()), fetcher_(std::move(fetcher)) {
+    if (!fetcher_) throw StoreError("a remote store needs a blob fetcher");
+    if (skeleton_.size() < sizeof(FileHeader)) throw StoreError("store skeleton is too small");
+    FileHeader h{};
+    std::memcpy(&h, skeleton_.data(), sizeof h);
+    const std::uint64_t table = std::uint64_t(h.nodeCount) * sizeof(NodeRecord);
+    if (h.nodeCount > skeleton_.size() / sizeof(NodeRecord) ||
+        skeleton_.size() != sizeof(FileHeader) + table + h.metadataSize)
+        throw StoreError("store skeleton has the wrong size");
+    const std::byte* t = skeleton_.data() + sizeof(FileHeader);
+    validate(h.fileSize, t, t + table);
+}
 
 BrickStoreReader::~BrickStoreReader() {
     if (mapping_) ::munmap(mapping_, mappingSize_);
 }
 
-void BrickStoreReader::validate() {
-    const std::uint64_t size = bytes_.size();
-    if (size < sizeof(FileHeader)) throw StoreError("too small to be a brick store");
-    std::memcpy(&header_, bytes_.data(), sizeof header_);
+void BrickStoreReader::validateFile() {
+    if (bytes_.size() < sizeof(FileHeader)) throw StoreError("too small to be a brick store");
+    FileHeader h{};
+    std::memcpy(&h, bytes_.data(), sizeof h);
+    // Offsets are checked against the size in validate() before either pointer is read.
+    const bool inside = within(h.nodeTableOffset, 0, bytes_.size()) &&
+                        within(h.metadataOffset, 0, bytes_.size());
+    validate(bytes_.size(), inside ? bytes_.data() + h.nodeTableOffset : nullptr,
+             inside ? bytes_.data() + h.metadataOffset : nullptr);
+}
+
+void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
+                                const std::byte* metaBytes) {
+    const std::byte* headerBytes = fetcher_ ? skeleton_.data() : bytes_.data();
+    std::memcpy(&header_, headerBytes, sizeof header_);
     const auto& h = header_;
     if (h.magic != kStoreMagic) throw StoreError("not a Lightbox brick store (bad magic)");
     if (h.headerChecksum != checksum64(&h, offsetof(FileHeader, headerChecksum)))
@@ -83,7 +110,8 @@ void BrickStoreReader::validate() {
         !within(h.nodeTableOffset, h.nodeCount * sizeof(NodeRecord), size))
         throw StoreError("node table lies outside the file");
 
-    const auto* meta = reinterpret_cast<const char*>(bytes_.data() + h.metadataOffset);
+    if (!table || !metaBytes) throw StoreError("node table lies outside the file");
+    const auto* meta = reinterpret_cast<const char*>(metaBytes);
     if (h.metadataChecksum != checksum64(meta, h.metadataSize))
         throw StoreError("metadata checksum mismatch");
     nlohmann::json j = nlohmann::json::parse(meta, meta + h.metadataSize, nullptr, false);
@@ -93,7 +121,6 @@ void BrickStoreReader::validate() {
         throw StoreError("metadata and header disagree on the brick size");
     layout_ = OctreeLayout(metadata_.geometry.dims, metadata_.brickSize);
 
-    const auto* table = bytes_.data() + h.nodeTableOffset;
     if (h.nodeTableChecksum != checksum64(table, h.nodeCount * sizeof(NodeRecord)))
         throw StoreError("node table checksum mismatch");
     nodes_.resize(h.nodeCount);
@@ -163,13 +190,43 @@ std::optional<std::uint32_t> BrickStoreReader::findNode(int level, std::uint32_t
 std::span<const std::byte> BrickStoreReader::storedBytes(std::uint32_t node, Channel channel) const {
     const auto& r = nodes_.at(node).channels[static_cast<int>(channel)];
     if (r.codec != Codec::Raw && r.codec != Codec::Zstd) return {};
+    if (fetcher_) throw StoreError("a remote store's blobs are fetched by decode()");
     return bytes_.subspan(r.offset, r.storedSize);
+}
+
+std::vector<std::byte> BrickStoreReader::skeleton() const {
+    if (fetcher_) return skeleton_;
+    const auto& h = header_;
+    std::vector<std::byte> out;
+    out.reserve(sizeof(FileHeader) + h.nodeCount * sizeof(NodeRecord) + h.metadataSize);
+    const auto append = [&](std::uint64_t offset, std::uint64_t size) {
+        out.insert(out.end(), bytes_.begin() + offset, bytes_.begin() + offset + size);
+    };
+    append(0, sizeof(FileHeader));
+    append(h.nodeTableOffset, std::uint64_t(h.nodeCount) * sizeof(NodeRecord));
+    append(h.metadataOffset, h.metadataSize);
+    return out;
 }
 
 void BrickStoreReader::decode(std::uint32_t node, Channel channel, std::span<std::byte> out) const {
     const auto& r = nodes_.at(node).channels[static_cast<int>(channel)];
     if (r.codec == Codec::Absent) throw StoreError("the store has no such channel");
-    decodeBlob(r, storedBytes(node, channel), out);
+    if (!fetcher_ || (r.codec != Codec::Raw && r.codec != Codec::Zstd)) {
+        decodeBlob(r, storedBytes(node, channel), out);
+        return;
+    }
+    for (int attempt = 1;; ++attempt) {
+        const std::vector<std::byte> stored = fetcher_(node, channel);
+        if (blobChecksumMatches(r, stored)) {
+            decodeBlob(r, stored, out);
+            return;
+        }
+        if (attempt == kRemoteAttempts)
+            throw StoreError("brick " + std::to_string(node) + " channel " +
+                             std::to_string(int(channel)) + " failed its checksum " +
+                             std::to_string(kRemoteAttempts) + " times");
+        ++refetched_;
+    }
 }
 
 std::vector<std::byte> BrickStoreReader::decode(std::uint32_t node, Channel channel) const {

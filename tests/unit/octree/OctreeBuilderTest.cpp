@@ -11,6 +11,7 @@
 #include <cmath>
 #include <fstream>
 #include <map>
+#include <mutex>
 #include <random>
 
 using namespace lightbox;
@@ -409,6 +410,63 @@ TEST_F(OctreeTest, CorruptBlobIsCaughtOnDecode) {
     brick::BrickStoreReader r(store);  // structure is fine
     EXPECT_THROW(r.decode(1, Channel::Scalar), brick::StoreError);
     EXPECT_NO_THROW(r.decode(0, Channel::Scalar));
+}
+
+TEST_F(OctreeTest, RemoteReaderFromSkeletonDecodesLikeTheFileAndRefetchesBadBlobs) {
+    test::MemoryVolume vol(makeInfo({70, 40, 33}, ScalarType::Int16),
+                           [](int x, int y, int z) { return (x * 7 + y * y + z * 13) % 900 - 300; });
+    octree::OctreeBuildOptions opt;
+    opt.brickSize = 16;
+    const auto store = dir_ / "remote.lbx";
+    octree::buildOctree(vol, nullptr, store, opt);
+    brick::BrickStoreReader file(store);
+    const auto skeleton = file.skeleton();
+    EXPECT_LT(skeleton.size(), file.fileSize());
+
+    // A fetcher that hands out the file's bytes, damaging every blob's first delivery.
+    std::mutex m;
+    std::map<std::pair<std::uint32_t, int>, int> deliveries;
+    brick::BrickStoreReader remote(skeleton, [&](std::uint32_t n, Channel c) {
+        const auto bytes = file.storedBytes(n, c);
+        std::vector<std::byte> out(bytes.begin(), bytes.end());
+        std::lock_guard lock(m);
+        if (deliveries[{n, int(c)}]++ == 0 && !out.empty()) out[out.size() / 2] ^= std::byte{0x40};
+        return out;
+    });
+    EXPECT_TRUE(remote.isRemote());
+    EXPECT_EQ(remote.fileSize(), file.fileSize());
+    ASSERT_EQ(remote.nodes().size(), file.nodes().size());
+    EXPECT_EQ(remote.metadata().geometry.dims, file.metadata().geometry.dims);
+    std::uint64_t stored = 0;
+    for (std::uint32_t n = 0; n < file.nodes().size(); ++n)
+        for (auto c : {Channel::Scalar, Channel::Gradient}) {
+            EXPECT_EQ(remote.decode(n, c), file.decode(n, c)) << n;
+            if (!file.storedBytes(n, c).empty()) ++stored;
+        }
+    EXPECT_GT(stored, 0u);
+    EXPECT_EQ(remote.refetchedBlobs(), stored);  // each damaged first delivery was refetched
+    EXPECT_THROW(remote.storedBytes(1, Channel::Scalar), brick::StoreError);
+
+    // A blob that never arrives intact is refused, not decoded.
+    brick::BrickStoreReader broken(skeleton, [&](std::uint32_t n, Channel c) {
+        const auto bytes = file.storedBytes(n, c);
+        std::vector<std::byte> out(bytes.begin(), bytes.end());
+        if (!out.empty()) out[0] ^= std::byte{1};
+        return out;
+    });
+    std::uint32_t zstdNode = 0;
+    while (file.storedBytes(zstdNode, Channel::Scalar).empty()) ++zstdNode;
+    EXPECT_THROW(broken.decode(zstdNode, Channel::Scalar), brick::StoreError);
+
+    // A damaged or truncated skeleton is refused like a damaged file.
+    auto bad = skeleton;
+    bad[sizeof(brick::FileHeader) + 40] ^= std::byte{1};
+    const auto fetchNothing = [](std::uint32_t, Channel) { return std::vector<std::byte>{}; };
+    EXPECT_THROW(brick::BrickStoreReader(bad, fetchNothing), brick::StoreError);
+    auto shortSkeleton = skeleton;
+    shortSkeleton.pop_back();
+    EXPECT_THROW(brick::BrickStoreReader(shortSkeleton, fetchNothing), brick::StoreError);
+    EXPECT_THROW(brick::BrickStoreReader(skeleton, nullptr), brick::StoreError);
 }
 
 TEST_F(OctreeTest, ReaderRefusesTruncatedAndForeignFiles) {

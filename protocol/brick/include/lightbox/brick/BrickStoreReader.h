@@ -5,7 +5,9 @@
 #include "lightbox/brick/BrickFormat.h"
 #include "lightbox/brick/StoreMetadata.h"
 
+#include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <span>
@@ -14,13 +16,24 @@
 
 namespace lightbox::brick {
 
+/// Fetches the stored bytes of one blob from elsewhere (a node's brick client). Called from
+/// decode workers concurrently; throws StoreError (or anything) when the blob cannot be had.
+using BlobFetcher = std::function<std::vector<std::byte>(std::uint32_t node, Channel channel)>;
+
 class BrickStoreReader {
 public:
+    /// Refetches of a remote blob whose checksum failed before decode() gives up.
+    static constexpr int kRemoteAttempts = 3;
+
     /// Maps the file and validates header, metadata, node table and octree links.
     /// Blob checksums are checked when a blob is decoded (or by verify). Throws StoreError.
     explicit BrickStoreReader(const std::filesystem::path& path);
     /// Same checks over bytes already in memory (the fuzzer's entry point); not copied.
     explicit BrickStoreReader(std::span<const std::byte> bytes);
+    /// A store whose blobs live elsewhere: `skeleton` is another reader's skeleton() (copied),
+    /// validated like a file; decode() fetches each blob through `fetcher` and refetches one
+    /// whose checksum fails (kRemoteAttempts in all), so a corrupted blob is never decoded.
+    BrickStoreReader(std::span<const std::byte> skeleton, BlobFetcher fetcher);
     ~BrickStoreReader();
     BrickStoreReader(const BrickStoreReader&) = delete;
     BrickStoreReader& operator=(const BrickStoreReader&) = delete;
@@ -39,10 +52,19 @@ public:
     void decode(std::uint32_t node, Channel channel, std::span<std::byte> out) const;
     std::vector<std::byte> decode(std::uint32_t node, Channel channel) const;
 
-    std::uint64_t fileSize() const { return bytes_.size(); }
+    /// The size of the store file (of the remote one for a remote reader).
+    std::uint64_t fileSize() const { return header_.fileSize; }
+    bool isRemote() const { return static_cast<bool>(fetcher_); }
+    /// Header, node table and metadata: everything but the blobs, for a remote reader.
+    std::vector<std::byte> skeleton() const;
+    /// Remote blobs refetched because their checksum failed (tests, logs).
+    std::uint64_t refetchedBlobs() const { return refetched_.load(); }
 
 private:
-    void validate();
+    /// Checks header, metadata and node table; `table` and `meta` point at their bytes, which
+    /// for a file lie at the header's offsets and for a skeleton follow the header.
+    void validate(std::uint64_t size, const std::byte* table, const std::byte* meta);
+    void validateFile();
 
     std::span<const std::byte> bytes_;
     void* mapping_ = nullptr;
@@ -52,6 +74,9 @@ private:
     OctreeLayout layout_;
     std::vector<NodeRecord> nodes_;
     std::unordered_map<std::uint64_t, std::uint32_t> index_;  // (level, morton) -> node
+    std::vector<std::byte> skeleton_;  // a remote reader's own copy
+    BlobFetcher fetcher_;
+    mutable std::atomic<std::uint64_t> refetched_{0};
 };
 
 /// Element size of a channel for a store's scalar type.
