@@ -1,0 +1,4 @@
+# DVI frames, quilts and plain images from one epoch's rendered images: pure C++.
+add_library(lightbox_compose src/FrameComposer.cpp)
+target_include_directories(lightbox_compose PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(lightbox_compose PUBLIC lightbox_dvi lightbox_display lightbox_cluster_api)
