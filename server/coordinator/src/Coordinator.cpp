@@ -261,11 +261,28 @@ void Coordinator::complete(std::uint64_t epoch) {
     frame->tiles = std::move(p.tiles);
     lastFrame_ = frame;
     lastComplete_ = epoch;
+    // Tile times fold into each node's running mean once per epoch: per tile, the mean would
+    // follow whichever images (dense or empty views) came last in the node's range.
+    const double a = options_.rebalance.smoothing;
+    for (auto& [id, n] : nodes_) {
+        if (n.epochTiles == 0) continue;
+        const double mean = n.epochSumMs / n.epochTiles;
+        n.measuredMs = n.samples == 0 ? mean : (1 - a) * n.measuredMs + a * mean;
+        n.samples += n.epochTiles;
+        n.epochSumMs = 0;
+        n.epochTiles = 0;
+    }
     ++stats_.epochsCompleted;
     pending_.erase(it);
     // Older incomplete epochs would now arrive out of order: drop them (seed 003 Fig. 6).
     while (!pending_.empty() && pending_.begin()->first < epoch) abandon(pending_.begin());
     if (consumer_) {
+        // A consumer that falls behind gets the newest frames, not an ever longer queue of
+        // 30 MB light fields it would show too late anyway.
+        while (static_cast<int>(deliveries_.size()) >= options_.maxPendingEpochs) {
+            deliveries_.pop_front();
+            ++stats_.framesSkipped;
+        }
         deliveries_.push_back(std::move(frame));
         deliverCv_.notify_one();
     }
@@ -316,7 +333,7 @@ void Coordinator::workStreamOpened(const std::string& nodeId,
             throw TransportError("unknown or dead node id " + nodeId + ": register again");
         }
         const bool reopened = n->sink != nullptr;
-        if (reopened && !n->closeQueued) queueClose(*n);
+        if (reopened && n->sink != sink && !n->closeQueued) queueClose(*n);
         n->sink = std::move(sink);
         n->closeQueued = false;
         n->lastHeartbeat = Clock::now();
@@ -382,10 +399,8 @@ void Coordinator::tileReceived(cluster::RenderedTile tile) {
         if (p.have[tile.image]) return drop(stats_.droppedDuplicate);
         if (Node* n = find(tile.nodeId)) {
             if (tile.renderMs > 0) {
-                const double a = options_.rebalance.smoothing;
-                n->measuredMs = n->samples == 0 ? tile.renderMs
-                                                : (1 - a) * n->measuredMs + a * tile.renderMs;
-                ++n->samples;
+                n->epochSumMs += tile.renderMs;
+                ++n->epochTiles;
             }
             ++n->tilesAccepted;
             n->lastProgress = Clock::now();
@@ -442,6 +457,17 @@ std::uint64_t Coordinator::submit(std::string datasetId, std::string displayJson
     }
     flushOrders();
     return epoch;
+}
+
+void Coordinator::startNow() {
+    {
+        std::lock_guard lk(mu_);
+        if (started_) return;
+        started_ = true;
+        while (pending_.size() > 1) abandon(pending_.begin());
+        if (!pending_.empty()) dispatch(pending_.begin()->first, pending_.begin()->second);
+    }
+    flushOrders();
 }
 
 void Coordinator::drain(const std::string& nodeId) {

@@ -185,7 +185,7 @@ TEST(Coordinator, FramesNeverMixEpochsUnderRandomDelays) {
     EXPECT_EQ(std::adjacent_find(delivered.begin(), delivered.end()), delivered.end()) << "twice";
     const auto st = c.stats();
     EXPECT_EQ(st.epochsSubmitted, 40u);
-    EXPECT_EQ(st.epochsCompleted, delivered.size());
+    EXPECT_EQ(st.epochsCompleted, delivered.size() + st.framesSkipped);
     EXPECT_EQ(st.epochsCompleted + st.epochsAbandoned, 40u);
     // Every delivered frame took 96 accepted tiles; abandoned epochs took some more.
     EXPECT_GE(st.tilesReceived - st.tilesDropped, st.epochsCompleted * kImages);
@@ -458,4 +458,72 @@ TEST(Coordinator, UnknownNodesAreRefusedAndIdsAreUnique) {
     EXPECT_THROW(c.submit("ct", "{ not json", "{}"), lightbox::display::ConfigError);
     c.remove(r1.nodeId);
     EXPECT_EQ(c.nodeTable().size(), 1u);
+}
+
+TEST(Coordinator, NodeThatHeartbeatsButSendsNoTilesIsHungAfterTheStallDeadline) {
+    auto opts = fastOptions(2);
+    opts.deadAfter = 60s;      // its heartbeats keep coming
+    opts.stallAfter = 200ms;   // but no tile for this long while it holds work
+    Coordinator c(opts);
+    FakeNode a(c, "a", 0.5), b(c, "b", 0.5);
+    a.start();
+    b.start();
+    const auto e1 = submitSmall(c);
+    ASSERT_NE(c.waitForFrame(e1, 5s), nullptr);
+    // Idle for longer than the stall deadline: holding no work, b is not hung.
+    std::this_thread::sleep_for(300ms);
+    EXPECT_EQ(c.nodeTable()[1].state, NodeState::Active);
+    b.stickRenderer();
+    const auto e2 = submitSmall(c);
+    const auto f2 = c.waitForFrame(e2, 10s);
+    ASSERT_NE(f2, nullptr);
+    const auto row = c.nodeTable()[1];
+    EXPECT_EQ(row.state, NodeState::Dead);
+    EXPECT_NE(row.reason.find("while holding work"), std::string::npos) << row.reason;
+    for (const auto& t : f2->tiles) EXPECT_EQ(t.nodeId, a.id());
+}
+
+TEST(Coordinator, ReopenedStreamGetsWhatTheNodeStillOwes) {
+    Coordinator c(fastOptions(1));
+    const auto id = c.registerNode({}).nodeId;
+    auto first = std::make_shared<RecordingSink>();
+    c.workStreamOpened(id, first);
+    EXPECT_TRUE(c.waitForActiveNodes(1, 1s));
+    EXPECT_FALSE(c.waitForActiveNodes(2, 20ms));
+    const auto e1 = submitSmall(c);
+    for (int i = 0; i < 90; ++i) {
+        RenderedTile t;
+        t.nodeId = id;
+        t.epoch = e1;
+        t.image = i;
+        t.width = 16;
+        t.height = 12;
+        t.pixels = pattern(e1, i, 16, 12);
+        c.tileReceived(std::move(t));
+    }
+    auto second = std::make_shared<RecordingSink>();
+    c.workStreamOpened(id, second);
+    EXPECT_TRUE(first->closed()) << "the replaced stream is ended";
+    ASSERT_EQ(second->ordersFor(e1).size(), 1u);
+    EXPECT_EQ(second->ordersFor(e1)[0].order.images, (std::vector<int>{90, 91, 92, 93, 94, 95}));
+    EXPECT_EQ(second->ordersFor(e1)[0].order.scene.displayJson, smallLightFieldJson());
+    const auto row = c.nodeTable()[0];
+    EXPECT_EQ(row.images.size(), size_t(kImages));
+    EXPECT_EQ(row.tilesAccepted, 90u);
+}
+
+TEST(Coordinator, StartNowSendsWorkWithoutTheExpectedNodes) {
+    Coordinator c(fastOptions(3));
+    FakeNode a(c, "a", 0.1);
+    a.start();
+    const auto e1 = submitSmall(c);
+    const auto e2 = submitSmall(c);
+    std::this_thread::sleep_for(20ms);
+    EXPECT_TRUE(a.sink().orders().empty());
+    c.startNow();
+    const auto f = c.waitForFrame(e2, 5s);
+    ASSERT_NE(f, nullptr);
+    EXPECT_EQ(f->epoch, e2);
+    EXPECT_TRUE(a.sink().ordersFor(e1).empty()) << "the superseded epoch is not sent";
+    EXPECT_EQ(c.stats().epochsAbandoned, 1u);
 }

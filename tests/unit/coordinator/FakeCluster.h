@@ -156,6 +156,8 @@ public:
 
     /// Hangs: stops heartbeating and rendering (a frozen process).
     void silence() { silent_ = true; }
+    /// Hangs in the renderer only: heartbeats go on, tiles stop (a stuck GPU job).
+    void stickRenderer() { stuck_ = true; }
     /// Render time per tile varies by +-jitter (fraction), alternating, in what it reports.
     void setJitter(double j) { jitter_ = j; }
     /// Random render time in [tileMs, tileMs * (1 + spread)) instead of a fixed one.
@@ -196,7 +198,7 @@ private:
                     if (spread_ > 0) ms *= 1 + spread_ * std::uniform_real_distribution<>(0, 1)(rng_);
                 }
                 std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(ms * 1000)));
-                if (silent_ || stopping()) break;
+                if (silent_ || stuck_ || stopping()) break;
                 cluster::RenderedTile t;
                 t.nodeId = id_;
                 t.epoch = order.scene.epoch;
@@ -251,7 +253,7 @@ private:
     std::vector<std::pair<std::uint64_t, int>> sent_;
     Clock::time_point lastBeat_{};
     bool stop_ = false;
-    std::atomic<bool> silent_{false};
+    std::atomic<bool> silent_{false}, stuck_{false};
     double jitter_ = 0, spread_ = 0;
     std::mt19937 rng_{1};
     int count_ = 0;

@@ -31,7 +31,7 @@ struct RebalanceConfig {
     /// A new split is adopted only when it predicts a frame at least this fraction faster.
     double hysteresis = 0.1;
     int minSamples = 4;      ///< tiles a node must have rendered before its time counts
-    double smoothing = 0.3;  ///< weight of the newest tile time in each node's running mean
+    double smoothing = 0.3;  ///< weight of the newest epoch's mean tile time in the running mean
 };
 
 struct ClusterConfig {

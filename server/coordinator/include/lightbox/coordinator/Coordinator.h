@@ -29,7 +29,8 @@ struct Frame {
     std::vector<cluster::RenderedTile> tiles;  ///< tiles[i].image == i, tiles[i].epoch == epoch
 };
 
-/// Called on the coordinator's delivery thread, once per complete epoch, in epoch order.
+/// Called on the coordinator's delivery thread, at most once per complete epoch, in epoch order
+/// (a consumer that falls behind skips the oldest undelivered frames: stats().framesSkipped).
 using FrameConsumer = std::function<void(std::shared_ptr<const Frame>)>;
 
 enum class NodeState {
@@ -66,6 +67,9 @@ struct CoordinatorStats {
     std::uint64_t reassignments = 0;      ///< re-issue events (a node died holding work)
     std::uint64_t reassignedImages = 0;
     std::uint64_t nodesDied = 0;
+    /// Complete frames not handed to the consumer because it was still busy with older ones
+    /// and newer ones had completed (the backlog is capped at maxPendingEpochs).
+    std::uint64_t framesSkipped = 0;
 };
 
 struct CoordinatorOptions {
@@ -103,6 +107,9 @@ public:
     /// expectedNodes are active). Throws display::ConfigError for a display it cannot parse.
     std::uint64_t submit(std::string datasetId, std::string displayJson, std::string sceneJson);
 
+    /// Sends work out now, with the nodes there are, instead of waiting for expectedNodes.
+    void startNow();
+
     /// No new work for the node; its stream is closed once what it holds has arrived.
     /// Throws std::invalid_argument for an unknown id.
     void drain(const std::string& nodeId);
@@ -137,8 +144,10 @@ private:
         bool closeQueued = false;
         Clock::time_point lastHeartbeat, lastProgress;
         cluster::Heartbeat lastBeat;
-        double measuredMs = 0;
-        int samples = 0;
+        double measuredMs = 0;  ///< running mean over epochs of the per-epoch mean tile time
+        int samples = 0;        ///< tiles folded into measuredMs
+        double epochSumMs = 0;  ///< tile times since the last completed epoch
+        int epochTiles = 0;
         std::uint64_t tilesAccepted = 0;
         std::string reason;
     };
