@@ -75,6 +75,7 @@ const ComputeProgram& VolumeRenderer::program(int mode, int flags) {
 VolumeRenderer::~VolumeRenderer() {
     streamer_.reset();
     if (indexTexture_) glDeleteTextures(1, &indexTexture_);
+    if (tfTableTexture_) glDeleteTextures(1, &tfTableTexture_);
 }
 
 int VolumeRenderer::budgetSlots(const loader::ChannelNeeds& needs) const {
@@ -268,17 +269,24 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     // Widened by float rounding so that a one-value spike is never rejected by the test.
     const double pad = 1e-5 * std::max({1.0, std::abs(lo), std::abs(hi)});
     p.opaqueRange = lo <= hi ? vec4{float(lo - pad), float(hi + pad), 0, 0} : vec4{1, 0, 0, 0};
-    // The table holds the function at texel centres over [first, last point]; linear filtering
-    // between them is exact inside a segment, so it is used only when every segment spans at
-    // least 8 texels (a narrow spike or a step keeps the exact scan).
+    // The table holds the function at texel centres over [first, last point], read nearest
+    // (a filtered read costs llvmpipe a third more per sample). Its error is at most half a
+    // texel's change, so it is used only where that stays below kTfTableError on every channel
+    // of every segment; a narrow spike or a steep step keeps the exact scan.
+    constexpr double kTfTableError = 1.0 / 512;  // under half an 8-bit display step
     const auto& tfp = setup.transferFunction.points();
     if (scene.mode == display::RenderMode::Dvr && tfp.size() >= 2 &&
         tfp.back().value > tfp.front().value) {
         const double v0 = tfp.front().value, v1 = tfp.back().value;
         const double texel = (v1 - v0) / (LB_TF_TABLE_SIZE - 1);
         bool fine = true;
-        for (std::size_t i = 1; i < tfp.size(); ++i)
-            fine = fine && tfp[i].value - tfp[i - 1].value >= 8 * texel;
+        for (std::size_t i = 1; i < tfp.size(); ++i) {
+            const double texels = (tfp[i].value - tfp[i - 1].value) / texel;
+            for (int c = 0; c < 4; ++c) {
+                const double change = std::abs(tfp[i].rgba[c] - tfp[i - 1].rgba[c]);
+                fine = fine && (change == 0 || change / (2 * texels) <= kTfTableError);
+            }
+        }
         if (fine) {
             // Rows 0..levels-1: alpha corrected for a full step at that level (unmodulated DVR
             // then needs no pow per sample); the last row: the function itself.
@@ -286,30 +294,38 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                 !setup.boundaryEnhancement.enabled && !setup.viewDependentTransparency.enabled;
             const int levels = store_.layout().levelCount();
             const int rows = levels + 1;
-            std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4 * std::size_t(rows));
-            for (int row = 0; row < rows; ++row) {
-                const double exponent = setup.stepMm * std::ldexp(1.0, row) / setup.voxelMm;
-                for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
-                    const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
-                    const double a = std::clamp(c.a, 0.0, 1.0);
-                    float* t = &table[(std::size_t(row) * LB_TF_TABLE_SIZE + std::size_t(i)) * 4];
-                    t[0] = float(c.r);
-                    t[1] = float(c.g);
-                    t[2] = float(c.b);
-                    t[3] = float(row < levels ? 1.0 - std::pow(1.0 - a, exponent) : c.a);
+            // Rebuilt only when the function or the step changes (the table is 16384 texels
+            // per row: milliseconds of pow).
+            std::vector<double> key{setup.stepMm, setup.voxelMm, double(rows)};
+            for (const auto& q : tfp) key.insert(key.end(), {q.value, q.rgba[0], q.rgba[1],
+                                                             q.rgba[2], q.rgba[3]});
+            if (key != tfTableKey_) {
+                tfTableKey_ = key;
+                std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4 * std::size_t(rows));
+                for (int row = 0; row < rows; ++row) {
+                    const double exponent = setup.stepMm * std::ldexp(1.0, row) / setup.voxelMm;
+                    for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
+                        const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
+                        const double a = std::clamp(c.a, 0.0, 1.0);
+                        float* t =
+                            &table[(std::size_t(row) * LB_TF_TABLE_SIZE + std::size_t(i)) * 4];
+                        t[0] = float(c.r);
+                        t[1] = float(c.g);
+                        t[2] = float(c.b);
+                        t[3] = float(row < levels ? 1.0 - std::pow(1.0 - a, exponent) : c.a);
+                    }
                 }
+                const std::size_t bytes = table.size() * sizeof(float);
+                if (tfTableBuffer_.size() < bytes) {
+                    tfTableBuffer_ = Buffer(bytes);
+                    if (!tfTableTexture_) glCreateTextures(GL_TEXTURE_BUFFER, 1, &tfTableTexture_);
+                    glTextureBuffer(tfTableTexture_, GL_RGBA32F, tfTableBuffer_.id());
+                }
+                tfTableBuffer_.write(0, std::as_bytes(std::span(table)));
+                checkGlError("uploading the transfer-function table");
             }
-            if (!tfTable_.id() || tfTable_.size()[1] != rows) {
-                tfTable_ = Texture(GL_TEXTURE_2D, GL_RGBA32F, {LB_TF_TABLE_SIZE, rows, 1});
-                tfTable_.setFilter(GL_LINEAR);
-            }
-            glTextureSubImage2D(tfTable_.id(), 0, 0, 0, LB_TF_TABLE_SIZE, rows, GL_RGBA, GL_FLOAT,
-                                table.data());
-            checkGlError("uploading the transfer-function table");
-            // Texel i's centre (i + 0.5) / N sits at value v0 + i * texel.
-            p.tfTable = {float(1.0 / (texel * LB_TF_TABLE_SIZE)),
-                         float(0.5 / LB_TF_TABLE_SIZE - v0 / (texel * LB_TF_TABLE_SIZE)),
-                         float(rows), 0};
+            // Nearest texel: index round((value - v0) / texel) of the row.
+            p.tfTable = {float(1.0 / texel), float(0.5 - v0 / texel), float(rows), 0};
             if (corrected) flags |= LB_FLAG_TF_CORRECTED;
             flags |= LB_FLAG_TF_TABLE;
         }
@@ -371,7 +387,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         caster.use();
         pool_->bind();
         glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
-        if (flags & LB_FLAG_TF_TABLE) glBindTextureUnit(LB_TF_TABLE_UNIT, tfTable_.id());
+        if (flags & LB_FLAG_TF_TABLE) glBindTextureUnit(LB_TF_TABLE_UNIT, tfTableTexture_);
         params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
         frames_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_FRAMES_BINDING);
         tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);

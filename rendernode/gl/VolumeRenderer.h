@@ -94,7 +94,9 @@ private:
     loader::ChannelNeeds poolChannels_;
     Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
     GLuint indexTexture_ = 0;
-    Texture tfTable_;
+    Buffer tfTableBuffer_;
+    GLuint tfTableTexture_ = 0;
+    std::vector<double> tfTableKey_;  ///< what the table holds (step, rows, points)
     RenderStats stats_;
 };
 

@@ -18,8 +18,8 @@ LB_CONST(int, LB_TRANSFER_FUNCTION_BINDING, 2)
 LB_CONST(int, LB_LABEL_STYLES_BINDING, 3)
 LB_CONST(int, LB_RAY_RESULTS_BINDING, 4)
 LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree index
-LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // sampler2D (N x levels + 1) of the transfer function
-LB_CONST(int, LB_TF_TABLE_SIZE, 4096)
+LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // samplerBuffer: (levels + 1) rows of the TF table
+LB_CONST(int, LB_TF_TABLE_SIZE, 16384)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
 
 // Modes, as display::RenderMode orders them.

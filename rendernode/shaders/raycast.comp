@@ -60,18 +60,18 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
 }
 
 // Piecewise linear over the points; a step (equal values) resolves to its right side. A table
-// of LB_TF_TABLE_SIZE texels holds it exactly enough whenever every breakpoint is several
-// texels from the next (VolumeRenderer decides); otherwise a scan over every segment, with the
+// of LB_TF_TABLE_SIZE texels, read nearest, holds it closely enough wherever no segment is
+// steep on the texel scale (VolumeRenderer decides); otherwise a scan over every segment, with the
 // same index in every lane, which SIMD CPUs run faster than a diverging binary search.
-layout(binding = LB_TF_TABLE_UNIT) uniform sampler2D tfTable;
+layout(binding = LB_TF_TABLE_UNIT) uniform samplerBuffer tfTable;
 
 // Row r of the table: rows below the last hold alpha already corrected for a full step at
 // level r; the last row holds the function itself (see VolumeRenderer).
 vec4 sampleTf(float value, int row) {
     if ((kFlags & LB_FLAG_TF_TABLE) != 0)
-        return textureLod(tfTable, vec2(value * P.tfTable.x + P.tfTable.y,
-                                        (float(row) + 0.5) / P.tfTable.z),
-                          0.0);
+        return texelFetch(tfTable, row * LB_TF_TABLE_SIZE +
+                                       clamp(int(value * P.tfTable.x + P.tfTable.y), 0,
+                                             LB_TF_TABLE_SIZE - 1));
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
     for (int i = 1; i < n; ++i) {
