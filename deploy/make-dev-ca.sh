@@ -9,13 +9,14 @@
 #                           (DNS names, or IP addresses) as subjectAltNames
 #   node.pem, node.key      a node client certificate (extendedKeyUsage clientAuth) for mTLS
 #   token                   a random bearer token (32 bytes, hex; mode 600)
+#   server.san              the names server.pem was issued for (to reissue when they change)
 # Idempotent: existing files are kept, so running it again changes nothing; a server
 # certificate whose names differ from the requested ones is reissued from the same CA.
 # Needs openssl. Not for production: use your organisation's CA there.
 set -euo pipefail
 
 if [[ $# -lt 1 || "$1" == "-h" || "$1" == "--help" ]]; then
-    sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'
+    sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'
     exit 2
 fi
 dir=$1

@@ -392,7 +392,10 @@ GrpcServer::GrpcServer(const GrpcServerOptions& options, cluster::BrickCatalog* 
                  options.clientCaFile.empty() ? "" : ", client certificates required");
 }
 
-GrpcServer::~GrpcServer() { shutdown(); }
+GrpcServer::~GrpcServer() {
+    shutdown();
+    impl_->server.reset();  // before the services it dispatches to
+}
 
 int GrpcServer::port() const { return impl_->port; }
 

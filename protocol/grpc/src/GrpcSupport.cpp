@@ -80,7 +80,7 @@ std::shared_ptr<grpc::Channel> makeChannel(const GrpcClientOptions& options) {
     args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 3000);
     // Keepalive pings notice a hung server or a dead link under long-lived streams.
     args.SetInt(GRPC_ARG_KEEPALIVE_TIME_MS, 2000);
-    args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 2000);
+    args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 4000);  // slack for netem-delayed links
     args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
     args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
     args.SetMaxReceiveMessageSize(static_cast<int>(options.maxMessageBytes));
