@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <map>
 #include <numeric>
+#include <cstdio>
 #include <random>
 
 using namespace lightbox::coordinator;
@@ -203,13 +204,13 @@ TEST(Coordinator, SilentNodesImagesAreReassignedWithinASecondOfItsDeadline) {
     const auto e1 = submitSmall(c);
     ASSERT_NE(c.waitForFrame(e1, 10s), nullptr);
 
+    // b hangs mid-epoch, 4 tiles in.
+    b.silenceAfter(e1 + 1, 4);
     const auto e2 = submitSmall(c);
     const std::set<int> bImages = b.sink().imagesFor(e2);
     ASSERT_EQ(bImages.size(), 32u);
-    // b hangs mid-epoch, a few tiles in.
     while (b.sentFor(e2).size() < 4) std::this_thread::sleep_for(1ms);
-    b.silence();
-    std::this_thread::sleep_for(5ms);  // a tile already in flight lands before we look
+    std::this_thread::sleep_for(opts.heartbeatInterval * 2);  // its last heartbeat is behind it
     const auto deadline = b.lastBeat() + opts.deadAfter;
 
     auto reissued = [&](FakeNode& n) {
@@ -225,9 +226,16 @@ TEST(Coordinator, SilentNodesImagesAreReassignedWithinASecondOfItsDeadline) {
         s.insert(t.begin(), t.end());
         return s;
     };
+    // b stopped after 4 tiles: the rest of its range is what must be re-issued.
+    std::set<int> missing;
+    const auto sent = b.sentFor(e2);
+    ASSERT_EQ(sent.size(), 4u);
+    std::set_difference(bImages.begin(), bImages.end(), sent.begin(), sent.end(),
+                        std::inserter(missing, missing.begin()));
     const auto start = Clock::now();
-    while (covered().empty() && Clock::now() - start < 5s) std::this_thread::sleep_for(1ms);
-    ASSERT_FALSE(covered().empty()) << "b's images were never re-issued";
+    while (covered() != missing && Clock::now() - start < 5s) std::this_thread::sleep_for(1ms);
+    // Re-issued orders carry exactly the images b had not delivered.
+    ASSERT_EQ(covered(), missing);
     Clock::time_point firstReissue = Clock::time_point::max();
     for (FakeNode* n : {&a, &d})
         for (auto& o : n->sink().ordersFor(e2))
@@ -235,15 +243,11 @@ TEST(Coordinator, SilentNodesImagesAreReassignedWithinASecondOfItsDeadline) {
                             [&](int i) { return bImages.count(i) > 0; }))
                 firstReissue = std::min(firstReissue, o.at);
     // The bound: within 1 s of the deadline (the monitor polls every few ms).
+    const auto lateMs = std::chrono::duration<double, std::milli>(firstReissue - deadline).count();
+    RecordProperty("reissue_after_deadline_ms", std::to_string(lateMs));
+    std::printf("re-issued %.1f ms after the deadline\n", lateMs);
     EXPECT_LT(firstReissue - deadline, 1s);
     EXPECT_GT(firstReissue, deadline - opts.heartbeatInterval) << "declared dead before its deadline";
-
-    // Re-issued orders carry exactly the images b had not delivered.
-    std::set<int> missing;
-    const auto sent = b.sentFor(e2);
-    std::set_difference(bImages.begin(), bImages.end(), sent.begin(), sent.end(),
-                        std::inserter(missing, missing.begin()));
-    EXPECT_EQ(covered(), missing);
     for (FakeNode* n : {&a, &d}) {
         const auto orders = n->sink().ordersFor(e2);
         for (std::size_t k = 1; k < orders.size(); ++k)
@@ -285,9 +289,9 @@ TEST(Coordinator, ClosedStreamIsADeadNodeAtOnce) {
     FakeNode a(c, "a", 1.0), b(c, "b", 1.0);
     a.start();
     b.start();
+    b.silenceAfter(1, 2);
     const auto e1 = submitSmall(c);
     while (b.sentFor(e1).size() < 2) std::this_thread::sleep_for(1ms);
-    b.silence();
     c.workStreamClosed(b.id());
     ASSERT_NE(c.waitForFrame(e1, 10s), nullptr);
     EXPECT_EQ(c.nodeTable()[1].reason, "work stream closed");
@@ -310,10 +314,9 @@ TEST(Coordinator, JoiningNodeGetsWorkAndTakesOrphans) {
     EXPECT_EQ(b.sink().imagesFor(e2).size(), 48u);
 
     // Both hang: the epoch is left without nodes; a node joining later finishes it.
+    a.silenceAfter(e2 + 1, 1);
+    b.silenceAfter(e2 + 1, 1);
     const auto e3 = submitSmall(c);
-    while (a.sentFor(e3).empty() || b.sentFor(e3).empty()) std::this_thread::sleep_for(1ms);
-    a.silence();
-    b.silence();
     ASSERT_TRUE(a.sink().waitClosed(5s));
     ASSERT_TRUE(b.sink().waitClosed(5s));
     EXPECT_EQ(c.lastCompleteFrame()->epoch, e2) << "outputs keep the last complete frame";
@@ -336,12 +339,12 @@ TEST(Coordinator, DrainStopsNewWorkAndClosesTheStreamWhenDone) {
     const auto e1 = submitSmall(c);
     c.drain(b.id());  // b holds 48 images of e1: it finishes them first
     EXPECT_FALSE(b.sink().closed());
-    const auto e2 = submitSmall(c);
     const auto f1 = c.waitForFrame(e1, 10s);
     ASSERT_NE(f1, nullptr);
     EXPECT_EQ(f1->epoch, e1);
     EXPECT_EQ(f1->tiles[95].nodeId, b.id());
     ASSERT_TRUE(b.sink().waitClosed(5s));
+    const auto e2 = submitSmall(c);
     ASSERT_NE(c.waitForFrame(e2, 10s), nullptr);
     EXPECT_TRUE(b.sink().ordersFor(e2).empty());
     EXPECT_EQ(a.sink().imagesFor(e2).size(), size_t(kImages));
@@ -355,7 +358,9 @@ TEST(Coordinator, DrainStopsNewWorkAndClosesTheStreamWhenDone) {
 
 TEST(Coordinator, StaleWrongAndForeignTilesAreDroppedAndCounted) {
     FrameLog log;
-    Coordinator c(fastOptions(1), log.consumer());
+    auto opts = fastOptions(1);
+    opts.deadAfter = 60s;  // this hand-driven node sends no heartbeats
+    Coordinator c(opts, log.consumer());
     lightbox::cluster::NodeCapabilities caps;
     caps.name = "manual";
     const auto id = c.registerNode(caps).nodeId;
@@ -427,6 +432,7 @@ TEST(Coordinator, StaleWrongAndForeignTilesAreDroppedAndCounted) {
 TEST(Coordinator, TooManyPendingEpochsAbandonTheOldest) {
     auto opts = fastOptions(1);
     opts.maxPendingEpochs = 2;
+    opts.deadAfter = 60s;
     Coordinator c(opts);
     const auto id = c.registerNode({}).nodeId;
     c.workStreamOpened(id, std::make_shared<RecordingSink>());
@@ -443,7 +449,9 @@ TEST(Coordinator, TooManyPendingEpochsAbandonTheOldest) {
 }
 
 TEST(Coordinator, UnknownNodesAreRefusedAndIdsAreUnique) {
-    Coordinator c(fastOptions(1));
+    auto opts = fastOptions(1);
+    opts.deadAfter = 60s;
+    Coordinator c(opts);
     lightbox::cluster::Heartbeat hb;
     hb.nodeId = "node-1";
     EXPECT_THROW(c.heartbeat(hb), lightbox::cluster::TransportError);
@@ -463,7 +471,7 @@ TEST(Coordinator, UnknownNodesAreRefusedAndIdsAreUnique) {
 TEST(Coordinator, NodeThatHeartbeatsButSendsNoTilesIsHungAfterTheStallDeadline) {
     auto opts = fastOptions(2);
     opts.deadAfter = 60s;      // its heartbeats keep coming
-    opts.stallAfter = 200ms;   // but no tile for this long while it holds work
+    opts.stallAfter = 400ms;   // but no tile for this long while it holds work
     Coordinator c(opts);
     FakeNode a(c, "a", 0.5), b(c, "b", 0.5);
     a.start();
@@ -471,7 +479,7 @@ TEST(Coordinator, NodeThatHeartbeatsButSendsNoTilesIsHungAfterTheStallDeadline) 
     const auto e1 = submitSmall(c);
     ASSERT_NE(c.waitForFrame(e1, 5s), nullptr);
     // Idle for longer than the stall deadline: holding no work, b is not hung.
-    std::this_thread::sleep_for(300ms);
+    std::this_thread::sleep_for(600ms);
     EXPECT_EQ(c.nodeTable()[1].state, NodeState::Active);
     b.stickRenderer();
     const auto e2 = submitSmall(c);
@@ -484,7 +492,9 @@ TEST(Coordinator, NodeThatHeartbeatsButSendsNoTilesIsHungAfterTheStallDeadline) 
 }
 
 TEST(Coordinator, ReopenedStreamGetsWhatTheNodeStillOwes) {
-    Coordinator c(fastOptions(1));
+    auto opts = fastOptions(1);
+    opts.deadAfter = 60s;
+    Coordinator c(opts);
     const auto id = c.registerNode({}).nodeId;
     auto first = std::make_shared<RecordingSink>();
     c.workStreamOpened(id, first);

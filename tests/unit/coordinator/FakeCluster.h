@@ -156,6 +156,12 @@ public:
 
     /// Hangs: stops heartbeating and rendering (a frozen process).
     void silence() { silent_ = true; }
+    /// Goes silent by itself once it has sent `tiles` tiles of `epoch` (deterministic hang).
+    void silenceAfter(std::uint64_t epoch, int tiles) {
+        std::lock_guard lk(mu_);
+        silenceEpoch_ = epoch;
+        silenceTiles_ = tiles;
+    }
     /// Hangs in the renderer only: heartbeats go on, tiles stop (a stuck GPU job).
     void stickRenderer() { stuck_ = true; }
     /// Render time per tile varies by +-jitter (fraction), alternating, in what it reports.
@@ -198,6 +204,7 @@ private:
                     if (spread_ > 0) ms *= 1 + spread_ * std::uniform_real_distribution<>(0, 1)(rng_);
                 }
                 std::this_thread::sleep_for(std::chrono::microseconds(static_cast<long>(ms * 1000)));
+                if (reachedSilence(order.scene.epoch)) silent_ = true;
                 if (silent_ || stuck_ || stopping()) break;
                 cluster::RenderedTile t;
                 t.nodeId = id_;
@@ -237,6 +244,14 @@ private:
         }
     }
 
+    bool reachedSilence(std::uint64_t epoch) {
+        std::lock_guard lk(mu_);
+        if (epoch != silenceEpoch_ || silenceTiles_ < 0) return false;
+        int n = 0;
+        for (auto& [e, image] : sent_) n += e == epoch;
+        return n >= silenceTiles_;
+    }
+
     bool stopping() {
         std::lock_guard lk(mu_);
         return stop_;
@@ -257,6 +272,8 @@ private:
     double jitter_ = 0, spread_ = 0;
     std::mt19937 rng_{1};
     int count_ = 0;
+    std::uint64_t silenceEpoch_ = 0;
+    int silenceTiles_ = -1;
     std::thread worker_, beater_;
 };
 
