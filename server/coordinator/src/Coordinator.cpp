@@ -259,6 +259,8 @@ void Coordinator::complete(std::uint64_t epoch) {
     frame->scene = std::move(p.scene);
     frame->display = std::move(p.display);
     frame->tiles = std::move(p.tiles);
+    frame->submittedAt = p.submittedAt;
+    frame->completedAt = Clock::now();
     lastFrame_ = frame;
     lastComplete_ = epoch;
     // Tile times fold into each node's running mean once per epoch: per tile, the mean would
@@ -381,6 +383,10 @@ void Coordinator::tileReceived(cluster::RenderedTile tile) {
     {
         std::lock_guard lk(mu_);
         ++stats_.tilesReceived;
+        // Any tile shows the node is rendering, even one of an epoch abandoned meanwhile: it
+        // is working through its queue, not hung.
+        Node* sender = find(tile.nodeId);
+        if (sender && sender->state != NodeState::Dead) sender->lastProgress = Clock::now();
         auto drop = [&](std::uint64_t& counter) {
             ++counter;
             ++stats_.tilesDropped;
@@ -397,13 +403,12 @@ void Coordinator::tileReceived(cluster::RenderedTile tile) {
             tile.pixels.size() != static_cast<std::size_t>(w) * h * 4)
             return drop(stats_.droppedBadSize);
         if (p.have[tile.image]) return drop(stats_.droppedDuplicate);
-        if (Node* n = find(tile.nodeId)) {
+        if (Node* n = sender) {
             if (tile.renderMs > 0) {
                 n->epochSumMs += tile.renderMs;
                 ++n->epochTiles;
             }
             ++n->tilesAccepted;
-            n->lastProgress = Clock::now();
         }
         const int image = tile.image;
         p.tiles[image] = std::move(tile);
@@ -442,6 +447,7 @@ std::uint64_t Coordinator::submit(std::string datasetId, std::string displayJson
         p.scene = cluster::SceneEpoch{epoch, std::move(datasetId), std::move(displayJson),
                                       std::move(sceneJson)};
         p.display = model;
+        p.submittedAt = Clock::now();
         p.owner.assign(images, std::string());
         p.tiles.resize(images);
         p.have.assign(images, false);

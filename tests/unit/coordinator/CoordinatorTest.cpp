@@ -48,6 +48,7 @@ struct FrameLog {
         };
         if (!frames.empty() && frames.back()->epoch >= f.epoch) bad("delivered out of order");
         if (f.scene.epoch != f.epoch) bad("scene of another epoch");
+        if (f.completedAt < f.submittedAt) bad("completed before it was submitted");
         if (int(f.tiles.size()) != kImages) bad("not every image");
         for (int i = 0; i < int(f.tiles.size()); ++i) {
             const auto& t = f.tiles[i];

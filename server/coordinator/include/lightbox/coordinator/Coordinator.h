@@ -27,6 +27,8 @@ struct Frame {
     cluster::SceneEpoch scene;
     std::shared_ptr<const display::DisplayModel> display;
     std::vector<cluster::RenderedTile> tiles;  ///< tiles[i].image == i, tiles[i].epoch == epoch
+    /// submit() returned / the last tile arrived: the epoch's latency inside the server.
+    std::chrono::steady_clock::time_point submittedAt, completedAt;
 };
 
 /// Called on the coordinator's delivery thread, at most once per complete epoch, in epoch order
@@ -158,6 +160,7 @@ private:
         std::vector<std::string> owner;  ///< per image: node id, "" while unassigned
         std::vector<cluster::RenderedTile> tiles;
         std::vector<bool> have;
+        std::chrono::steady_clock::time_point submittedAt;
         int received = 0;
         bool dispatched = false;
     };
