@@ -2,7 +2,9 @@
 /// DVI frames with their header.
 #include "lightbox/compose/FrameComposer.h"
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 namespace lightbox::compose {
 
@@ -128,7 +130,13 @@ std::vector<ComposedOutput> FrameComposer::compose(
     std::uint64_t epoch, const std::vector<cluster::RenderedTile>& tiles) const {
     std::vector<dvi::Rgba8Image> images(std::size_t(display_.imageCount()));
     std::vector<bool> seen(images.size(), false);
+    std::optional<raycast::GreyWindow> window;
+    if (!tiles.empty() && tiles.front().format == cluster::PixelFormat::Float32)
+        window = frameGreyWindow(tiles);
     for (const cluster::RenderedTile& t : tiles) {
+        if (t.format != tiles.front().format)
+            throw ComposeError("epoch " + std::to_string(epoch) +
+                               " mixes Float32 and RGBA8 tiles (one grey window per frame)");
         if (t.epoch != epoch)
             throw ComposeError("tile " + std::to_string(t.image) + " of epoch " +
                                std::to_string(t.epoch) + " offered for epoch " +
@@ -141,7 +149,7 @@ std::vector<ComposedOutput> FrameComposer::compose(
             throw ComposeError("epoch " + std::to_string(epoch) + ": image " +
                                std::to_string(t.image) + " arrived twice");
         seen[std::size_t(t.image)] = true;
-        images[std::size_t(t.image)] = tileImage(t);
+        images[std::size_t(t.image)] = tileImage(t, window);
     }
     for (std::size_t i = 0; i < seen.size(); ++i)
         if (!seen[i])
@@ -150,21 +158,60 @@ std::vector<ComposedOutput> FrameComposer::compose(
     return compose(epoch, images);
 }
 
-dvi::Rgba8Image tileImage(const cluster::RenderedTile& tile) {
-    if (tile.format != cluster::PixelFormat::Rgba8)
+raycast::GreyWindow frameGreyWindow(const std::vector<cluster::RenderedTile>& tiles) {
+    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+    for (const cluster::RenderedTile& t : tiles) {
+        if (t.format != cluster::PixelFormat::Float32) continue;
+        for (std::size_t i = 0; i + 4 <= t.pixels.size(); i += 4) {
+            float v = 0;
+            std::memcpy(&v, t.pixels.data() + i, 4);
+            if (!std::isfinite(v)) continue;
+            lo = std::min(lo, double(v));
+            hi = std::max(hi, double(v));
+        }
+    }
+    // raycast::greyWindow's own rule, fed the frame's extremes.
+    raycast::RenderedImage extremes;
+    if (lo <= hi) {
+        extremes.width = 2;
+        extremes.height = 1;
+        extremes.pixels.resize(2);
+        extremes.pixels[0].value = lo;
+        extremes.pixels[1].value = hi;
+        extremes.pixels[0].hit = extremes.pixels[1].hit = true;
+    }
+    return raycast::greyWindow(extremes, std::nullopt);
+}
+
+dvi::Rgba8Image tileImage(const cluster::RenderedTile& tile,
+                          const std::optional<raycast::GreyWindow>& window) {
+    const bool grey = tile.format == cluster::PixelFormat::Float32;
+    if (grey && !window)
         throw ComposeError("tile " + std::to_string(tile.image) +
-                           ": Float32 tiles cannot be composed (map them to RGBA8 on the node)");
-    const std::size_t bytes = std::size_t(std::max(tile.width, 0)) * std::max(tile.height, 0) * 4;
-    if (tile.width <= 0 || tile.height <= 0 || tile.pixels.size() != bytes)
+                           ": Float32 values need the frame's grey window");
+    const std::size_t n = std::size_t(std::max(tile.width, 0)) * std::max(tile.height, 0);
+    if (tile.width <= 0 || tile.height <= 0 || tile.pixels.size() != n * 4)
         throw ComposeError("tile " + std::to_string(tile.image) + ": " +
                            std::to_string(tile.pixels.size()) + " bytes for " +
                            std::to_string(tile.width) + "x" + std::to_string(tile.height) +
-                           " RGBA8");
+                           (grey ? " Float32" : " RGBA8"));
     dvi::Rgba8Image im;
     im.width = tile.width;
     im.height = tile.height;
-    im.rgba.resize(bytes);
-    std::memcpy(im.rgba.data(), tile.pixels.data(), bytes);
+    im.rgba.resize(n * 4);
+    if (!grey) {
+        std::memcpy(im.rgba.data(), tile.pixels.data(), n * 4);
+        return im;
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+        float v = 0;
+        std::memcpy(&v, tile.pixels.data() + 4 * i, 4);
+        raycast::RayResult r;
+        r.hit = std::isfinite(v);
+        r.value = r.hit ? double(v) : 0;
+        const auto c = raycast::toRgba8(r, display::RenderMode::Xray, *window);
+        std::memcpy(im.rgba.data() + 4 * i, c.data(), 4);
+    }
     return im;
 }
 

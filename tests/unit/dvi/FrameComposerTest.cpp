@@ -4,7 +4,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <limits>
 #include <functional>
 
 using namespace lightbox;
@@ -120,7 +122,10 @@ TEST(FrameComposer, RefusesIncoherentSets) {
     EXPECT_NE(errorOf([&] { c.compose(7, small); }).find("image 5 is 160x120"), std::string::npos);
     auto grey = tiles;
     grey[8].format = cluster::PixelFormat::Float32;
-    EXPECT_NE(errorOf([&] { c.compose(7, grey); }).find("Float32"), std::string::npos);
+    EXPECT_NE(errorOf([&] { c.compose(7, grey); }).find("mixes Float32 and RGBA8"),
+              std::string::npos);
+    EXPECT_NE(errorOf([&] { compose::tileImage(grey[8]); }).find("grey window"),
+              std::string::npos);
     auto truncated = tiles;
     truncated[9].pixels.resize(100);
     EXPECT_NE(errorOf([&] { c.compose(7, truncated); }).find("100 bytes"), std::string::npos);
@@ -171,6 +176,51 @@ TEST(FrameComposer, MonoStereoAndLenticularArePlainImages) {
         }
         const std::string stem = d.kind == display::DisplayKind::Lenticular ? "panel" : "view";
         EXPECT_EQ(outs[0].spec.name, stem + "-000");
-        if (d.imageCount() == 2) EXPECT_EQ(outs[1].spec.name, "view-001");
+        if (d.imageCount() == 2) {
+            EXPECT_EQ(outs[1].spec.name, "view-001");
+        }
     }
+}
+
+TEST(FrameComposer, Float32TilesShareTheEpochsGreyWindow) {
+    // Grey modes without a scene window: nodes send values (NaN = missed); the window is the
+    // range of the whole epoch, so a tile whose own range is narrower still maps like the rest.
+    display::DisplayModel d = display::loadDisplay(kConfig / "displays/stereo-1080p.json");
+    d.stereo.width = 4;
+    d.stereo.height = 2;
+    const FrameComposer c(d);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    const std::vector<std::vector<float>> values{{10, 20, 30, nan, 15, 12.5f, 25, 11},
+                                                 {50, 40, nan, nan, 10, 45, 30, 35}};
+    std::vector<cluster::RenderedTile> tiles;
+    for (int i = 0; i < 2; ++i) {
+        cluster::RenderedTile t;
+        t.epoch = 2;
+        t.image = i;
+        t.width = 4;
+        t.height = 2;
+        t.format = cluster::PixelFormat::Float32;
+        t.pixels.resize(32);
+        std::memcpy(t.pixels.data(), values[i].data(), 32);
+        tiles.push_back(t);
+    }
+    const auto outs = c.compose(2, tiles);
+    for (int i = 0; i < 2; ++i)
+        for (int p = 0; p < 8; ++p) {
+            const std::uint8_t* px = outs[i].image.rgba.data() + 4 * p;
+            const float v = values[i][p];
+            if (std::isnan(v)) {
+                EXPECT_EQ(px[0] + px[1] + px[2] + px[3], 0);
+                continue;
+            }
+            // Frame window [10, 50].
+            const int g = int(std::lround((v - 10.0) / 40.0 * 255.0));
+            EXPECT_EQ(px[0], g) << i << " " << p;
+            EXPECT_EQ(px[1], g);
+            EXPECT_EQ(px[2], g);
+            EXPECT_EQ(px[3], 255);
+        }
+    const raycast::GreyWindow w = compose::frameGreyWindow(tiles);
+    EXPECT_EQ(w.lo, 10);
+    EXPECT_EQ(w.hi, 50);
 }

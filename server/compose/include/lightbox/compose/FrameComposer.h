@@ -6,8 +6,10 @@
 #include "lightbox/display/DisplayModel.h"
 #include "lightbox/dvi/DviFrame.h"
 #include "lightbox/dvi/Rgba8Image.h"
+#include "lightbox/raycast/ImageMapping.h"
 
 #include <cstdint>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -60,7 +62,10 @@ public:
                                         const std::vector<dvi::Rgba8Image>& images) const;
 
     /// The same from the nodes' tiles: every tile must be of `epoch` (no output mixes
-    /// epochs), in PixelFormat::Rgba8, and each display image must come exactly once.
+    /// epochs) and each display image must come exactly once. RGBA8 tiles are used as sent;
+    /// Float32 tiles (grey modes without a scene window: values, NaN where the ray missed) are
+    /// mapped to grey with the window of the whole epoch (frameGreyWindow), as the standalone
+    /// writer maps a frame. An epoch may not mix the two formats.
     std::vector<ComposedOutput> compose(std::uint64_t epoch,
                                         const std::vector<cluster::RenderedTile>& tiles) const;
 
@@ -70,8 +75,14 @@ private:
     int imageWidth_ = 0, imageHeight_ = 0;
 };
 
-/// The RGBA8 image of one tile. Throws ComposeError for a Float32 tile (grey mapping needs the
-/// frame's window: nodes send display-mapped RGBA8) or a pixel count that does not match.
-dvi::Rgba8Image tileImage(const cluster::RenderedTile& tile);
+/// greyWindow's rule (raycast/ImageMapping.h) over every finite value of every Float32 tile:
+/// [lo, hi] of the frame, [v - 0.5, v + 0.5] when all are v, [0, 1] when none hit.
+raycast::GreyWindow frameGreyWindow(const std::vector<cluster::RenderedTile>& tiles);
+
+/// The RGBA8 image of one tile: RGBA8 as sent; Float32 mapped by raycast::toRgba8 with
+/// `window` (grey, alpha 255; NaN: transparent black). Throws ComposeError for a Float32 tile
+/// without a window or a pixel count that does not match.
+dvi::Rgba8Image tileImage(const cluster::RenderedTile& tile,
+                          const std::optional<raycast::GreyWindow>& window = std::nullopt);
 
 }  // namespace lightbox::compose
