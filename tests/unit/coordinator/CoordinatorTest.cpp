@@ -235,8 +235,10 @@ TEST(Coordinator, SilentNodesImagesAreReassignedWithinASecondOfItsDeadline) {
                         std::inserter(missing, missing.begin()));
     const auto start = Clock::now();
     while (covered() != missing && Clock::now() - start < 5s) std::this_thread::sleep_for(1ms);
-    // Re-issued orders carry exactly the images b had not delivered.
+    // Re-issued orders carry exactly the images b had not delivered, split over the two
+    // equally fast survivors.
     ASSERT_EQ(covered(), missing);
+    EXPECT_LE(std::abs(int(reissued(a).size()) - int(reissued(d).size())), 1);
     Clock::time_point firstReissue = Clock::time_point::max();
     for (FakeNode* n : {&a, &d})
         for (auto& o : n->sink().ordersFor(e2))
@@ -512,6 +514,15 @@ TEST(Coordinator, ReopenedStreamGetsWhatTheNodeStillOwes) {
         t.pixels = pattern(e1, i, 16, 12);
         c.tileReceived(std::move(t));
     }
+    lightbox::cluster::Heartbeat hb;
+    hb.nodeId = id;
+    hb.residentBytes = 123456789;
+    hb.residentBricks = 42;
+    hb.lastEpochDone = 0;
+    c.heartbeat(hb);
+    EXPECT_EQ(c.nodeTable()[0].residentBytes, 123456789u);
+    EXPECT_EQ(c.nodeTable()[0].residentBricks, 42);
+    EXPECT_LT(c.nodeTable()[0].heartbeatAge, 10s);
     auto second = std::make_shared<RecordingSink>();
     c.workStreamOpened(id, second);
     EXPECT_TRUE(first->closed()) << "the replaced stream is ended";
