@@ -5,6 +5,7 @@
 #include <GLFW/glfw3.h>
 
 #include <algorithm>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <future>
@@ -82,6 +83,7 @@ void GlfwWindowSink::State::run() {
     glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
     glfwWindowHint(GLFW_DECORATED, GLFW_FALSE);
     glfwWindowHint(GLFW_AUTO_ICONIFY, GLFW_FALSE);
+    glfwWindowHint(GLFW_REFRESH_RATE, int(std::lround(options.refreshHz)));
     for (int c = 0; c < channels; ++c) {
         GLFWmonitor* m = options.fullscreen && c < monitorCount ? monitors[c] : nullptr;
         const std::string title = options.title + " " + std::to_string(c);

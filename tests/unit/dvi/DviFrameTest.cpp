@@ -233,6 +233,21 @@ TEST(DviFrame, HeaderSurvivesJpegAndBlur) {
     }
 }
 
+TEST(DviFrame, HeaderSurvivesLimitedRangeLevelsAndNoise) {
+    // A link that squeezes levels to video range (16..235) and adds noise (sigma 8 levels):
+    // the sync row's measured levels set the thresholds.
+    std::mt19937_64 rng(16);
+    const display::DviLayout l = holovizioLayout();
+    const Frame f = randomFrame(rng, l, 0.1);
+    Rgba8Image im = dvi::encodeDviFrame(l, f.header, f.tiles);
+    std::normal_distribution<double> noise(0, 8);
+    for (std::size_t i = 0; i < im.rgba.size(); i += 4)
+        for (int c = 0; c < 3; ++c)
+            im.rgba[i + c] = cv::saturate_cast<std::uint8_t>(16 + im.rgba[i + c] * 219.0 / 255 +
+                                                             noise(rng));
+    EXPECT_EQ(dvi::decodeDviFrame(im, l, DviCheck::HeaderOnly).header, f.header);
+}
+
 TEST(DviFrame, BadInputIsOneLineError) {
     const display::DviLayout l = holovizioLayout();
     EXPECT_NE(errorOf(Rgba8Image(1280, 1000), l, DviCheck::Full).find("is 1280x1000"),

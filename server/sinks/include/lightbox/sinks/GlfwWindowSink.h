@@ -17,9 +17,10 @@ struct GlfwWindowOptions {
     bool fullscreen = true;
     /// Windowed windows are placed at (x0 + channel * width, y0).
     int x0 = 0, y0 = 0;
-    /// Redraws a second while nothing changes (batches of a light field are shown in turn;
-    /// the swap interval paces it on a real display, this bounds it where there is no vsync).
-    double refreshHz = 60;
+    /// Redraws a second (batches of a light field are shown in turn, one per redraw). Asked of
+    /// the monitor for fullscreen windows (seed 001: 75 Hz DVI); the swap interval paces it on
+    /// a real display, this bounds the loop where there is no vsync (Xvfb).
+    double refreshHz = 75;
     std::string title = "Lightbox DVI";
 };
 
