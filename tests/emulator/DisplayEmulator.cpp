@@ -95,8 +95,7 @@ void ScreenEmulator::projectorPixel(int p, double sx, double sy, double& px, dou
     py = v * display_.projectorHeight;
 }
 
-std::optional<std::array<double, 3>> ScreenEmulator::radiance(double sx, double sy,
-                                                              Vec3 v) const {
+std::optional<std::array<double, 3>> ScreenEmulator::radiance(double sx, double sy, Vec3 v) const {
     const double toViewer = std::atan2(v.x - sx, v.z);
     std::array<double, 3> sum{0, 0, 0};
     double weight = 0;

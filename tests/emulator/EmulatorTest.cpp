@@ -7,6 +7,7 @@
 #include "lightbox/compose/FrameComposer.h"
 #include "lightbox/display/Scene.h"
 #include "lightbox/raycast/ImageMapping.h"
+#include "lightbox/raycast/RayFrame.h"
 #include "lightbox/raycast/RayGeneration.h"
 #include "lightbox/raycast/ReferenceRenderer.h"
 
@@ -151,7 +152,8 @@ std::vector<Rgba8Image> throughDvi(const display::DisplayModel& d, std::uint64_t
 bool sameRgb(const Rgba8Image& a, const Rgba8Image& b) {
     if (a.width != b.width || a.height != b.height) return false;
     for (std::size_t i = 0; i < a.rgba.size(); i += 4)
-        if (a.rgba[i] != b.rgba[i] || a.rgba[i + 1] != b.rgba[i + 1] || a.rgba[i + 2] != b.rgba[i + 2])
+        if (a.rgba[i] != b.rgba[i] || a.rgba[i + 1] != b.rgba[i + 1] ||
+            a.rgba[i + 2] != b.rgba[i + 2])
             return false;
     return true;
 }
@@ -260,8 +262,7 @@ Vec3 screenCentroid(const ViewerImage& im, const display::Camera& c) {
 
 TEST(DisplayEmulator, ProjectorPixelsAreTheRenderersScreenPointsInverted) {
     const display::DisplayModel d = holovizio();
-    const ScreenEmulator em(d.lightField,
-                            std::vector<Rgba8Image>(96, Rgba8Image(320, 240)));
+    const ScreenEmulator em(d.lightField, std::vector<Rgba8Image>(96, Rgba8Image(320, 240)));
     for (int p : {0, 17, 47, 95})
         for (auto [px, py] : {std::pair{0, 0}, std::pair{319, 239}, std::pair{100, 37}}) {
             const Vec3 s = raycast::projectorScreenPoint(d.lightField, p, px, py);
@@ -269,6 +270,11 @@ TEST(DisplayEmulator, ProjectorPixelsAreTheRenderersScreenPointsInverted) {
             em.projectorPixel(p, s.x, s.y, u, v);
             EXPECT_NEAR(u, px + 0.5, 1e-9);
             EXPECT_NEAR(v, py + 0.5, 1e-9);
+            // The GPU's affine ray model starts the same ray at the same S.
+            const raycast::Ray f = raycast::rayFrame(d, nullptr, p).ray(px, py);
+            EXPECT_NEAR(f.origin.x, s.x, 1e-9);
+            EXPECT_NEAR(f.origin.y, s.y, 1e-9);
+            EXPECT_NEAR(f.origin.z, 0, 1e-9);
             // The projector's ray through S heads to the virtual viewer's height at V^z.
             const raycast::Ray r = raycast::projectorRay(d.lightField, p, px, py);
             const double t = (d.lightField.viewerDistanceMm - r.origin.z) / r.dir.z;
@@ -365,8 +371,8 @@ TEST(DisplayEmulator, VirtualViewerSeesWhatAPinholeSees) {
     const display::DisplayModel d = holovizio();
     // Three soft blobs inside the object region (|z| <= 100, |y| <= 150), in front of and
     // behind the screen: X-ray integrals up to ~45 (window 0..60).
-    const std::vector<Blob> blobs{{{-45, 25, 45}, 13, 1.0}, {{40, -30, -50}, 16, 0.8},
-                                  {{5, 50, -5}, 10, 0.9}};
+    const std::vector<Blob> blobs{
+        {{-45, 25, 45}, 13, 1.0}, {{40, -30, -50}, 16, 0.8}, {{5, 50, -5}, 10, 0.9}};
     const raycast::DenseVolume v = blobVolume(blobs, {-100, -90, -85}, {100, 100, 85}, 2.0);
     const display::Scene scene = xrayScene(60);
     const std::vector<Rgba8Image> rendered = renderProjectors(d, v, scene);
@@ -394,8 +400,8 @@ TEST(DisplayEmulator, VirtualViewerSeesWhatAPinholeSees) {
     ViewerImage emulatedHat, referenceHat;
     for (double vx : {0.0, -120.0, -60.0, 60.0, 120.0}) {
         const Vec3 viewer{vx, kVirtualViewer.y, kVirtualViewer.z};
-        const Difference diff = vx == 0 ? measure(viewer, &emulatedHat, &referenceHat)
-                                        : measure(viewer);
+        const Difference diff =
+            vx == 0 ? measure(viewer, &emulatedHat, &referenceHat) : measure(viewer);
         EXPECT_GT(diff.coveredFraction, 0.999) << "Vx " << vx;
         EXPECT_LE(diff.meanAbs, kMatchMeanAbs) << "Vx " << vx;
         EXPECT_LE(diff.p99, kMatchP99) << "Vx " << vx;
@@ -413,9 +419,11 @@ TEST(DisplayEmulator, VirtualViewerSeesWhatAPinholeSees) {
     // Figure: reference | emulated | 8x difference, at V^ and at (0, -300, 900).
     cv::Mat top, bottom, all;
     cv::hconcat(std::vector<cv::Mat>{toMat(referenceHat), toMat(emulatedHat),
-                                     diffMat(emulatedHat, referenceHat, 8)}, top);
+                                     diffMat(emulatedHat, referenceHat, 8)},
+                top);
     cv::hconcat(std::vector<cv::Mat>{toMat(referenceLow), toMat(emulatedLow),
-                                     diffMat(emulatedLow, referenceLow, 8)}, bottom);
+                                     diffMat(emulatedLow, referenceLow, 8)},
+                bottom);
     cv::vconcat(top, bottom, all);
     cv::imwrite((reportDir() / "views.png").string(), all);
 }
@@ -504,8 +512,8 @@ TEST(DisplayEmulator, ProjectiveErrorFollowsSeed001Eq3And4) {
     cv::putText(fig, "|dSy| mm vs Vz mm (Vy=0): eq.3-4 line, emulator dots, 5.55 mm bound",
                 {ml, 15}, cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(0, 0, 0));
     for (int vz = 500; vz <= 1800; vz += 250)
-        cv::putText(fig, std::to_string(vz), {px(vz) - 15, H - mb + 18},
-                    cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(0, 0, 0));
+        cv::putText(fig, std::to_string(vz), {px(vz) - 15, H - mb + 18}, cv::FONT_HERSHEY_SIMPLEX,
+                    0.4, cv::Scalar(0, 0, 0));
     for (int e = 0; e <= 25; e += 5)
         cv::putText(fig, std::to_string(e), {ml - 25, py(e) + 4}, cv::FONT_HERSHEY_SIMPLEX, 0.4,
                     cv::Scalar(0, 0, 0));

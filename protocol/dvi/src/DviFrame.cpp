@@ -25,8 +25,8 @@ constexpr std::uint16_t kWireEmpty = 0xFFFF;
 // tile pixels; the CRC covers [0, kCrcOffset).
 constexpr std::size_t kIdsOffset = 24;
 constexpr std::size_t kChecksumOffset = kIdsOffset + 2 * kDviMaxTiles;  // 56
-constexpr std::size_t kCrcOffset = kChecksumOffset + 8;                   // 64
-constexpr std::size_t kPayloadBytes = kCrcOffset + 4;                     // 68
+constexpr std::size_t kCrcOffset = kChecksumOffset + 8;                 // 64
+constexpr std::size_t kPayloadBytes = kCrcOffset + 4;                   // 68
 static_assert(kPayloadBytes * 8 <= std::size_t(kDataCells) * 3);
 // Sync on/off levels closer than this are not a header (a photo, a blank frame).
 constexpr double kMinContrast = 96;
@@ -69,7 +69,9 @@ void put32(std::uint8_t* p, std::uint32_t v) {
 void put64(std::uint8_t* p, std::uint64_t v) {
     for (int i = 0; i < 8; ++i) p[i] = std::uint8_t(v >> (8 * i));
 }
-std::uint32_t get16(const std::uint8_t* p) { return p[0] | (std::uint32_t(p[1]) << 8); }
+std::uint32_t get16(const std::uint8_t* p) {
+    return p[0] | (std::uint32_t(p[1]) << 8);
+}
 std::uint32_t get32(const std::uint8_t* p) {
     std::uint32_t v = 0;
     for (int i = 0; i < 4; ++i) v |= std::uint32_t(p[i]) << (8 * i);
@@ -180,8 +182,7 @@ Rgba8Image encodeDviFrame(const display::DviLayout& layout, const DviHeader& hea
             continue;
         }
         if (id < 0 || id > kMaxProjectorId)
-            throw DviError("DVI header: projector id " + std::to_string(id) +
-                           " outside 0..65534");
+            throw DviError("DVI header: projector id " + std::to_string(id) + " outside 0..65534");
         if (tile.width != g.tileW || tile.height != g.tileH)
             throw DviError("DVI frame: tile " + std::to_string(t) + " is " +
                            std::to_string(tile.width) + "x" + std::to_string(tile.height) +
@@ -215,8 +216,7 @@ Rgba8Image encodeDviFrame(const display::DviLayout& layout, const DviHeader& hea
     return frame;
 }
 
-DviFrame decodeDviFrame(const Rgba8Image& image, const display::DviLayout& layout,
-                        DviCheck check) {
+DviFrame decodeDviFrame(const Rgba8Image& image, const display::DviLayout& layout, DviCheck check) {
     const Geometry g = geometry(layout);
     if (image.width != layout.width || image.height != layout.height ||
         image.rgba.size() != std::size_t(image.width) * image.height * 4)
@@ -245,8 +245,9 @@ DviFrame decodeDviFrame(const Rgba8Image& image, const display::DviLayout& layou
         on[ch] /= nOn[ch];
         off[ch] /= nOff[ch];
         if (on[ch] - off[ch] < kMinContrast)
-            throw DviError("DVI header: no sync pattern in the top row (not a Lightbox DVI "
-                           "frame, or its colours were lost)");
+            throw DviError(
+                "DVI header: no sync pattern in the top row (not a Lightbox DVI "
+                "frame, or its colours were lost)");
         threshold[ch] = 0.5 * (on[ch] + off[ch]);
     }
     auto cellValue = [&](const std::array<double, 3>& m) {
@@ -282,11 +283,11 @@ DviFrame decodeDviFrame(const Rgba8Image& image, const display::DviLayout& layou
                        ", this build reads version " + std::to_string(kDviFormatVersion));
     if (p[5] != layout.tileColumns || p[6] != layout.tileRows || int(get16(&p[8])) != g.tileW ||
         int(get16(&p[10])) != g.tileH)
-        throw DviError("DVI header: frame of " + std::to_string(p[5]) + "x" +
-                       std::to_string(p[6]) + " tiles of " + std::to_string(get16(&p[8])) + "x" +
+        throw DviError("DVI header: frame of " + std::to_string(p[5]) + "x" + std::to_string(p[6]) +
+                       " tiles of " + std::to_string(get16(&p[8])) + "x" +
                        std::to_string(get16(&p[10])) + " does not match the layout");
-    if (check == DviCheck::Full && get64(&p[kChecksumOffset]) !=
-                                       frameChecksum(p, image, layout.headerRows))
+    if (check == DviCheck::Full &&
+        get64(&p[kChecksumOffset]) != frameChecksum(p, image, layout.headerRows))
         throw DviError("DVI frame: pixel checksum mismatch (tile pixels damaged in transport)");
 
     DviFrame f;
@@ -300,9 +301,9 @@ DviFrame decodeDviFrame(const Rgba8Image& image, const display::DviLayout& layou
             f.tiles.emplace_back();
             continue;
         }
-        Rgba8Image tile = image.crop((t % layout.tileColumns) * g.tileW,
-                                     layout.headerRows + (t / layout.tileColumns) * g.tileH,
-                                     g.tileW, g.tileH);
+        Rgba8Image tile =
+            image.crop((t % layout.tileColumns) * g.tileW,
+                       layout.headerRows + (t / layout.tileColumns) * g.tileH, g.tileW, g.tileH);
         for (std::size_t i = 3; i < tile.rgba.size(); i += 4) tile.rgba[i] = 255;
         f.tiles.push_back(std::move(tile));
     }

@@ -8,8 +8,7 @@
 
 namespace lightbox::dvi {
 
-Rgba8Image::Rgba8Image(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b,
-                       std::uint8_t a)
+Rgba8Image::Rgba8Image(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b, std::uint8_t a)
     : width(w), height(h), rgba(std::size_t(std::max(w, 0)) * std::max(h, 0) * 4) {
     for (std::size_t i = 0; i < rgba.size(); i += 4) {
         rgba[i] = r;

@@ -23,69 +23,76 @@ FrameComposer::FrameComposer(display::DisplayModel d) : display_(std::move(d)) {
     imageWidth_ = display_.imageWidth();
     imageHeight_ = display_.imageHeight();
     switch (display_.kind) {
-    case DisplayKind::LightField: {
-        const display::LightFieldDisplay& lf = display_.lightField;
-        const display::DviLayout& l = lf.dvi;
-        int tw = 0, th = 0;
-        try {
-            dvi::dviTileSize(l, tw, th);
-        } catch (const dvi::DviError& e) {
-            throw ComposeError("display '" + display_.name + "': " + e.what());
-        }
-        if (tw != lf.projectorWidth || th != lf.projectorHeight)
-            throw ComposeError("display '" + display_.name + "': DVI tiles of " +
-                               std::to_string(tw) + "x" + std::to_string(th) +
-                               " do not hold its " + std::to_string(lf.projectorWidth) + "x" +
-                               std::to_string(lf.projectorHeight) + " projector images");
-        const int projectors = int(lf.projectors.size());
-        const int perFrame = l.projectorsPerFrame();
-        const int batches = (projectors + perFrame - 1) / perFrame;
-        const int perOutput = l.tileColumns * l.tileRows;
-        for (int b = 0; b < batches; ++b)
-            for (int o = 0; o < l.outputs; ++o) {
-                OutputSpec s;
-                s.name = "dvi-" + std::to_string(o) + "-" + std::to_string(b);
-                s.kind = OutputKind::Dvi;
-                s.batch = b;
-                s.channel = o;
-                s.width = l.width;
-                s.height = l.height;
-                s.images.assign(std::size_t(perOutput), dvi::kEmptyTile);
-                outputs_.push_back(std::move(s));
+        case DisplayKind::LightField: {
+            const display::LightFieldDisplay& lf = display_.lightField;
+            const display::DviLayout& l = lf.dvi;
+            int tw = 0, th = 0;
+            try {
+                dvi::dviTileSize(l, tw, th);
+            } catch (const dvi::DviError& e) {
+                throw ComposeError("display '" + display_.name + "': " + e.what());
             }
-        // Every projector goes where dviTile says (the node-side and header contract).
-        for (int p = 0; p < projectors; ++p) {
-            const display::DviTile t = display::dviTile(lf, p);
-            outputs_[std::size_t(t.batch * l.outputs + t.output)].images[std::size_t(t.tile)] = p;
+            if (tw != lf.projectorWidth || th != lf.projectorHeight)
+                throw ComposeError("display '" + display_.name + "': DVI tiles of " +
+                                   std::to_string(tw) + "x" + std::to_string(th) +
+                                   " do not hold its " + std::to_string(lf.projectorWidth) + "x" +
+                                   std::to_string(lf.projectorHeight) + " projector images");
+            const int projectors = int(lf.projectors.size());
+            const int perFrame = l.projectorsPerFrame();
+            const int batches = (projectors + perFrame - 1) / perFrame;
+            const int perOutput = l.tileColumns * l.tileRows;
+            for (int b = 0; b < batches; ++b)
+                for (int o = 0; o < l.outputs; ++o) {
+                    OutputSpec s;
+                    s.name = "dvi-" + std::to_string(o) + "-" + std::to_string(b);
+                    s.kind = OutputKind::Dvi;
+                    s.batch = b;
+                    s.channel = o;
+                    s.width = l.width;
+                    s.height = l.height;
+                    s.images.assign(std::size_t(perOutput), dvi::kEmptyTile);
+                    outputs_.push_back(std::move(s));
+                }
+            // Every projector goes where dviTile says (the node-side and header contract).
+            for (int p = 0; p < projectors; ++p) {
+                const display::DviTile t = display::dviTile(lf, p);
+                outputs_[std::size_t(t.batch * l.outputs + t.output)].images[std::size_t(t.tile)] =
+                    p;
+            }
+            break;
         }
-        break;
-    }
-    case DisplayKind::Quilt: {
-        const display::QuiltDisplay& q = display_.quilt;
-        OutputSpec s{"quilt-000", OutputKind::Quilt, 0, 0, q.columns * q.viewWidth,
-                     q.rows * q.viewHeight, {}};
-        for (int v = 0; v < q.views; ++v) s.images.push_back(v);
-        outputs_.push_back(std::move(s));
-        break;
-    }
-    case DisplayKind::Mono:
-    case DisplayKind::Stereo:
-    case DisplayKind::Lenticular: {
-        const std::string stem = display_.kind == DisplayKind::Lenticular ? "panel" : "view";
-        for (int i = 0; i < display_.imageCount(); ++i)
-            outputs_.push_back({stem + "-" + threeDigits(i), OutputKind::Image, 0, 0,
-                                imageWidth_, imageHeight_, {i}});
-        break;
-    }
+        case DisplayKind::Quilt: {
+            const display::QuiltDisplay& q = display_.quilt;
+            OutputSpec s{"quilt-000", OutputKind::Quilt,       0,
+                         0,           q.columns * q.viewWidth, q.rows * q.viewHeight,
+                         {}};
+            for (int v = 0; v < q.views; ++v) s.images.push_back(v);
+            outputs_.push_back(std::move(s));
+            break;
+        }
+        case DisplayKind::Mono:
+        case DisplayKind::Stereo:
+        case DisplayKind::Lenticular: {
+            const std::string stem = display_.kind == DisplayKind::Lenticular ? "panel" : "view";
+            for (int i = 0; i < display_.imageCount(); ++i)
+                outputs_.push_back({stem + "-" + threeDigits(i),
+                                    OutputKind::Image,
+                                    0,
+                                    0,
+                                    imageWidth_,
+                                    imageHeight_,
+                                    {i}});
+            break;
+        }
     }
 }
 
 std::vector<ComposedOutput> FrameComposer::compose(
     std::uint64_t epoch, const std::vector<dvi::Rgba8Image>& images) const {
     if (int(images.size()) != display_.imageCount())
-        throw ComposeError("epoch " + std::to_string(epoch) + ": " +
-                           std::to_string(images.size()) + " images for display '" +
-                           display_.name + "' of " + std::to_string(display_.imageCount()));
+        throw ComposeError("epoch " + std::to_string(epoch) + ": " + std::to_string(images.size()) +
+                           " images for display '" + display_.name + "' of " +
+                           std::to_string(display_.imageCount()));
     for (std::size_t i = 0; i < images.size(); ++i)
         if (images[i].width != imageWidth_ || images[i].height != imageHeight_ ||
             images[i].rgba.size() != std::size_t(imageWidth_) * imageHeight_ * 4)
@@ -100,26 +107,29 @@ std::vector<ComposedOutput> FrameComposer::compose(
     for (const OutputSpec& s : outputs_) {
         ComposedOutput c{s, epoch, {}};
         switch (s.kind) {
-        case OutputKind::Dvi: {
-            dvi::DviHeader h{epoch, s.batch, s.channel, s.images};
-            std::vector<dvi::Rgba8Image> tiles;
-            for (int p : s.images) tiles.push_back(p == dvi::kEmptyTile ? dvi::Rgba8Image{}
-                                                                        : images[std::size_t(p)]);
-            c.image = dvi::encodeDviFrame(display_.lightField.dvi, h, tiles);
-            break;
-        }
-        case OutputKind::Quilt: {
-            const display::QuiltDisplay& q = display_.quilt;
-            c.image = dvi::Rgba8Image(s.width, s.height, 0, 0, 0, 0);
-            for (int v : s.images) {
-                // View 0 bottom left, rows upwards (raycast::quiltTileOrigin).
-                const int x0 = (v % q.columns) * q.viewWidth;
-                const int y0 = (q.rows - 1 - v / q.columns) * q.viewHeight;
-                c.image.blit(images[std::size_t(v)], x0, y0);
+            case OutputKind::Dvi: {
+                dvi::DviHeader h{epoch, s.batch, s.channel, s.images};
+                std::vector<dvi::Rgba8Image> tiles;
+                for (int p : s.images)
+                    tiles.push_back(p == dvi::kEmptyTile ? dvi::Rgba8Image{}
+                                                         : images[std::size_t(p)]);
+                c.image = dvi::encodeDviFrame(display_.lightField.dvi, h, tiles);
+                break;
             }
-            break;
-        }
-        case OutputKind::Image: c.image = images[std::size_t(s.images[0])]; break;
+            case OutputKind::Quilt: {
+                const display::QuiltDisplay& q = display_.quilt;
+                c.image = dvi::Rgba8Image(s.width, s.height, 0, 0, 0, 0);
+                for (int v : s.images) {
+                    // View 0 bottom left, rows upwards (raycast::quiltTileOrigin).
+                    const int x0 = (v % q.columns) * q.viewWidth;
+                    const int y0 = (q.rows - 1 - v / q.columns) * q.viewHeight;
+                    c.image.blit(images[std::size_t(v)], x0, y0);
+                }
+                break;
+            }
+            case OutputKind::Image:
+                c.image = images[std::size_t(s.images[0])];
+                break;
         }
         out.push_back(std::move(c));
     }
@@ -143,8 +153,8 @@ std::vector<ComposedOutput> FrameComposer::compose(
                                std::to_string(epoch) + " (outputs never mix epochs)");
         if (t.image < 0 || t.image >= int(images.size()))
             throw ComposeError("epoch " + std::to_string(epoch) + ": tile for image " +
-                               std::to_string(t.image) + ", display '" + display_.name +
-                               "' has " + std::to_string(images.size()));
+                               std::to_string(t.image) + ", display '" + display_.name + "' has " +
+                               std::to_string(images.size()));
         if (seen[std::size_t(t.image)])
             throw ComposeError("epoch " + std::to_string(epoch) + ": image " +
                                std::to_string(t.image) + " arrived twice");

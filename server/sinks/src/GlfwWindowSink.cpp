@@ -49,8 +49,7 @@ struct GlfwWindowSink::State {
     void draw(int channel, const dvi::Rgba8Image* frame, WindowPos2i windowPos);
 };
 
-void GlfwWindowSink::State::draw(int channel, const dvi::Rgba8Image* frame,
-                                 WindowPos2i windowPos) {
+void GlfwWindowSink::State::draw(int channel, const dvi::Rgba8Image* frame, WindowPos2i windowPos) {
     GLFWwindow* w = windows[std::size_t(channel)];
     glfwMakeContextCurrent(w);
     int fbw = 0, fbh = 0;
@@ -210,8 +209,8 @@ void GlfwWindowSink::present(const std::vector<compose::ComposedOutput>& outputs
         if (o.spec.channel < 0 || o.spec.channel >= s.channels || o.image.width != s.width ||
             o.image.height != s.height)
             throw SinkError("output " + o.spec.name + " does not fit the windows of " +
-                            std::to_string(s.channels) + " channels of " +
-                            std::to_string(s.width) + "x" + std::to_string(s.height));
+                            std::to_string(s.channels) + " channels of " + std::to_string(s.width) +
+                            "x" + std::to_string(s.height));
         auto& batches = set[std::size_t(o.spec.channel)];
         if (int(batches.size()) <= o.spec.batch) batches.resize(std::size_t(o.spec.batch) + 1);
         batches[std::size_t(o.spec.batch)] = std::make_shared<const dvi::Rgba8Image>(o.image);
@@ -225,7 +224,9 @@ void GlfwWindowSink::present(const std::vector<compose::ComposedOutput>& outputs
     s.changed.notify_all();
 }
 
-int GlfwWindowSink::channels() const { return state_->channels; }
+int GlfwWindowSink::channels() const {
+    return state_->channels;
+}
 
 unsigned long GlfwWindowSink::x11Window(int channel) const {
     return state_->xids.at(std::size_t(channel));

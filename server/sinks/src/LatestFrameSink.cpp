@@ -10,10 +10,9 @@ void LatestFrameSink::present(const std::vector<compose::ComposedOutput>& output
     const std::uint64_t e = commonEpoch(outputs);
     std::vector<std::pair<std::string, Entry>> fresh;
     for (const auto& o : outputs)
-        fresh.push_back({o.spec.name,
-                         Entry{Frame{o.spec, o.epoch,
-                                     std::make_shared<const dvi::Rgba8Image>(o.image)},
-                               {}}});
+        fresh.push_back(
+            {o.spec.name,
+             Entry{Frame{o.spec, o.epoch, std::make_shared<const dvi::Rgba8Image>(o.image)}, {}}});
     {
         std::lock_guard lock(mutex_);
         for (auto& [name, entry] : fresh) entries_[name] = std::move(entry);

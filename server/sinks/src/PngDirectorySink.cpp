@@ -4,8 +4,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <atomic>
 #include <unistd.h>
+#include <atomic>
 
 namespace fs = std::filesystem;
 
@@ -40,9 +40,9 @@ void PngDirectorySink::present(const std::vector<compose::ComposedOutput>& outpu
         const dvi::Rgba8Image& im = o.image;
         cv::Mat rgba(im.height, im.width, CV_8UC4, const_cast<std::uint8_t*>(im.rgba.data()));
         cv::Mat out;
-        cv::cvtColor(rgba, out,
-                     o.spec.kind == compose::OutputKind::Dvi ? cv::COLOR_RGBA2BGR
-                                                             : cv::COLOR_RGBA2BGRA);
+        cv::cvtColor(
+            rgba, out,
+            o.spec.kind == compose::OutputKind::Dvi ? cv::COLOR_RGBA2BGR : cv::COLOR_RGBA2BGRA);
         const fs::path path = pathOf(o.spec.name), tmp = temporaryName(path);
         bool ok = false;
         std::string why = "the PNG encoder failed";

@@ -199,7 +199,8 @@ TEST(DviFrame, AnyChangedTilePixelFailsTheChecksum) {
 
 TEST(DviFrame, EightBitRgbTransportDecodesFully) {
     std::mt19937_64 rng(13);
-    for (const display::DviLayout& l : {holovizioLayout(), display::DviLayout{1, 640, 544, 4, 4, 64}}) {
+    for (const display::DviLayout& l :
+         {holovizioLayout(), display::DviLayout{1, 640, 544, 4, 4, 64}}) {
         const Frame f = randomFrame(rng, l, 0.1);
         const Rgba8Image im = dvi::encodeDviFrame(l, f.header, f.tiles);
         const Rgba8Image back = throughCodec(im, ".png", {});
@@ -213,7 +214,8 @@ TEST(DviFrame, EightBitRgbTransportDecodesFully) {
 TEST(DviFrame, HeaderSurvivesJpegAndBlur) {
     std::mt19937_64 rng(14);
     // 16 px cells (1280 wide) and 8 px cells (640 wide): both aligned to JPEG's 8x8 blocks.
-    for (const display::DviLayout& l : {holovizioLayout(), display::DviLayout{1, 640, 544, 4, 4, 64}}) {
+    for (const display::DviLayout& l :
+         {holovizioLayout(), display::DviLayout{1, 640, 544, 4, 4, 64}}) {
         for (int trial = 0; trial < 5; ++trial) {
             const Frame f = randomFrame(rng, l, 0.1);
             const Rgba8Image im = dvi::encodeDviFrame(l, f.header, f.tiles);
@@ -243,8 +245,8 @@ TEST(DviFrame, HeaderSurvivesLimitedRangeLevelsAndNoise) {
     std::normal_distribution<double> noise(0, 8);
     for (std::size_t i = 0; i < im.rgba.size(); i += 4)
         for (int c = 0; c < 3; ++c)
-            im.rgba[i + c] = cv::saturate_cast<std::uint8_t>(16 + im.rgba[i + c] * 219.0 / 255 +
-                                                             noise(rng));
+            im.rgba[i + c] =
+                cv::saturate_cast<std::uint8_t>(16 + im.rgba[i + c] * 219.0 / 255 + noise(rng));
     EXPECT_EQ(dvi::decodeDviFrame(im, l, DviCheck::HeaderOnly).header, f.header);
 }
 
@@ -254,9 +256,9 @@ TEST(DviFrame, BadInputIsOneLineError) {
               std::string::npos);
     EXPECT_NE(errorOf(Rgba8Image(1280, 1024), l, DviCheck::Full).find("no sync pattern"),
               std::string::npos);
-    EXPECT_NE(errorOf(Rgba8Image(1280, 1024, 255, 255, 255), l, DviCheck::Full)
-                  .find("no sync pattern"),
-              std::string::npos);
+    EXPECT_NE(
+        errorOf(Rgba8Image(1280, 1024, 255, 255, 255), l, DviCheck::Full).find("no sync pattern"),
+        std::string::npos);
     // A frame read with another tile layout of the same size.
     std::mt19937_64 rng(15);
     const Frame f = randomFrame(rng, l, 0);

@@ -6,8 +6,8 @@
 
 #include <cmath>
 #include <cstring>
-#include <limits>
 #include <functional>
+#include <limits>
 
 using namespace lightbox;
 using compose::ComposeError;
@@ -33,7 +33,8 @@ Rgba8Image labelled(int i, int w, int h) {
 
 std::vector<Rgba8Image> labelledSet(const display::DisplayModel& d) {
     std::vector<Rgba8Image> v;
-    for (int i = 0; i < d.imageCount(); ++i) v.push_back(labelled(i, d.imageWidth(), d.imageHeight()));
+    for (int i = 0; i < d.imageCount(); ++i)
+        v.push_back(labelled(i, d.imageWidth(), d.imageHeight()));
     return v;
 }
 
@@ -124,8 +125,7 @@ TEST(FrameComposer, RefusesIncoherentSets) {
     grey[8].format = cluster::PixelFormat::Float32;
     EXPECT_NE(errorOf([&] { c.compose(7, grey); }).find("mixes Float32 and RGBA8"),
               std::string::npos);
-    EXPECT_NE(errorOf([&] { compose::tileImage(grey[8]); }).find("grey window"),
-              std::string::npos);
+    EXPECT_NE(errorOf([&] { compose::tileImage(grey[8]); }).find("grey window"), std::string::npos);
     auto truncated = tiles;
     truncated[9].pixels.resize(100);
     EXPECT_NE(errorOf([&] { c.compose(7, truncated); }).find("100 bytes"), std::string::npos);

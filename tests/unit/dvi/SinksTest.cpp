@@ -175,7 +175,8 @@ TEST(LatestFrameSink, JpegPreviewDecodesAndKeepsTheHeader) {
               77u);
     double sum = 0;
     for (std::size_t i = 0; i < im.rgba.size(); i += 4)
-        for (int ch = 0; ch < 3; ++ch) sum += std::abs(int(im.rgba[i + ch]) - outs[0].image.rgba[i + ch]);
+        for (int ch = 0; ch < 3; ++ch)
+            sum += std::abs(int(im.rgba[i + ch]) - outs[0].image.rgba[i + ch]);
     EXPECT_LT(sum / (im.rgba.size() / 4 * 3), 3.0);  // mean error of q90, 8-bit levels
     EXPECT_THROW(sink.jpeg("dvi-0-0", 0), sinks::SinkError);
 }
@@ -241,7 +242,10 @@ TEST(GlfwWindowSink, WithoutAnXServerItIsAOneLineError) {
     } catch (const sinks::SinkError& e) {
         EXPECT_NE(std::string(e.what()).find("cannot start GLFW"), std::string::npos) << e.what();
     }
-    if (old) setenv("DISPLAY", saved.c_str(), 1); else unsetenv("DISPLAY");
+    if (old)
+        setenv("DISPLAY", saved.c_str(), 1);
+    else
+        unsetenv("DISPLAY");
     EXPECT_THROW(sinks::GlfwWindowSink(display::loadDisplay(kConfig / "displays/mono-256.json")),
                  sinks::SinkError);
 }

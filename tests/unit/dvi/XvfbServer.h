@@ -4,8 +4,8 @@
 
 #include "lightbox/dvi/Rgba8Image.h"
 
-#include <string>
 #include <sys/types.h>
+#include <string>
 
 namespace lightbox::test {
 

@@ -36,7 +36,7 @@ struct OutputSpec {
     OutputKind kind = OutputKind::Image;
     int batch = 0, channel = 0;  ///< DVI only
     int width = 0, height = 0;
-    std::vector<int> images;     ///< display images it carries (DVI: tile order, -1 empty)
+    std::vector<int> images;  ///< display images it carries (DVI: tile order, -1 empty)
 };
 
 struct ComposedOutput {

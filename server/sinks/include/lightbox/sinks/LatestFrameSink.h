@@ -32,7 +32,7 @@ public:
     /// The latest frame as JPEG (quality 1..100); encoded once per epoch and quality.
     /// nullopt for an output not seen yet.
     std::optional<std::shared_ptr<const std::vector<std::uint8_t>>> jpeg(const std::string& name,
-                                                                          int quality = 85) const;
+                                                                         int quality = 85) const;
     /// The latest epoch presented (0 before the first).
     std::uint64_t epoch() const;
     /// Waits until an epoch newer than `after` was presented; returns the latest epoch (which
