@@ -1,5 +1,8 @@
 # Output sinks: PNG files and the latest frame for the web preview (OpenCV), and GLFW windows
 # for the DVI outputs. GlfwWindowSink.cpp is the only file outside rendernode/gl that calls GL.
+if(NOT TARGET lightbox_compose)
+  return()  # server/compose left out
+endif()
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL)
 pkg_check_modules(GLFW3 REQUIRED IMPORTED_TARGET glfw3)

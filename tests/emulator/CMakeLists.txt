@@ -1,4 +1,7 @@
 # The display emulator (a software HoloVizio) and its end-to-end tests.
+if(NOT TARGET lightbox_dvi OR NOT TARGET lightbox_raycast)
+  return()  # protocol/dvi or rendernode/raycast left out
+endif()
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(lightbox_display_emulator STATIC DisplayEmulator.cpp)
 target_include_directories(lightbox_display_emulator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
