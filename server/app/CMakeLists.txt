@@ -1,0 +1,10 @@
+# lightbox-server: the executable over bricks, coordinator, compose, sinks and the gRPC transport.
+add_library(lightbox_server_app STATIC ServerRun.cpp)
+target_include_directories(lightbox_server_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
+target_link_libraries(lightbox_server_app
+  PUBLIC lightbox_coordinator lightbox_bricks lightbox_compose lightbox_sinks lightbox_grpc_transport
+  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog)
+
+add_executable(lightbox-server main.cpp)
+target_compile_definitions(lightbox-server PRIVATE LIGHTBOX_VERSION="${PROJECT_VERSION}")
+target_link_libraries(lightbox-server PRIVATE lightbox_server_app CLI11::CLI11 spdlog::spdlog)

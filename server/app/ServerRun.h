@@ -1,0 +1,32 @@
+/// @brief `lightbox-server`: the brick service, the coordinator and the display's outputs on
+/// one TLS port; optionally renders a scene for a number of frames and exits (demo, tests).
+#pragma once
+
+#include <atomic>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace lightbox::server {
+
+struct ServerRunOptions {
+    std::filesystem::path clusterFile;
+    std::optional<std::filesystem::path> dataDir;  ///< overrides the cluster file's
+    std::optional<int> port;                       ///< overrides it (0: a free port)
+    std::optional<int> expectedNodes;              ///< overrides it
+    std::filesystem::path out;    ///< PNG sink folder (dvi-<channel>-<batch>.png); empty: none
+    std::filesystem::path scene;  ///< scene to render once the nodes are there; empty: none
+    std::string dataset;          ///< dataset id; empty: the data folder's only dataset
+    int frames = 1;               ///< epochs of `scene` to render one after another, then exit
+    bool windows = false;         ///< GLFW fullscreen windows, one per DVI output
+    double nodeWaitSeconds = 60;  ///< how long to wait for the expected nodes
+    double frameWaitSeconds = 300;
+    std::filesystem::path statsFile;  ///< JSON report on exit (frames, latency, bytes, nodes)
+    std::filesystem::path portFile;   ///< the port actually bound, for tests that ask for 0
+};
+
+/// Serves until `stop` (or until the frames are rendered when a scene is given) and returns
+/// the exit status. Throws with a one-line message for bad configuration or input.
+int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop);
+
+}  // namespace lightbox::server
