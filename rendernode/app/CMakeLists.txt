@@ -23,4 +23,5 @@ target_link_libraries(lightbox_node_app
 
 add_executable(lightbox-node main.cpp)
 target_compile_definitions(lightbox-node PRIVATE LIGHTBOX_VERSION="${PROJECT_VERSION}")
-target_link_libraries(lightbox-node PRIVATE lightbox_node_app CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(lightbox-node PRIVATE lightbox_node_app lightbox_grpc_transport CLI11::CLI11
+                                            spdlog::spdlog)

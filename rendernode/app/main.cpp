@@ -1,6 +1,9 @@
 /// @brief lightbox-node: renders a brick store onto a display model, standalone (no server).
+#include "app/ClusterNode.h"
 #include "app/RenderCommand.h"
 #include "gl/HeadlessEglPlatform.h"
+#include "lightbox/transport/GrpcClients.h"
+#include "lightbox/transport/RemoteStore.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -69,6 +72,36 @@ int main(int argc, char** argv) {
                        "of those as images[].ms (benchmarks)")
         ->check(CLI::Range(0, 1000));
     auto* info = app.add_subcommand("info", "Print the headless GL context this machine gives");
+
+    transport::GrpcClientOptions grpc;
+    node::ClusterNodeOptions cn;
+    std::string servePresets;
+    std::uint64_t serveBudgetMiB = cn.poolBudgetBytes >> 20;
+    auto* serve = app.add_subcommand(
+        "serve", "Render for a lightbox-server: register, take projector/view assignments, "
+                 "stream tiles back (reconnects until interrupted)");
+    serve->add_option("--server", grpc.target, "The server's host:port (TLS)")->required();
+    serve->add_option("--ca", grpc.caFile, "CA certificate the server's certificate is signed by")
+        ->required()
+        ->check(CLI::ExistingFile);
+    serve->add_option("--token-file", grpc.tokenFile, "Bearer token for registration")
+        ->required()
+        ->check(CLI::ExistingFile);
+    serve->add_option("--cert", grpc.certFile, "Client certificate (mTLS)")->check(CLI::ExistingFile);
+    serve->add_option("--key", grpc.keyFile, "Client certificate's key (mTLS)")
+        ->check(CLI::ExistingFile);
+    serve->add_option("--server-name", grpc.serverNameOverride,
+                      "Name to check the server certificate against (default: the host)");
+    serve->add_option("--name", cn.name, "This node's name in the control page (default: host)");
+    serve->add_option("--gpu-budget", serveBudgetMiB, "Most GPU memory for the brick pool, MiB")
+        ->check(CLI::Range(std::uint64_t(1), std::uint64_t(1) << 20));
+    serve->add_option("--threads", cn.decodeThreads, "Decode workers (default: all cores)");
+    serve->add_option("--frame-budget-ms", cn.frameLoadBudgetMs,
+                      "Most ms a frame waits for bricks beyond the coarse levels (default: the "
+                      "converged image)");
+    serve->add_option("--exit-after", cn.exitAfterEpochs,
+                      "Leave after rendering this many epochs (tests, demos)");
+    serve->add_option("--presets", servePresets, "Transfer-function presets folder");
     render->add_option("--presets", presets,
                        "Transfer-function presets folder (default: $LIGHTBOX_CONFIG_DIR/presets, "
                        "then the built-in config/presets)");
@@ -97,6 +130,27 @@ int main(int argc, char** argv) {
                         stats["images"].size(), o.out.c_str(),
                         stats["renderer"].get<std::string>().c_str(),
                         stats["total_ms"].get<double>());
+        }
+        if (*serve) {
+            if (grpc.certFile.empty() != grpc.keyFile.empty())
+                throw std::invalid_argument("--cert and --key go together");
+            cn.poolBudgetBytes = serveBudgetMiB << 20;
+            cn.presetDir = node::presetDirectory(
+                servePresets.empty() ? std::nullopt
+                                     : std::optional<std::filesystem::path>(servePresets));
+            const auto connect = [&grpc] {
+                node::ClusterConnection c;
+                c.coordinator = std::make_unique<transport::GrpcCoordinatorClient>(grpc);
+                auto bricks = std::make_shared<transport::GrpcBrickClient>(grpc);
+                c.openStore = [bricks](const std::string& id) {
+                    return transport::makeRemoteStore(*bricks, id);
+                };
+                return c;
+            };
+            const auto stats = node::runClusterNode(cn, connect, interrupted);
+            std::printf("rendered %d epochs (%llu tiles) over %d connections\n",
+                        stats.epochsRendered, static_cast<unsigned long long>(stats.tilesSent),
+                        stats.connections);
         }
         if (*info) {
             const gl::HeadlessEglPlatform platform;
