@@ -262,8 +262,8 @@ struct GrpcBrickClient::Impl {
     void run(const std::shared_ptr<Session>& s) {
         auto stream = bricks->Fetch(&s->ctx);
         std::thread reader([&] {
-            pb_bricks::Blob blob;
-            while (stream->Read(&blob)) deliver(blob);
+            pb_bricks::BlobBatch batch;
+            while (stream->Read(&batch)) deliver(batch);
             std::lock_guard lock(m);
             s->broken = true;
             s->cv.notify_all();
@@ -287,19 +287,22 @@ struct GrpcBrickClient::Impl {
         s->finished = true;
     }
 
-    void deliver(const pb_bricks::Blob& blob) {
-        const Key key{blob.dataset(), blob.key().node(),
-                      static_cast<std::uint8_t>(blob.key().channel())};
+    void deliver(pb_bricks::BlobBatch& batch) {
         std::lock_guard lock(m);
-        const auto it = slots.find(key);
-        if (it == slots.end() || it->second.arrived) return;  // cancelled, or a duplicate
-        if (!blob.error().empty()) {
-            it->second.error = detail::oneLine(blob.error());
-            it->second.notFound = true;
-        } else {
-            it->second.data = std::make_shared<const std::string>(blob.data());
+        for (auto& blob : *batch.mutable_blobs()) {
+            const Key key{blob.dataset(), blob.key().node(),
+                          static_cast<std::uint8_t>(blob.key().channel())};
+            const auto it = slots.find(key);
+            if (it == slots.end() || it->second.arrived) continue;  // cancelled, or a duplicate
+            if (!blob.error().empty()) {
+                it->second.error = detail::oneLine(blob.error());
+                it->second.notFound = true;
+            } else {
+                // Moved, not copied: a blob is copied once more, into fetch()'s result.
+                it->second.data = std::make_shared<const std::string>(std::move(*blob.mutable_data()));
+            }
+            it->second.arrived = true;
         }
-        it->second.arrived = true;
         arrived.notify_all();
     }
 

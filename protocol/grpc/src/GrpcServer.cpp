@@ -125,10 +125,12 @@ struct GrpcServer::Impl {
     // -------------------------------------------------------------------- bricks
     class BricksImpl final : public pb_bricks::Bricks::Service {
     public:
+        static constexpr std::size_t kBatchBytes = 1u << 20;
+        static constexpr int kBatchBlobs = 256;
         BricksImpl(cluster::BrickCatalog& c, Impl& s) : catalog_(c), s_(s) {}
 
         Status Fetch(ServerContext* ctx,
-                     grpc::ServerReaderWriter<pb_bricks::Blob, pb_bricks::ClientMessage>* stream)
+                     grpc::ServerReaderWriter<pb_bricks::BlobBatch, pb_bricks::ClientMessage>* stream)
             override {
             // Queued keys, highest priority first, then in arrival order. `index` finds a
             // key's entry for cancellation and for re-requests (which only raise priority).
@@ -177,41 +179,59 @@ struct GrpcServer::Impl {
                 cv.notify_one();
             });
 
+            // Pops the best queued key; waits for one only when `wait` (the batch is empty).
+            auto pop = [&](bool wait, Key& key, bool& stop) {
+                std::unique_lock lock(m);
+                while (wait && queue.empty() && !readerDone && !ctx->IsCancelled() && !s_.stopping)
+                    cv.wait_for(lock, std::chrono::milliseconds(100));
+                stop = ctx->IsCancelled() || s_.stopping || (queue.empty() && readerDone);
+                if (stop || queue.empty()) return false;
+                key = std::get<2>(*queue.begin());
+                queue.erase(queue.begin());
+                index.erase(key);
+                return true;
+            };
             bool broken = false;
             for (;;) {
+                // A batch: one key (waited for), then whatever else is queued by the time each
+                // blob is in, best first, up to kBatchBytes.
+                pb_bricks::BlobBatch batch;
+                std::size_t bytes = 0;
+                bool stop = false;
                 Key key;
-                {
-                    std::unique_lock lock(m);
-                    while (queue.empty() && !readerDone && !ctx->IsCancelled() && !s_.stopping)
-                        cv.wait_for(lock, std::chrono::milliseconds(100));
-                    if (queue.empty() || ctx->IsCancelled() || s_.stopping) {
-                        broken = !readerDone;
-                        break;
+                while (bytes < kBatchBytes && batch.blobs_size() < kBatchBlobs &&
+                       pop(batch.blobs_size() == 0, key, stop)) {
+                    auto* blob = batch.add_blobs();
+                    blob->set_dataset(std::get<0>(key));
+                    blob->mutable_key()->set_node(std::get<1>(key));
+                    blob->mutable_key()->set_channel(std::get<2>(key));
+                    try {
+                        if (std::get<2>(key) > 255) throw cluster::NotFoundError("no such channel");
+                        const auto data = catalog_.storedBytes(
+                            std::get<0>(key),
+                            {std::get<1>(key), static_cast<std::uint8_t>(std::get<2>(key))});
+                        blob->set_data(reinterpret_cast<const char*>(data->data()), data->size());
+                    } catch (const std::exception& e) {
+                        blob->set_error(detail::oneLine(e.what()));
                     }
-                    key = std::get<2>(*queue.begin());
-                    queue.erase(queue.begin());
-                    index.erase(key);
+                    bytes += blob->data().size();
                 }
-                pb_bricks::Blob blob;
-                blob.set_dataset(std::get<0>(key));
-                blob.mutable_key()->set_node(std::get<1>(key));
-                blob.mutable_key()->set_channel(std::get<2>(key));
-                try {
-                    if (std::get<2>(key) > 255) throw cluster::NotFoundError("no such channel");
-                    const auto bytes = catalog_.storedBytes(
-                        std::get<0>(key),
-                        {std::get<1>(key), static_cast<std::uint8_t>(std::get<2>(key))});
-                    blob.set_data(reinterpret_cast<const char*>(bytes->data()), bytes->size());
-                } catch (const std::exception& e) {
-                    blob.set_error(detail::oneLine(e.what()));
+                if (batch.blobs_size() == 0) {
+                    std::lock_guard lock(m);
+                    broken = !readerDone;
+                    break;
                 }
-                const auto size = blob.data().size();
-                if (!stream->Write(blob)) {
+                if (!stream->Write(batch)) {
                     broken = true;
                     break;
                 }
-                ++s_.blobsSent;
-                s_.blobBytes += size;
+                s_.blobsSent += static_cast<std::uint64_t>(batch.blobs_size());
+                s_.blobBytes += bytes;
+                if (stop) {
+                    std::lock_guard lock(m);
+                    broken = !readerDone;
+                    break;
+                }
             }
             if (broken) ctx->TryCancel();  // unblocks the reader's Read
             reader.join();
