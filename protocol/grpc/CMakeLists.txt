@@ -3,7 +3,8 @@ add_library(lightbox_grpc_transport
   src/GrpcSupport.cpp
   src/GrpcServer.cpp
   src/GrpcClients.cpp
-  src/RemoteStore.cpp)
+  src/RemoteStore.cpp
+  src/MallocTuning.cpp)
 target_include_directories(lightbox_grpc_transport PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_grpc_transport
   PUBLIC lightbox_cluster_api lightbox_brick

@@ -4,6 +4,7 @@
 #include "lightbox/bricks/BrickLibrary.h"
 #include "lightbox/transport/GrpcClients.h"
 #include "lightbox/transport/GrpcServer.h"
+#include "lightbox/transport/MallocTuning.h"
 
 #include <CLI/CLI.hpp>
 
@@ -66,7 +67,7 @@ int main(int argc, char** argv) {
     int rounds = 3, batch = 64;
     std::uint64_t cacheMiB = 256;
     std::string label = "default";
-    bool append = false;
+    bool append = false, retain = false;
     app.add_option("--store", store, "a .lbx store (e.g. out/ct.lbx)")->required()->check(CLI::ExistingFile);
     app.add_option("--credentials", creds, "folder made by deploy/make-dev-ca.sh")->required();
     app.add_option("--csv", csv, "output CSV")->required();
@@ -77,7 +78,9 @@ int main(int argc, char** argv) {
     app.add_option("--cache-mib", cacheMiB, "server blob cache");
     app.add_option("--label", label, "configuration name written in the CSV (e.g. the malloc settings)");
     app.add_flag("--append", append, "append to the CSV instead of overwriting it");
+    app.add_flag("--retain-freed-memory", retain, "call transport::retainFreedMemory() first");
     CLI11_PARSE(app, argc, argv);
+    if (retain && !transport::retainFreedMemory()) std::fprintf(stderr, "mallopt refused\n");
 
     // The data directory the server sees holds only this store (a symlink, no copy).
     const fs::path dataDir = fs::temp_directory_path() / ("lightbox-bench-bricks-" + std::to_string(::getpid()));
