@@ -42,6 +42,7 @@ struct GrpcCoordinatorClient::Impl {
         std::condition_variable cv;
         std::deque<cluster::WorkOrder> orders;
         bool ended = false;
+        bool closedByServer = false;  ///< OK status: WorkOrderSink::close on the server
         std::string error;
     };
 
@@ -104,6 +105,7 @@ void GrpcCoordinatorClient::openWorkStream(const std::string& nodeId) {
         const auto status = reader->Finish();
         std::lock_guard lock(w->m);
         w->ended = true;
+        w->closedByServer = status.ok();
         w->error = status.ok() ? std::string("work stream: closed by the server")
                                : detail::describe("work stream", status);
         w->cv.notify_one();
@@ -128,7 +130,10 @@ std::optional<cluster::WorkOrder> GrpcCoordinatorClient::nextWorkOrder(
         w->orders.pop_front();
         return order;
     }
-    if (w->ended) throw TransportError(w->error);
+    if (w->ended) {
+        if (w->closedByServer) throw cluster::StreamClosedError(w->error);
+        throw TransportError(w->error);
+    }
     return std::nullopt;
 }
 

@@ -287,11 +287,16 @@ struct GrpcServer::Impl {
         Status WorkStream(ServerContext* ctx, const pb_coord::WorkStreamRequest* req,
                           grpc::ServerWriter<pb_coord::WorkOrder>* writer) override {
             auto sink = std::make_shared<StreamSink>();
+            // A node that reopens its stream must not be reported closed when the old
+            // stream's handler ends after the new one opened: only the newest one reports.
+            const std::uint64_t generation = begin(req->node_id());
             try {
                 service_.workStreamOpened(req->node_id(), sink);
             } catch (const cluster::TransportError& e) {
+                end(req->node_id(), generation);
                 return notFound(e);
             } catch (const std::exception& e) {
+                end(req->node_id(), generation);
                 return internal(e);
             }
             bool cancelled = false;
@@ -314,10 +319,12 @@ struct GrpcServer::Impl {
                 }
             }
             sink->close();
-            try {
-                service_.workStreamClosed(req->node_id());
-            } catch (const std::exception& e) {
-                spdlog::warn("workStreamClosed: {}", e.what());
+            if (end(req->node_id(), generation)) {
+                try {
+                    service_.workStreamClosed(req->node_id());
+                } catch (const std::exception& e) {
+                    spdlog::warn("workStreamClosed: {}", e.what());
+                }
             }
             if (s_.stopping) return Status(StatusCode::UNAVAILABLE, "server shutting down");
             if (cancelled) return Status(StatusCode::CANCELLED, "work stream cancelled");
@@ -357,8 +364,24 @@ struct GrpcServer::Impl {
         }
 
     private:
+        std::uint64_t begin(const std::string& nodeId) {
+            std::lock_guard lock(streamsMutex_);
+            return streams_[nodeId] = ++nextGeneration_;
+        }
+        /// True when `generation` was the node's newest stream (then forgotten).
+        bool end(const std::string& nodeId, std::uint64_t generation) {
+            std::lock_guard lock(streamsMutex_);
+            const auto it = streams_.find(nodeId);
+            if (it == streams_.end() || it->second != generation) return false;
+            streams_.erase(it);
+            return true;
+        }
+
         cluster::CoordinatorService& service_;
         Impl& s_;
+        std::mutex streamsMutex_;  // never held while calling the service
+        std::map<std::string, std::uint64_t> streams_;
+        std::uint64_t nextGeneration_ = 0;
     };
 
     std::unique_ptr<CatalogImpl> catalog;

@@ -220,7 +220,7 @@ TEST_F(CoordinatorTransportTest, RegisterWorkOrdersTilesAndHeartbeatsRoundTrip) 
     got = client.nextWorkOrder(5s);
     ASSERT_TRUE(got);
     EXPECT_EQ(got->scene.epoch, 9u);
-    EXPECT_THROW(client.nextWorkOrder(5s), cluster::TransportError);
+    EXPECT_THROW(client.nextWorkOrder(5s), cluster::StreamClosedError);  // on purpose: no retry
     ASSERT_TRUE(service_.waitClosed(1));
     EXPECT_EQ(service_.closed[0], reg.nodeId);
 }
@@ -242,7 +242,14 @@ TEST_F(CoordinatorTransportTest, AServerThatGoesAwayEndsStreamsAndCallsThenIsFou
     const int port = server_->port();
     server_.reset();
     EXPECT_FALSE(sink->push(order(1, {0})));  // the stream closed with the server
-    EXPECT_THROW(client.nextWorkOrder(5s), cluster::TransportError);
+    // A server going away is a failure to recover from, not a close on purpose.
+    try {
+        client.nextWorkOrder(5s);
+        ADD_FAILURE() << "no error after the server went away";
+    } catch (const cluster::StreamClosedError& e) {
+        ADD_FAILURE() << "server shutdown reported as a close on purpose: " << e.what();
+    } catch (const cluster::TransportError&) {
+    }
     EXPECT_THROW(client.heartbeat({reg.nodeId}), cluster::TransportError);
     EXPECT_THROW(client.registerNode({}), cluster::TransportError);
     cluster::RenderedTile tile;
@@ -282,4 +289,35 @@ TEST_F(CoordinatorTransportTest, AServerThatGoesAwayEndsStreamsAndCallsThenIsFou
     EXPECT_EQ(got->scene.epoch, 5u);
     client.sendTile(tile);
     EXPECT_TRUE(service_.waitTiles(1));
+}
+
+TEST_F(CoordinatorTransportTest, AReopenedStreamIsNotReportedClosedByItsPredecessor) {
+    std::string id;
+    std::shared_ptr<cluster::WorkOrderSink> first, second;
+    {
+        transport::GrpcCoordinatorClient client(options());
+        id = client.registerNode({}).nodeId;
+        client.openWorkStream(id);
+        first = service_.waitSink(id);
+        ASSERT_TRUE(first);
+        {
+            std::lock_guard lock(service_.m);
+            service_.sinks.erase(id);
+        }
+        client.openWorkStream(id);  // cancels the first stream, opens a second
+        second = service_.waitSink(id);
+        ASSERT_TRUE(second);
+        ASSERT_NE(first, second);
+        // The first stream's handler ends (its sink closes) without reporting the node closed.
+        for (int i = 0; i < 500 && first->push(order(1, {0})); ++i) std::this_thread::sleep_for(10ms);
+        EXPECT_FALSE(first->push(order(1, {0})));
+        ASSERT_TRUE(second->push(order(2, {1})));
+        const auto got = client.nextWorkOrder(5s);
+        ASSERT_TRUE(got);
+        EXPECT_EQ(got->scene.epoch, 2u);  // the first stream's orders went nowhere
+    }
+    // The client is gone: now the node's (second) stream reports closed, once.
+    ASSERT_TRUE(service_.waitClosed(1));
+    std::lock_guard lock(service_.m);
+    EXPECT_EQ(service_.closed, std::vector<std::string>{id});
 }

@@ -20,6 +20,13 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+/// The server ended a node's work stream on purpose (WorkOrderSink::close: drain or removal),
+/// as opposed to a failure or a server going away: the node should not register again at once.
+class StreamClosedError : public TransportError {
+public:
+    using TransportError::TransportError;
+};
+
 /// What a node reports about itself when it registers.
 struct NodeCapabilities {
     std::string name;                  ///< the node's own name (host name or --name)
@@ -110,7 +117,8 @@ public:
     virtual Registration registerNode(const NodeCapabilities& caps) = 0;
     /// Opens the work stream for this node id (after registerNode).
     virtual void openWorkStream(const std::string& nodeId) = 0;
-    /// The next work order, or nullopt on timeout; throws TransportError when the stream ended.
+    /// The next work order, or nullopt on timeout; throws TransportError when the stream ended
+    /// (StreamClosedError when the server closed it on purpose).
     virtual std::optional<WorkOrder> nextWorkOrder(std::chrono::milliseconds timeout) = 0;
     virtual void sendTile(const RenderedTile& tile) = 0;
     virtual void heartbeat(const Heartbeat& beat) = 0;
