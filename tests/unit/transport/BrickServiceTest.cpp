@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <condition_variable>
 #include <random>
+#include <set>
 #include <thread>
 
 using namespace lightbox;
@@ -269,4 +270,57 @@ TEST_F(BrickServiceTest, AServerThatGoesAwayMakesCallsThrowAndARestartedOneIsFou
     EXPECT_NO_THROW(client.listDatasets());
     EXPECT_EQ(blob, bytesOf(reader_->storedBytes(keys[1].node,
                                                  static_cast<brick::Channel>(keys[1].channel))));
+}
+
+namespace {
+
+/// Serves every blob corrupted (one byte flipped) the first time it is asked for.
+class CorruptingCatalog : public cluster::BrickCatalog {
+public:
+    explicit CorruptingCatalog(cluster::BrickCatalog& inner) : inner_(inner) {}
+    std::vector<cluster::DatasetInfo> list(bool r) override { return inner_.list(r); }
+    std::string metadataJson(const std::string& id) override { return inner_.metadataJson(id); }
+    std::vector<std::byte> skeleton(const std::string& id) override { return inner_.skeleton(id); }
+    cluster::SharedBlob storedBytes(const std::string& id, BlobKey key) override {
+        auto blob = inner_.storedBytes(id, key);
+        std::lock_guard lock(m_);
+        if (!seen_.insert({key.node, key.channel}).second || blob->empty()) return blob;
+        auto bad = std::make_shared<std::vector<std::byte>>(*blob);
+        (*bad)[bad->size() / 2] ^= std::byte{0x5a};
+        ++corrupted;
+        return bad;
+    }
+    std::atomic<int> corrupted{0};
+
+private:
+    cluster::BrickCatalog& inner_;
+    std::mutex m_;
+    std::set<std::pair<std::uint32_t, std::uint8_t>> seen_;
+};
+
+}  // namespace
+
+TEST_F(BrickServiceTest, ACorruptedBlobIsRefetchedAndNeverDecoded) {
+    CorruptingCatalog corrupting(*library_);
+    transport::GrpcServer server(test::serverOptions(), &corrupting, nullptr);
+    transport::GrpcBrickClient client(test::clientOptions(server.port()));
+    const auto remote = transport::makeRemoteStore(client, "ct");
+    const auto keys = storedKeys(*reader_);
+    for (const auto& k : keys) {
+        const auto c = static_cast<brick::Channel>(k.channel);
+        ASSERT_EQ(remote->decode(k.node, c), reader_->decode(k.node, c));
+    }
+    EXPECT_EQ(corrupting.corrupted.load(), static_cast<int>(keys.size()));
+    EXPECT_EQ(remote->refetchedBlobs(), keys.size());
+}
+
+TEST_F(BrickServiceTest, CancelledPrefetchesAreAskedForAgainWhenFetched) {
+    transport::GrpcBrickClient client(test::clientOptions(server_->port()));
+    const auto keys = storedKeys(*reader_);
+    const std::vector<BlobKey> some(keys.begin(), keys.begin() + 8);
+    client.request("ct", some, 1);
+    client.cancel("ct", some);  // whatever arrived is dropped, whatever did not is not sent
+    for (const auto& k : some)
+        EXPECT_EQ(client.fetch("ct", k),
+                  bytesOf(reader_->storedBytes(k.node, static_cast<brick::Channel>(k.channel))));
 }

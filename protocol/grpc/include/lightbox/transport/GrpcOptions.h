@@ -19,7 +19,8 @@ struct GrpcServerOptions {
     bool healthService = true;        ///< grpc.health.v1 (token required like every RPC)
     /// Open streams get this long to end on shutdown before they are cancelled.
     std::chrono::milliseconds shutdownGrace{500};
-    std::size_t maxMessageBytes = 64u << 20;
+    /// Largest message: a skeleton is 192 bytes per octree node (a 2048^3 volume: ~60 MB).
+    std::size_t maxMessageBytes = 512u << 20;
 };
 
 /// A node's connection to lightbox-server.
@@ -33,7 +34,8 @@ struct GrpcClientOptions {
     std::string serverNameOverride;
     /// Deadline of unary calls and of waiting for one blob.
     std::chrono::milliseconds callTimeout{5000};
-    std::size_t maxMessageBytes = 64u << 20;
+    /// Largest message: a skeleton is 192 bytes per octree node (a 2048^3 volume: ~60 MB).
+    std::size_t maxMessageBytes = 512u << 20;
 };
 
 }  // namespace lightbox::transport
