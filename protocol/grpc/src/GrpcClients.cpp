@@ -4,10 +4,10 @@
 
 #include "GrpcSupport.h"
 
+#include "grpc/health/v1/health.grpc.pb.h"
 #include "lightbox/bricks/v1/bricks.grpc.pb.h"
 #include "lightbox/catalog/v1/catalog.grpc.pb.h"
 #include "lightbox/coordinator/v1/coordinator.grpc.pb.h"
-#include "grpc/health/v1/health.grpc.pb.h"
 
 #include <atomic>
 #include <condition_variable>
@@ -198,7 +198,7 @@ struct GrpcBrickClient::Impl {
         bool broken = false;                          // guarded by Impl::m
         std::condition_variable cv;                   // outbox or broken changed
         std::thread thread;
-        std::atomic<bool> finished{false};            // thread about to return
+        std::atomic<bool> finished{false};  // thread about to return
     };
 
     explicit Impl(const GrpcClientOptions& o)
@@ -304,7 +304,8 @@ struct GrpcBrickClient::Impl {
                 it->second.notFound = true;
             } else {
                 // Moved, not copied: a blob is copied once more, into fetch()'s result.
-                it->second.data = std::make_shared<const std::string>(std::move(*blob.mutable_data()));
+                it->second.data =
+                    std::make_shared<const std::string>(std::move(*blob.mutable_data()));
             }
             it->second.arrived = true;
         }
@@ -439,8 +440,7 @@ void GrpcBrickClient::cancel(const std::string& datasetId,
     impl_->arrived.notify_all();
 }
 
-std::vector<std::byte> GrpcBrickClient::fetch(const std::string& datasetId,
-                                              cluster::BlobKey key) {
+std::vector<std::byte> GrpcBrickClient::fetch(const std::string& datasetId, cluster::BlobKey key) {
     impl_->joinRetired(false);
     const Impl::Key k{datasetId, key.node, key.channel};
     std::unique_lock lock(impl_->m);
@@ -451,8 +451,8 @@ std::vector<std::byte> GrpcBrickClient::fetch(const std::string& datasetId,
     }
     Impl::Slot* slot = &it->second;
     ++slot->waiters;
-    const bool done = impl_->arrived.wait_for(lock, impl_->creds.callTimeout,
-                                              [&] { return slot->arrived; });
+    const bool done =
+        impl_->arrived.wait_for(lock, impl_->creds.callTimeout, [&] { return slot->arrived; });
     // Slots are map nodes: the pointer stays valid until erased, and only the last waiter
     // (or cancel/fail, which leave slots with waiters) erases one.
     --slot->waiters;

@@ -64,8 +64,12 @@ private:
     std::atomic<std::uint64_t>& refused_;
 };
 
-Status notFound(const std::exception& e) { return Status(StatusCode::NOT_FOUND, detail::oneLine(e.what())); }
-Status internal(const std::exception& e) { return Status(StatusCode::INTERNAL, detail::oneLine(e.what())); }
+Status notFound(const std::exception& e) {
+    return Status(StatusCode::NOT_FOUND, detail::oneLine(e.what()));
+}
+Status internal(const std::exception& e) {
+    return Status(StatusCode::INTERNAL, detail::oneLine(e.what()));
+}
 
 }  // namespace
 
@@ -130,8 +134,8 @@ struct GrpcServer::Impl {
         BricksImpl(cluster::BrickCatalog& c, Impl& s) : catalog_(c), s_(s) {}
 
         Status Fetch(ServerContext* ctx,
-                     grpc::ServerReaderWriter<pb_bricks::BlobBatch, pb_bricks::ClientMessage>* stream)
-            override {
+                     grpc::ServerReaderWriter<pb_bricks::BlobBatch, pb_bricks::ClientMessage>*
+                         stream) override {
             // Queued keys, highest priority first, then in arrival order. `index` finds a
             // key's entry for cancellation and for re-requests (which only raise priority).
             using Key = std::tuple<std::string, std::uint32_t, std::uint32_t>;
@@ -398,8 +402,7 @@ GrpcServer::GrpcServer(const GrpcServerOptions& options, cluster::BrickCatalog* 
                                       detail::readFile(options.certFile, "server certificate")});
     if (!options.clientCaFile.empty()) {
         ssl.pem_root_certs = detail::readFile(options.clientCaFile, "client CA certificate");
-        ssl.client_certificate_request =
-            GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
+        ssl.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
     }
     auto creds = grpc::SslServerCredentials(ssl);
     creds->SetAuthMetadataProcessor(std::make_shared<TokenProcessor>(
@@ -440,7 +443,9 @@ GrpcServer::~GrpcServer() {
     impl_->server.reset();  // before the services it dispatches to
 }
 
-int GrpcServer::port() const { return impl_->port; }
+int GrpcServer::port() const {
+    return impl_->port;
+}
 
 void GrpcServer::shutdown() {
     {

@@ -8,7 +8,8 @@ namespace lightbox::transport::detail {
 
 std::string readFile(const std::filesystem::path& path, const char* what) {
     std::ifstream in(path, std::ios::binary);
-    if (!in) throw cluster::TransportError(std::string("cannot read ") + what + " " + path.string());
+    if (!in)
+        throw cluster::TransportError(std::string("cannot read ") + what + " " + path.string());
     std::ostringstream s;
     s << in.rdbuf();
     return s.str();
@@ -206,7 +207,8 @@ void toProto(const cluster::DatasetInfo& in, catalog::v1::DatasetInfo& out) {
 cluster::DatasetInfo fromProto(const catalog::v1::DatasetInfo& in) {
     cluster::DatasetInfo d;
     d.id = in.id();
-    for (int i = 0; i < 3 && i < in.dims_size(); ++i) d.dims[static_cast<std::size_t>(i)] = in.dims(i);
+    for (int i = 0; i < 3 && i < in.dims_size(); ++i)
+        d.dims[static_cast<std::size_t>(i)] = in.dims(i);
     for (int i = 0; i < 3 && i < in.spacing_size(); ++i)
         d.spacing[static_cast<std::size_t>(i)] = in.spacing(i);
     d.scalarType = in.scalar_type();

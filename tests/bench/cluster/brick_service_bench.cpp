@@ -8,16 +8,16 @@
 
 #include <CLI/CLI.hpp>
 
+#include <fcntl.h>
+#include <unistd.h>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
-#include <fcntl.h>
 #include <fstream>
 #include <iostream>
 #include <random>
 #include <thread>
-#include <unistd.h>
 
 using namespace lightbox;
 namespace fs = std::filesystem;
@@ -68,7 +68,9 @@ int main(int argc, char** argv) {
     std::uint64_t cacheMiB = 256;
     std::string label = "default";
     bool append = false, retain = false;
-    app.add_option("--store", store, "a .lbx store (e.g. out/ct.lbx)")->required()->check(CLI::ExistingFile);
+    app.add_option("--store", store, "a .lbx store (e.g. out/ct.lbx)")
+        ->required()
+        ->check(CLI::ExistingFile);
     app.add_option("--credentials", creds, "folder made by deploy/make-dev-ca.sh")->required();
     app.add_option("--csv", csv, "output CSV")->required();
     app.add_option("--clients", clientCounts, "concurrent client counts");
@@ -76,14 +78,16 @@ int main(int argc, char** argv) {
     app.add_option("--rounds", rounds, "runs per configuration (median reported)");
     app.add_option("--batch", batch, "keys a client requests ahead before taking them");
     app.add_option("--cache-mib", cacheMiB, "server blob cache");
-    app.add_option("--label", label, "configuration name written in the CSV (e.g. the malloc settings)");
+    app.add_option("--label", label,
+                   "configuration name written in the CSV (e.g. the malloc settings)");
     app.add_flag("--append", append, "append to the CSV instead of overwriting it");
     app.add_flag("--retain-freed-memory", retain, "call transport::retainFreedMemory() first");
     CLI11_PARSE(app, argc, argv);
     if (retain && !transport::retainFreedMemory()) std::fprintf(stderr, "mallopt refused\n");
 
     // The data directory the server sees holds only this store (a symlink, no copy).
-    const fs::path dataDir = fs::temp_directory_path() / ("lightbox-bench-bricks-" + std::to_string(::getpid()));
+    const fs::path dataDir =
+        fs::temp_directory_path() / ("lightbox-bench-bricks-" + std::to_string(::getpid()));
     fs::create_directories(dataDir);
     fs::create_symlink(fs::absolute(store), dataDir / "bench.lbx");
 
@@ -146,18 +150,20 @@ int main(int argc, char** argv) {
         std::sort(v.begin(), v.end());
         return v[v.size() / 2];
     };
-    std::fprintf(stderr, "%8s %8s %12s %12s %8s\n", "clients", "method", "MiB/s", "pread MiB/s", "ratio");
+    std::fprintf(stderr, "%8s %8s %12s %12s %8s\n", "clients", "method", "MiB/s", "pread MiB/s",
+                 "ratio");
     for (const int n : clientCounts) {
         std::vector<double> grpcRate, preadRate;
         for (int r = 0; r < rounds; ++r) {
             const double total = static_cast<double>(setBytes) * n / 1048576.0;
             const double tp = timeClients(n, set, preadAll);
             preadRate.push_back(total / tp);
-            out << label << ",pread," << n << ',' << r << ',' << set.size() * n << ',' << setBytes * n << ','
-                << tp << ',' << total / tp << '\n';
+            out << label << ",pread," << n << ',' << r << ',' << set.size() * n << ','
+                << setBytes * n << ',' << tp << ',' << total / tp << '\n';
             // One GrpcBrickClient (channel, stream) per client, as one per node.
             std::vector<std::unique_ptr<transport::GrpcBrickClient>> clients;
-            for (int c = 0; c < n; ++c) clients.push_back(std::make_unique<transport::GrpcBrickClient>(co));
+            for (int c = 0; c < n; ++c)
+                clients.push_back(std::make_unique<transport::GrpcBrickClient>(co));
             std::atomic<std::uint64_t> got{0};
             const double tg = timeClients(n, set, [&](int c, const std::vector<Blob>& order) {
                 auto& client = *clients[static_cast<std::size_t>(c)];
@@ -171,10 +177,11 @@ int main(int argc, char** argv) {
                     for (const auto& k : keys) got += client.fetch("bench", k).size();
                 }
             });
-            if (got != setBytes * static_cast<std::uint64_t>(n)) throw std::runtime_error("short read");
+            if (got != setBytes * static_cast<std::uint64_t>(n))
+                throw std::runtime_error("short read");
             grpcRate.push_back(total / tg);
-            out << label << ",grpc," << n << ',' << r << ',' << set.size() * n << ',' << setBytes * n << ','
-                << tg << ',' << total / tg << '\n';
+            out << label << ",grpc," << n << ',' << r << ',' << set.size() * n << ','
+                << setBytes * n << ',' << tg << ',' << total / tg << '\n';
         }
         std::fprintf(stderr, "%8d %8s %12.1f %12.1f %8.3f\n", n, "grpc", median(grpcRate),
                      median(preadRate), median(grpcRate) / median(preadRate));
@@ -182,7 +189,8 @@ int main(int argc, char** argv) {
     const auto cs = library.cacheStats();
     std::fprintf(stderr, "server: %llu blobs sent; cache %llu hits, %llu misses\n",
                  static_cast<unsigned long long>(server.stats().blobsSent),
-                 static_cast<unsigned long long>(cs.hits), static_cast<unsigned long long>(cs.misses));
+                 static_cast<unsigned long long>(cs.hits),
+                 static_cast<unsigned long long>(cs.misses));
     ::close(fd);
     server.shutdown();
     fs::remove_all(dataDir);

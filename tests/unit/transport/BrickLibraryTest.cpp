@@ -46,7 +46,9 @@ std::vector<cluster::BlobKey> storedKeys(const brick::BrickStoreReader& r) {
     return keys;
 }
 
-std::vector<std::byte> bytesOf(std::span<const std::byte> s) { return {s.begin(), s.end()}; }
+std::vector<std::byte> bytesOf(std::span<const std::byte> s) {
+    return {s.begin(), s.end()};
+}
 
 }  // namespace
 

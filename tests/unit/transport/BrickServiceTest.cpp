@@ -20,7 +20,9 @@ using cluster::BlobKey;
 
 namespace {
 
-std::vector<std::byte> bytesOf(std::span<const std::byte> s) { return {s.begin(), s.end()}; }
+std::vector<std::byte> bytesOf(std::span<const std::byte> s) {
+    return {s.begin(), s.end()};
+}
 
 /// Every (node, channel) the store has, stored or constant.
 std::vector<BlobKey> presentKeys(const brick::BrickStoreReader& r) {
@@ -35,7 +37,8 @@ std::vector<BlobKey> presentKeys(const brick::BrickStoreReader& r) {
 std::vector<BlobKey> storedKeys(const brick::BrickStoreReader& r) {
     std::vector<BlobKey> keys;
     for (const auto& k : presentKeys(r))
-        if (!r.storedBytes(k.node, static_cast<brick::Channel>(k.channel)).empty()) keys.push_back(k);
+        if (!r.storedBytes(k.node, static_cast<brick::Channel>(k.channel)).empty())
+            keys.push_back(k);
     return keys;
 }
 
@@ -51,8 +54,8 @@ protected:
     }
     void SetUp() override {
         library_ = std::make_unique<bricks::BrickLibrary>(*dir_, 256 << 10);
-        server_ = std::make_unique<transport::GrpcServer>(test::serverOptions(), library_.get(),
-                                                          nullptr);
+        server_ =
+            std::make_unique<transport::GrpcServer>(test::serverOptions(), library_.get(), nullptr);
         reader_ = std::make_unique<brick::BrickStoreReader>(*dir_ / "ct.lbx");
     }
     static fs::path* dir_;
@@ -141,14 +144,16 @@ TEST_F(BrickServiceTest, SixteenConcurrentClientsGetCorrectBlobs) {
         threads.emplace_back([&, t] {
             try {
                 std::unique_ptr<transport::GrpcBrickClient> own;
-                if (t < 12) own = std::make_unique<transport::GrpcBrickClient>(
-                                  test::clientOptions(server_->port()));
+                if (t < 12)
+                    own = std::make_unique<transport::GrpcBrickClient>(
+                        test::clientOptions(server_->port()));
                 cluster::BrickClient& client = own ? *own : shared;
                 auto order = keys;
                 std::shuffle(order.begin(), order.end(), std::mt19937(t));
                 for (const auto& k : order)
                     if (client.fetch("ct", k) !=
-                        bytesOf(reader_->storedBytes(k.node, static_cast<brick::Channel>(k.channel))))
+                        bytesOf(
+                            reader_->storedBytes(k.node, static_cast<brick::Channel>(k.channel))))
                         ++wrong;
             } catch (const std::exception& e) {
                 ADD_FAILURE() << e.what();
@@ -246,9 +251,9 @@ TEST_F(BrickServiceTest, AServerThatGoesAwayMakesCallsThrowAndARestartedOneIsFou
     copts.callTimeout = std::chrono::milliseconds(1500);
     transport::GrpcBrickClient client(copts);
     const auto keys = storedKeys(*reader_);
-    ASSERT_EQ(client.fetch("ct", keys[0]),
-              bytesOf(reader_->storedBytes(keys[0].node,
-                                           static_cast<brick::Channel>(keys[0].channel))));
+    ASSERT_EQ(
+        client.fetch("ct", keys[0]),
+        bytesOf(reader_->storedBytes(keys[0].node, static_cast<brick::Channel>(keys[0].channel))));
     const int port = server_->port();
     server_.reset();
     EXPECT_THROW(client.listDatasets(), cluster::TransportError);

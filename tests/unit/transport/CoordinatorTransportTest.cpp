@@ -92,7 +92,8 @@ void expectEqual(const cluster::WorkOrder& a, const cluster::WorkOrder& b) {
 class CoordinatorTransportTest : public ::testing::Test {
 protected:
     void SetUp() override {
-        server_ = std::make_unique<transport::GrpcServer>(test::serverOptions(), nullptr, &service_);
+        server_ =
+            std::make_unique<transport::GrpcServer>(test::serverOptions(), nullptr, &service_);
     }
     transport::GrpcClientOptions options() const {
         auto o = test::clientOptions(server_->port());
@@ -309,7 +310,8 @@ TEST_F(CoordinatorTransportTest, AReopenedStreamIsNotReportedClosedByItsPredeces
         ASSERT_TRUE(second);
         ASSERT_NE(first, second);
         // The first stream's handler ends (its sink closes) without reporting the node closed.
-        for (int i = 0; i < 500 && first->push(order(1, {0})); ++i) std::this_thread::sleep_for(10ms);
+        for (int i = 0; i < 500 && first->push(order(1, {0})); ++i)
+            std::this_thread::sleep_for(10ms);
         EXPECT_FALSE(first->push(order(1, {0})));
         ASSERT_TRUE(second->push(order(2, {1})));
         const auto got = client.nextWorkOrder(5s);

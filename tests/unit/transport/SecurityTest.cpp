@@ -115,7 +115,8 @@ TEST_F(SecurityTest, TheRightTokenOverTlsIsServed) {
 
 TEST_F(SecurityTest, NoTokenOrAWrongOneIsUnauthenticated) {
     start(false);
-    EXPECT_EQ(rawList(tls(test::credentials()), "").error_code(), grpc::StatusCode::UNAUTHENTICATED);
+    EXPECT_EQ(rawList(tls(test::credentials()), "").error_code(),
+              grpc::StatusCode::UNAUTHENTICATED);
     EXPECT_EQ(rawList(tls(test::credentials()), "Bearer wrong").error_code(),
               grpc::StatusCode::UNAUTHENTICATED);
     // The token without the scheme, or with one byte changed, is not the token.
@@ -129,9 +130,8 @@ TEST_F(SecurityTest, NoTokenOrAWrongOneIsUnauthenticated) {
 
     // The health service is behind the token too.
     {
-        auto stub = grpc::health::v1::Health::NewStub(
-            grpc::CreateChannel("localhost:" + std::to_string(server_->port()),
-                                tls(test::credentials())));
+        auto stub = grpc::health::v1::Health::NewStub(grpc::CreateChannel(
+            "localhost:" + std::to_string(server_->port()), tls(test::credentials())));
         grpc::ClientContext ctx;
         ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(3));
         grpc::health::v1::HealthCheckRequest req;

@@ -33,11 +33,12 @@ struct DevCredentials {
 
 /// Runs the script into `dir` (once per folder and process).
 inline DevCredentials makeCredentials(const std::string& name) {
-    const fs::path dir = fs::temp_directory_path() /
-                         ("lightbox-test-ca-" + name + "-" + std::to_string(::getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("lightbox-test-ca-" + name + "-" + std::to_string(::getpid()));
     if (!fs::exists(dir / "token")) {
-        const auto r = runProcess(
-            {"/bin/bash", std::string(LIGHTBOX_SOURCE_DIR) + "/deploy/make-dev-ca.sh", dir.string()});
+        const auto r =
+            runProcess({"/bin/bash", std::string(LIGHTBOX_SOURCE_DIR) + "/deploy/make-dev-ca.sh",
+                        dir.string()});
         if (r.exitCode != 0) throw std::runtime_error("make-dev-ca.sh failed: " + r.err);
     }
     return {dir};
@@ -95,7 +96,8 @@ inline fs::path buildStore(const fs::path& dir, const std::string& id,
     // Structure (a sphere and a ramp) and an empty corner, so both zstd and constant blobs.
     test::MemoryVolume vol(info, [](int x, int y, int z) {
         if (x < 20 && y < 20 && z < 20) return 0.0;
-        const double r2 = (x - 35.0) * (x - 35.0) + (y - 22.0) * (y - 22.0) + (z - 19.0) * (z - 19.0);
+        const double r2 =
+            (x - 35.0) * (x - 35.0) + (y - 22.0) * (y - 22.0) + (z - 19.0) * (z - 19.0);
         return (r2 < 200 ? 1200.0 : 0.0) + ((x * 7 + y * 3 + z * 5) % 41) - 300.0;
     });
     octree::OctreeBuildOptions opt;

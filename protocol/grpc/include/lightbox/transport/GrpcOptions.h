@@ -11,8 +11,8 @@ namespace lightbox::transport {
 /// lightbox-server's one port: catalog, brick service, coordinator and grpc.health.v1.
 struct GrpcServerOptions {
     std::string listenAddress = "0.0.0.0:7443";  ///< host:port; port 0 picks a free one
-    std::filesystem::path certFile;   ///< server certificate chain (PEM)
-    std::filesystem::path keyFile;    ///< its private key (PEM)
+    std::filesystem::path certFile;              ///< server certificate chain (PEM)
+    std::filesystem::path keyFile;               ///< its private key (PEM)
     /// When set, mTLS: every client must present a certificate signed by this CA (PEM).
     std::filesystem::path clientCaFile;
     std::filesystem::path tokenFile;  ///< the bearer token every call must carry

@@ -12,8 +12,8 @@
 namespace lightbox::transport {
 
 struct GrpcServerStats {
-    std::uint64_t refusedCalls = 0;    ///< calls without the right token
-    std::uint64_t brickRequests = 0;   ///< fetch and cancel messages received
+    std::uint64_t refusedCalls = 0;   ///< calls without the right token
+    std::uint64_t brickRequests = 0;  ///< fetch and cancel messages received
     std::uint64_t blobsSent = 0;
     std::uint64_t blobBytesSent = 0;
     std::uint64_t blobsCancelled = 0;  ///< queued keys dropped by a cancellation
