@@ -9,3 +9,7 @@ target_include_directories(lightbox_grpc_transport PUBLIC ${CMAKE_CURRENT_SOURCE
 target_link_libraries(lightbox_grpc_transport
   PUBLIC lightbox_cluster_api lightbox_brick
   PRIVATE lightbox_proto spdlog::spdlog Threads::Threads)
+
+# lightbox-health: the probe for Kubernetes exec probes (the native gRPC probe has no TLS).
+add_executable(lightbox-health tools/HealthProbe.cpp)
+target_link_libraries(lightbox-health PRIVATE lightbox_grpc_transport CLI11::CLI11)

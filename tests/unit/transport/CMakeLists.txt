@@ -5,3 +5,4 @@ lightbox_add_gtest(transport_test
   LABELS unit transport
   TIMEOUT 120)
 target_compile_definitions(transport_test PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(transport_test lightbox-health)

@@ -231,3 +231,22 @@ TEST(SecurityConfig, UnreadableCredentialsAreAOneLineError) {
     m.keyFile = test::credentials().nodeKey();
     EXPECT_THROW(transport::GrpcServer server(m, nullptr, nullptr), cluster::TransportError);
 }
+
+TEST_F(SecurityTest, TheHealthProbeNeedsTheToken) {
+    start(true);
+    const auto& c = test::credentials();
+    const auto probe = (test::binDir() / "lightbox-health").string();
+    const std::string target = "localhost:" + std::to_string(server_->port());
+    auto ok = test::runProcess({probe, "--target", target, "--ca", c.ca().string(), "--token",
+                                c.token().string(), "--cert", c.nodeCert().string(), "--key",
+                                c.nodeKey().string()});
+    EXPECT_EQ(ok.exitCode, 0) << ok.err;
+    EXPECT_EQ(ok.out, "SERVING\n");
+    const auto wrong = *dir_ / "wrong-token-probe";
+    test::writeText(wrong, "nope\n");
+    auto refused = test::runProcess({probe, "--target", target, "--ca", c.ca().string(), "--token",
+                                     wrong.string(), "--cert", c.nodeCert().string(), "--key",
+                                     c.nodeKey().string()});
+    EXPECT_EQ(refused.exitCode, 1);
+    EXPECT_NE(refused.err.find("UNAUTHENTICATED"), std::string::npos) << refused.err;
+}
