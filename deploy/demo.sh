@@ -1,21 +1,56 @@
 #!/usr/bin/env bash
-# The main job on the embedded default: ingest the bundled CT into a brick store, verify it,
-# and render it onto the 96-projector light field (out/lightfield/projector-000..095.png).
-# Usage: deploy/demo.sh [output folder, default out/]
+# The main job on the embedded default: ingest the bundled CT into a brick store and verify it,
+# then start lightbox-server and two lightbox-nodes on localhost (TLS, development CA), render
+# one light-field frame set of the 96-projector display and compose it into DVI frames
+# (out/dvi-<channel>-<batch>.png, 1280x1024), and exit cleanly.
+# Usage: deploy/demo.sh [--standalone] [output folder, default out/]
+#   --standalone: render the same frame with lightbox-node alone (out/lightfield/projector-*.png)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${LIGHTBOX_BUILD_DIR:-$root/build}
+standalone=0
+if [ "${1:-}" = "--standalone" ]; then standalone=1; shift; fi
 out=${1:-$root/out}
 ct=${LIGHTBOX_DEMO_CT:-$root/../shared/data/dicom/ct-abdomen-philips}
-"$root/deploy/build.sh" --target lightbox-ingest lightbox-node
-mkdir -p "$out"
+scene=$root/config/scenes/ct-abdomen-lightfield.json
+"$root/deploy/build.sh" --target lightbox-ingest lightbox-node lightbox-server
 if [ ! -d "$ct" ]; then
   echo "demo: the bundled CT is not at $ct (set LIGHTBOX_DEMO_CT)" >&2
   exit 1
 fi
-"$build/bin/lightbox-ingest" "$ct" -o "$out/ct-abdomen.lbx"
-"$build/bin/lightbox-ingest" verify "$out/ct-abdomen.lbx"
-# Headless EGL (llvmpipe where there is no GPU): one DVR frame of all 96 projector images.
-"$build/bin/lightbox-node" render --store "$out/ct-abdomen.lbx" \
-  --display "$root/config/displays/holovizio-96.json" \
-  --scene "$root/config/scenes/ct-abdomen-lightfield.json" --out "$out/lightfield"
+mkdir -p "$out/data"
+store=$out/data/ct-abdomen.lbx
+"$build/bin/lightbox-ingest" "$ct" -o "$store"
+"$build/bin/lightbox-ingest" verify "$store"
+
+if [ $standalone = 1 ]; then
+  # Headless EGL (llvmpipe where there is no GPU): all 96 projector images, one process.
+  "$build/bin/lightbox-node" render --store "$store" \
+    --display "$root/config/displays/holovizio-96.json" --scene "$scene" --out "$out/lightfield"
+  exit 0
+fi
+
+"$root/deploy/make-dev-ca.sh" "$out/dev-ca" >/dev/null
+pids=()
+cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
+trap cleanup EXIT
+portfile=$out/dev-ca/port
+rm -f "$portfile"
+# A free port (--port 0), written to a file the nodes read.
+"$build/bin/lightbox-server" --cluster "$root/config/clusters/localhost.json" \
+  --data-dir "$out/data" --port 0 --port-file "$portfile" --scene "$scene" --frames 1 \
+  --out "$out" --stats "$out/cluster-stats.json" &
+server=$!
+pids+=("$server")
+for _ in $(seq 100); do [ -s "$portfile" ] && break; sleep 0.1; done
+if [ ! -s "$portfile" ]; then echo "demo: lightbox-server did not start" >&2; exit 1; fi
+port=$(cat "$portfile")
+for name in node-a node-b; do
+  "$build/bin/lightbox-node" serve --server "localhost:$port" --ca "$out/dev-ca/ca.pem" \
+    --token-file "$out/dev-ca/token" --name "$name" --exit-after 1 &
+  pids+=("$!")
+done
+wait "$server"
+for p in "${pids[@]:1}"; do wait "$p"; done
+trap - EXIT
+echo "demo: DVI frames in $out/dvi-<channel>-<batch>.png, report in $out/cluster-stats.json"

@@ -120,6 +120,7 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
     vo.corruptBrickIsError = false;
 
     ClusterNodeStats stats;
+    bool finished = false;  // exitAfterEpochs reached: leave when the server lets go
     auto backoff = options.initialBackoff;
     const auto sleepInterruptible = [&](std::chrono::milliseconds d) {
         const auto until = Clock::now() + d;
@@ -176,6 +177,12 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
             double tileMsSum = 0;
             std::uint64_t tileCount = 0;
             while (!interrupted && !lost) {
+                if (finished) {
+                    // Only waiting for the stream's end; further orders are not ours to take.
+                    if (conn->coordinator->nextWorkOrder(std::chrono::milliseconds(200)))
+                        spdlog::info("node {}: finished; order ignored", caps.name);
+                    continue;
+                }
                 std::optional<cluster::WorkOrder> order = std::move(pending);
                 pending.reset();
                 if (!order) order = conn->coordinator->nextWorkOrder(std::chrono::milliseconds(200));
@@ -265,13 +272,18 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                     continue;
                 }
                 ++stats.epochsRendered;
-                if (options.exitAfterEpochs > 0 && stats.epochsRendered >= options.exitAfterEpochs) {
-                    stopBeat = true;
-                    beat.join();
-                    return stats;
-                }
+                // Done: stay connected until the server ends the stream, so that every tile
+                // sent is received (closing our side first could cut the tile stream).
+                if (options.exitAfterEpochs > 0 && stats.epochsRendered >= options.exitAfterEpochs)
+                    finished = true;
             }
         } catch (const cluster::TransportError& e) {
+            if (finished) {
+                stopBeat = true;
+                if (beat.joinable()) beat.join();
+                spdlog::info("node {}: the server ended the stream; leaving", caps.name);
+                return stats;
+            }
             spdlog::warn("node {}: lost the server: {}", caps.name, e.what());
         } catch (const brick::StoreError& e) {
             spdlog::warn("node {}: store unavailable: {}", caps.name, e.what());
@@ -282,7 +294,7 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
         }
         stopBeat = true;
         if (beat.joinable()) beat.join();
-        if (interrupted) break;
+        if (interrupted || finished) break;
         spdlog::info("node {}: reconnecting in {} ms", caps.name, backoff.count());
         sleepInterruptible(backoff);
         backoff = std::min(options.maxBackoff, backoff * 2);

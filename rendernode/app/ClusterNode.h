@@ -33,7 +33,8 @@ struct ClusterNodeOptions {
     /// converged image, as the standalone CLI renders it.
     double frameLoadBudgetMs = -1;
     std::chrono::milliseconds initialBackoff{100}, maxBackoff{2000};
-    /// Leave after this many epochs rendered (tests, the demo); 0: run until interrupted.
+    /// Leave once this many epochs are rendered and the server has ended the stream (tests,
+    /// the demo); 0: run until interrupted.
     int exitAfterEpochs = 0;
 };
 
