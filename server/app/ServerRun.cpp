@@ -117,6 +117,10 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
                     {{"epoch", f->epoch},
                      {"complete_ms", msBetween(f->submittedAt, f->completedAt)},
                      {"presented_ms", msBetween(f->submittedAt, now)},
+                     {"presented_unix_ms",
+                      std::chrono::duration<double, std::milli>(
+                          std::chrono::system_clock::now().time_since_epoch())
+                          .count()},
                      {"tile_bytes", bytes}});
             } catch (const std::exception& e) {
                 spdlog::error("epoch {}: not presented: {}", f->epoch, e.what());
@@ -138,6 +142,38 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
     std::fflush(stdout);
     if (!o.portFile.empty()) writeAtomically(o.portFile, std::to_string(grpc->port()) + "\n");
 
+    // The run's report, rewritten after every frame (tests follow a run through it).
+    const auto writeReport = [&] {
+        if (o.statsFile.empty()) return;
+        const transport::GrpcServerStats ts = grpc->stats();
+        const coordinator::CoordinatorStats cs = coord.stats();
+        nlohmann::json nodes = nlohmann::json::array();
+        for (const auto& r : coord.nodeTable())
+            nodes.push_back({{"id", r.id},
+                             {"name", r.name},
+                             {"state", int(r.state)},
+                             {"images", r.images},
+                             {"mean_tile_ms", r.meanTileMs},
+                             {"resident_bytes", r.residentBytes},
+                             {"tiles", r.tilesAccepted},
+                             {"gl_renderer", r.glRenderer}});
+        std::lock_guard lock(presented.m);
+        nlohmann::json report = {
+            {"frames", presented.frames},
+            {"tile_bytes", presented.tileBytes},
+            {"blob_bytes_sent", ts.blobBytesSent},
+            {"blobs_sent", ts.blobsSent},
+            {"refused_calls", ts.refusedCalls},
+            {"epochs_completed", cs.epochsCompleted},
+            {"epochs_abandoned", cs.epochsAbandoned},
+            {"tiles_received", cs.tilesReceived},
+            {"tiles_dropped", cs.tilesDropped},
+            {"reassigned_images", cs.reassignedImages},
+            {"nodes_died", cs.nodesDied},
+            {"nodes", nodes}};
+        report["failures"] = presented.failures;
+        writeAtomically(o.statsFile, report.dump(2) + "\n");
+    };
     const auto finish = [&] {
         grpc->shutdown();
         grpc.reset();
@@ -182,6 +218,8 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
                                                  std::to_string(int(o.frameWaitSeconds)) + " s");
                 if (presented.failures > 0)
                     throw std::runtime_error("a frame could not be presented (see the log)");
+                lock.unlock();
+                writeReport();
                 std::printf("lightbox-server: frame %llu presented\n",
                             static_cast<unsigned long long>(epoch));
                 std::fflush(stdout);
@@ -193,35 +231,8 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         finish();
         throw;
     }
-    const transport::GrpcServerStats ts = grpc->stats();
-    const coordinator::CoordinatorStats cs = coord.stats();
-    nlohmann::json nodes = nlohmann::json::array();
-    for (const auto& r : coord.nodeTable())
-        nodes.push_back({{"id", r.id},
-                         {"name", r.name},
-                         {"images", r.images},
-                         {"mean_tile_ms", r.meanTileMs},
-                         {"resident_bytes", r.residentBytes},
-                         {"tiles", r.tilesAccepted},
-                         {"gl_renderer", r.glRenderer}});
+    writeReport();
     finish();
-    if (!o.statsFile.empty()) {
-        std::lock_guard lock(presented.m);
-        const nlohmann::json report = {
-            {"frames", presented.frames},
-            {"tile_bytes", presented.tileBytes},
-            {"blob_bytes_sent", ts.blobBytesSent},
-            {"blobs_sent", ts.blobsSent},
-            {"refused_calls", ts.refusedCalls},
-            {"epochs_completed", cs.epochsCompleted},
-            {"epochs_abandoned", cs.epochsAbandoned},
-            {"tiles_received", cs.tilesReceived},
-            {"tiles_dropped", cs.tilesDropped},
-            {"reassigned_images", cs.reassignedImages},
-            {"nodes_died", cs.nodesDied},
-            {"nodes", nodes}};
-        writeAtomically(o.statsFile, report.dump(2) + "\n");
-    }
     return status;
 }
 
