@@ -277,6 +277,13 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                 if (options.exitAfterEpochs > 0 && stats.epochsRendered >= options.exitAfterEpochs)
                     finished = true;
             }
+        } catch (const cluster::StreamClosedError& e) {
+            // Drained or removed on purpose: leave rather than register again.
+            stopBeat = true;
+            if (beat.joinable()) beat.join();
+            spdlog::warn("node {}: the server closed this node's work stream: {}", caps.name,
+                         e.what());
+            return stats;
         } catch (const cluster::TransportError& e) {
             if (finished) {
                 stopBeat = true;

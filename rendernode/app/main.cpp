@@ -3,6 +3,7 @@
 #include "app/RenderCommand.h"
 #include "gl/HeadlessEglPlatform.h"
 #include "lightbox/transport/GrpcClients.h"
+#include "lightbox/transport/MallocTuning.h"
 #include "lightbox/transport/RemoteStore.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -32,6 +33,8 @@ std::string oneLine(std::string s) {
 
 int main(int argc, char** argv) {
     // stdout carries the summary; logs go to stderr.
+    // Page faults of gRPC's message buffers otherwise dominate on VMs (2-4x, brick bench).
+    transport::retainFreedMemory();
     spdlog::set_default_logger(spdlog::stderr_color_st("lightbox"));
     spdlog::set_level(spdlog::level::warn);
     // Stop between images and remove this run's files rather than leave a partial set.

@@ -2,6 +2,7 @@
 /// with TLS, and composes their tiles into the display's DVI frames, quilts or windows.
 #include "app/ServerRun.h"
 #include "lightbox/transport/GrpcClients.h"
+#include "lightbox/transport/MallocTuning.h"
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -30,6 +31,8 @@ std::string oneLine(std::string s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    // Page faults of gRPC's message buffers otherwise dominate on VMs (2-4x, brick bench).
+    transport::retainFreedMemory();
     spdlog::set_default_logger(spdlog::stderr_color_mt("lightbox-server"));
     spdlog::set_level(spdlog::level::warn);
     std::signal(SIGINT, onSignal);

@@ -30,3 +30,4 @@ target_link_libraries(compression_bench PRIVATE
   lightbox_brick lightbox_dicom lightbox_volume
   PkgConfig::ZSTD PkgConfig::BENCH_LZ4 PkgConfig::BENCH_LZO PkgConfig::BENCH_BLOSC
   CLI11::CLI11 nlohmann_json::nlohmann_json)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cluster/brick_service_bench.cmake)
