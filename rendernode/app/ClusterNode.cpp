@@ -121,6 +121,7 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
 
     ClusterNodeStats stats;
     bool finished = false;  // exitAfterEpochs reached: leave when the server lets go
+    std::uint64_t lastCountedEpoch = 0;
     auto backoff = options.initialBackoff;
     const auto sleepInterruptible = [&](std::chrono::milliseconds d) {
         const auto until = Clock::now() + d;
@@ -271,7 +272,11 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                     ++stats.epochsSkipped;
                     continue;
                 }
-                ++stats.epochsRendered;
+                // Re-issued images of an epoch already rendered do not count as a new one.
+                if (epoch > lastCountedEpoch) {
+                    ++stats.epochsRendered;
+                    lastCountedEpoch = epoch;
+                }
                 // Done: stay connected until the server ends the stream, so that every tile
                 // sent is received (closing our side first could cut the tile stream).
                 if (options.exitAfterEpochs > 0 && stats.epochsRendered >= options.exitAfterEpochs)

@@ -7,12 +7,22 @@
 #include "lightbox/sinks/PngDirectorySink.h"
 
 #include <gtest/gtest.h>
+#include <condition_variable>
 #include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <deque>
 #include <map>
+#include <mutex>
+#include <random>
 #include <set>
 #include <thread>
 
@@ -58,6 +68,129 @@ ImageDiff rgbDiff(const dvi::Rgba8Image& a, const dvi::Rgba8Image& b) {
     }
     return d;
 }
+
+
+/// A TCP relay on loopback that delays every chunk by `delayMs` plus jitter (order kept) and,
+/// with probability `stallP` per chunk, holds it `stallMs` longer: what a lossy, slow link does
+/// to a TCP stream (a lost segment shows as a retransmission stall). Stands in for tc netem,
+/// whose qdisc this kernel does not build (sch_netem); see the test's note.
+class ImpairedLink {
+public:
+    ImpairedLink(int targetPort, int delayMs, int jitterMs, double stallP, int stallMs)
+        : target_(targetPort), delay_(delayMs), jitter_(jitterMs), stallP_(stallP), stall_(stallMs) {
+        listen_ = ::socket(AF_INET, SOCK_STREAM, 0);
+        int one = 1;
+        ::setsockopt(listen_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        a.sin_port = 0;
+        if (::bind(listen_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(listen_, 16) != 0)
+            throw std::runtime_error("impaired link: cannot listen");
+        socklen_t len = sizeof a;
+        ::getsockname(listen_, reinterpret_cast<sockaddr*>(&a), &len);
+        port_ = ntohs(a.sin_port);
+        acceptor_ = std::thread([this] { acceptLoop(); });
+    }
+    ~ImpairedLink() {
+        stop_ = true;
+        ::shutdown(listen_, SHUT_RDWR);
+        ::close(listen_);
+        acceptor_.join();
+        std::lock_guard lock(m_);
+        for (int fd : fds_) ::shutdown(fd, SHUT_RDWR);
+        for (auto& t : pumps_) t.join();
+        for (int fd : fds_) ::close(fd);
+    }
+    int port() const { return port_; }
+    std::uint64_t stalls() const { return stalls_; }
+    std::uint64_t bytes() const { return bytes_; }
+
+private:
+    void acceptLoop() {
+        while (!stop_) {
+            const int client = ::accept(listen_, nullptr, nullptr);
+            if (client < 0) return;
+            const int upstream = ::socket(AF_INET, SOCK_STREAM, 0);
+            sockaddr_in a{};
+            a.sin_family = AF_INET;
+            a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+            a.sin_port = htons(std::uint16_t(target_));
+            if (::connect(upstream, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+                ::close(client);
+                ::close(upstream);
+                continue;
+            }
+            std::lock_guard lock(m_);
+            fds_.push_back(client);
+            fds_.push_back(upstream);
+            pumps_.emplace_back([this, client, upstream] { pump(client, upstream); });
+            pumps_.emplace_back([this, client, upstream] { pump(upstream, client); });
+        }
+    }
+    /// Reads chunks as they come and writes each at its due time, in order.
+    void pump(int from, int to) {
+        std::mt19937 rng(std::random_device{}());
+        std::uniform_int_distribution<int> jitter(-jitter_, jitter_);
+        std::uniform_real_distribution<double> u(0, 1);
+        std::mutex qm;
+        std::condition_variable cv;
+        std::deque<std::pair<Clock::time_point, std::vector<char>>> queue;
+        bool eof = false;
+        std::thread writer([&] {
+            Clock::time_point last{};
+            for (;;) {
+                std::unique_lock lock(qm);
+                cv.wait(lock, [&] { return eof || !queue.empty(); });
+                if (queue.empty()) break;
+                auto [due, chunk] = std::move(queue.front());
+                queue.pop_front();
+                lock.unlock();
+                due = std::max(due, last);
+                last = due;
+                std::this_thread::sleep_until(due);
+                std::size_t off = 0;
+                while (off < chunk.size()) {
+                    const ssize_t n = ::send(to, chunk.data() + off, chunk.size() - off, MSG_NOSIGNAL);
+                    if (n <= 0) return;
+                    off += std::size_t(n);
+                }
+                bytes_ += chunk.size();
+            }
+            ::shutdown(to, SHUT_WR);
+        });
+        std::vector<char> buf(1 << 16);
+        for (;;) {
+            const ssize_t n = ::recv(from, buf.data(), buf.size(), 0);
+            if (n <= 0) break;
+            auto due = Clock::now() + std::chrono::milliseconds(delay_ + jitter(rng));
+            if (u(rng) < stallP_) {
+                due += std::chrono::milliseconds(stall_);
+                ++stalls_;
+            }
+            std::lock_guard lock(qm);
+            queue.emplace_back(due, std::vector<char>(buf.begin(), buf.begin() + n));
+            cv.notify_one();
+        }
+        {
+            std::lock_guard lock(qm);
+            eof = true;
+        }
+        cv.notify_one();
+        writer.join();
+    }
+
+    int target_, delay_, jitter_;
+    double stallP_;
+    int stall_;
+    int listen_ = -1, port_ = 0;
+    std::atomic<bool> stop_{false};
+    std::atomic<std::uint64_t> stalls_{0}, bytes_{0};
+    std::thread acceptor_;
+    std::mutex m_;
+    std::vector<int> fds_;
+    std::vector<std::thread> pumps_;
+};
 
 class Cluster : public ::testing::Test {
 protected:
@@ -163,11 +296,12 @@ protected:
     }
 
     /// Starts the server and returns its port (read from --port-file).
-    int startServer(std::vector<std::string> extra, int expectedNodes, int port = 0) {
+    int startServer(std::vector<std::string> extra, int expectedNodes, int port = 0,
+                    int deadMs = 400) {
         const fs::path portFile = dir_ / "port";
         fs::remove(portFile);
         std::vector<std::string> args{bin("lightbox-server"), "--cluster",
-                                      clusterFile(expectedNodes).string(), "--port",
+                                      clusterFile(expectedNodes, 100, deadMs).string(), "--port",
                                       std::to_string(port), "--port-file", portFile.string()};
         args.insert(args.end(), extra.begin(), extra.end());
         server_ = &start(args);
@@ -304,6 +438,44 @@ TEST_F(Cluster, KilledNodeIsReplacedWithinTwoSecondsAndNoFrameMixesEpochs) {
     const auto projectors = projectorsOfDvi(out, &epoch);
     EXPECT_EQ(projectors.size(), 16u);
     EXPECT_EQ(epoch, lastEpoch);
+}
+
+// One node reaches the server over a slow, lossy link (40 +- 15 ms each way, 3% of chunks held
+// 250 ms more; deadline 1.5 s): frames keep coming in epoch order, every set is one epoch's,
+// and the slow node still renders its share. tc netem would do this in a network namespace, but this kernel has no
+// sch_netem qdisc, so a userspace relay impairs the link at the TCP level instead.
+TEST_F(Cluster, FramesStayCoherentWhenANodeIsBehindASlowLossyLink) {
+    const fs::path stats = dir_ / "stats.json";
+    const fs::path out = dir_ / "dvi";
+    const int port = startServer({"--scene", dvrScene_.string(), "--frames", "6", "--out",
+                                  out.string(), "--stats", stats.string()},
+                                 2, 0, 1500);
+    ImpairedLink link(port, 40, 15, 0.03, 250);
+    auto& direct = startNode("direct", port);
+    auto& impaired = startNode("impaired", link.port());
+    const auto s = server_->wait();
+    direct.kill(SIGTERM);
+    impaired.kill(SIGTERM);
+    EXPECT_EQ(direct.wait().exitCode, 0);
+    EXPECT_EQ(impaired.wait().exitCode, 0);
+    ASSERT_EQ(s.exitCode, 0) << s.err;
+    const json j = readJson(stats);
+    ASSERT_TRUE(j.is_object());
+    EXPECT_EQ(j["failures"], 0);
+    ASSERT_EQ(j["frames"].size(), 6u);
+    std::uint64_t last = 0;
+    for (const auto& f : j["frames"]) {
+        EXPECT_EQ(f["epoch"].get<std::uint64_t>(), last + 1);
+        last = f["epoch"];
+    }
+    bool impairedRendered = false;
+    for (const auto& n : j["nodes"])
+        if (n["name"] == "impaired") impairedRendered = n["tiles"].get<int>() > 0;
+    EXPECT_TRUE(impairedRendered) << j["nodes"].dump();
+    EXPECT_GT(link.bytes(), 0u);
+    std::uint64_t epoch = 0;
+    EXPECT_EQ(projectorsOfDvi(out, &epoch).size(), 16u);
+    EXPECT_EQ(epoch, 6u);
 }
 
 TEST_F(Cluster, NodesReconnectToARestartedServer) {
