@@ -26,7 +26,8 @@ target_compile_definitions(lightbox_testsupport INTERFACE
   LIGHTBOX_DEFAULT_DATA_DIR="${LIGHTBOX_DATA_DIR}" LIGHTBOX_DEFAULT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 
 foreach(dir unit/brick unit/octree unit/volume unit/dicom unit/labels unit/gl unit/display unit/raycast
-            unit/loader unit/transport unit/coordinator unit/dvi integration/ingest integration/pacs
+            unit/loader unit/transport unit/coordinator unit/dvi unit/input unit/web
+            integration/ingest integration/pacs
             integration/node integration/cluster emulator fuzz bench)
   get_filename_component(module ${dir} NAME)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND NOT module IN_LIST LIGHTBOX_SKIP_MODULES)
