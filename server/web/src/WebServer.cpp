@@ -1,0 +1,470 @@
+/// @brief WebServer: cpp-httplib SSLServer, a guarded router and the control API endpoints.
+#include "lightbox/web/WebServer.h"
+
+#include "lightbox/display/DisplayModel.h"
+#include "lightbox/display/Scene.h"
+#include "lightbox/web/Errors.h"
+
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <functional>
+#include <optional>
+#include <regex>
+
+namespace lightbox::web {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr const char* kCookie = "lb_session";
+// Ids in URLs: a letter or digit first, so that "." and ".." never reach the backend.
+constexpr const char* kId = "([A-Za-z0-9][A-Za-z0-9._-]{0,127})";
+
+std::string oneLine(std::string s) {
+    std::replace(s.begin(), s.end(), '\n', ' ');
+    std::replace(s.begin(), s.end(), '\r', ' ');
+    if (s.size() > 300) s = s.substr(0, 300) + "...";
+    return s;
+}
+
+void sendJson(httplib::Response& res, int status, const json& body) {
+    res.status = status;
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+}
+
+void sendError(httplib::Response& res, int status, const std::string& message) {
+    sendJson(res, status, {{"error", oneLine(message)}});
+}
+
+std::string cookieValue(const httplib::Request& req, const std::string& name) {
+    const std::string header = req.get_header_value("Cookie");
+    std::size_t pos = 0;
+    while (pos < header.size()) {
+        std::size_t end = header.find(';', pos);
+        if (end == std::string::npos) end = header.size();
+        std::string item = header.substr(pos, end - pos);
+        item.erase(0, item.find_first_not_of(' '));
+        if (item.size() > name.size() && item.compare(0, name.size(), name) == 0 &&
+            item[name.size()] == '=')
+            return item.substr(name.size() + 1);
+        pos = end + 1;
+    }
+    return {};
+}
+
+std::string sessionCookie(const std::string& id, std::chrono::seconds maxAge) {
+    return std::string(kCookie) + "=" + id + "; Path=/; Max-Age=" + std::to_string(maxAge.count()) +
+           "; Secure; HttpOnly; SameSite=Strict";
+}
+
+const std::string& stringField(const json& body, const char* key) {
+    if (!body.is_object() || !body.contains(key) || !body[key].is_string())
+        throw BadRequestError(std::string("body needs a string field \"") + key + "\"");
+    return body[key].get_ref<const std::string&>();
+}
+
+bool changesState(const std::string& method) {
+    return method == "POST" || method == "PUT" || method == "DELETE" || method == "PATCH";
+}
+
+}  // namespace
+
+fs::path resolveIngestFolder(const std::string& requested, const std::vector<fs::path>& roots) {
+    if (requested.empty()) throw BadRequestError("empty folder path");
+    if (requested.find('\0') != std::string::npos)
+        throw BadRequestError("folder path contains a NUL byte");
+    if (roots.empty())
+        throw BadRequestError("folder ingest is not enabled (no ingest roots configured)");
+    fs::path p(requested);
+    for (const auto& part : p)
+        if (part == "..") throw BadRequestError("folder path must not contain '..'");
+    if (p.is_relative()) p = roots.front() / p;
+    std::error_code ec;
+    fs::path real = fs::canonical(p, ec);
+    if (ec || !fs::is_directory(real, ec))
+        throw BadRequestError("no such folder under the ingest roots");
+    for (const auto& root : roots) {
+        fs::path realRoot = fs::canonical(root, ec);
+        if (ec) continue;
+        auto [r, f] = std::mismatch(realRoot.begin(), realRoot.end(), real.begin(), real.end());
+        if (r == realRoot.end()) return real;
+    }
+    throw BadRequestError("folder is outside the allowed ingest roots");
+}
+
+enum class Access { Public, User, Admin };
+
+/// One API request being served: its session and body, and what the audit line records.
+struct Call {
+    const httplib::Request& req;
+    httplib::Response& res;
+    std::optional<Session> session;
+    json body;
+    json audit = json::object();
+    std::vector<std::string> matches;
+    const std::string& user() const { return session->account.name; }
+};
+
+struct WebServer::Impl {
+    WebServer& owner;
+    ControlBackend& backend;
+    LoginThrottle throttle;
+    httplib::SSLServer server;
+
+    Impl(WebServer& o, ControlBackend& b, const WebConfig& c)
+        : owner(o),
+          backend(b),
+          throttle(c.loginThrottle),
+          server(c.certFile.c_str(), c.keyFile.c_str()) {}
+
+    using Handler = std::function<void(Call&)>;
+
+    /// Registers a route: session, CSRF and role checks first, then the handler; backend
+    /// exceptions become JSON errors; `action` non-empty: an audit line with the outcome.
+    void route(const std::string& method, const std::string& pattern, Access access,
+               const std::string& action, Handler handler) {
+        auto wrapped = [this, method, access, action, handler](const httplib::Request& req,
+                                                               httplib::Response& res) {
+            serve(method, access, action, handler, req, res);
+        };
+        if (method == "GET")
+            server.Get(pattern, wrapped);
+        else if (method == "POST")
+            server.Post(pattern, wrapped);
+        else if (method == "DELETE")
+            server.Delete(pattern, wrapped);
+        else
+            throw std::logic_error("unsupported method " + method);
+    }
+
+    void serve(const std::string& method, Access access, const std::string& action,
+               const Handler& handler, const httplib::Request& req, httplib::Response& res) {
+        Call call{req, res, std::nullopt, json(), json::object(), {}};
+        for (std::size_t i = 0; i < req.matches.size(); ++i)
+            call.matches.push_back(req.matches[i].str());
+        if (access != Access::Public) {
+            call.session = owner.sessions_->touch(cookieValue(req, kCookie));
+            if (!call.session) return sendError(res, 401, "not logged in or session expired");
+            if (changesState(method) &&
+                !SessionStore::csrfMatches(*call.session, req.get_header_value("X-CSRF-Token")))
+                return sendError(res, 403, "missing or wrong X-CSRF-Token header");
+            if (access == Access::Admin && call.session->account.role != Role::Admin) {
+                if (!action.empty())
+                    owner.audit_->record(call.user(), action, "refused: not admin");
+                return sendError(res, 403, "this action needs an admin account");
+            }
+        }
+        int status = 200;
+        try {
+            if (method == "POST" && !req.body.empty()) {
+                const std::string type = req.get_header_value("Content-Type");
+                if (type.rfind("application/json", 0) != 0)
+                    throw BadRequestError("request body must be application/json");
+                call.body = json::parse(req.body);
+            } else if (method == "POST") {
+                call.body = json::object();
+            }
+        } catch (const json::parse_error& e) {
+            status = 400;
+            sendError(res, 400, std::string("malformed JSON body: ") + e.what());
+        } catch (const BadRequestError& e) {
+            status = 415;
+            sendError(res, 415, e.what());
+        }
+        if (status == 200) {
+            try {
+                handler(call);
+                status = res.status;
+            } catch (const NotFoundError& e) {
+                status = 404;
+                sendError(res, 404, e.what());
+            } catch (const BadRequestError& e) {
+                status = 400;
+                sendError(res, 400, e.what());
+            } catch (const display::ConfigError& e) {
+                status = 400;
+                sendError(res, 400, e.what());
+            } catch (const WebError& e) {
+                status = 400;
+                sendError(res, 400, e.what());
+            } catch (const ConflictError& e) {
+                status = 409;
+                sendError(res, 409, e.what());
+            } catch (const json::exception& e) {
+                status = 400;
+                sendError(res, 400, std::string("bad request body: ") + e.what());
+            } catch (const std::exception& e) {
+                status = 500;
+                spdlog::error("web: {} {}: {}", method, req.path, oneLine(e.what()));
+                sendError(res, 500, "internal error (see the server log)");
+            }
+        }
+        if (!action.empty() && call.session)
+            owner.audit_->record(call.user(), action,
+                                 status < 300 ? "ok" : "error " + std::to_string(status),
+                                 call.audit);
+    }
+
+    void login(const httplib::Request& req, httplib::Response& res) {
+        const std::string& address = req.remote_addr;
+        if (!throttle.allowed(address)) {
+            owner.audit_->record("", "login", "refused: throttled", {{"address", address}});
+            return sendError(res, 429, "too many failed logins; try again later");
+        }
+        json body;
+        try {
+            if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0)
+                return sendError(res, 415, "request body must be application/json");
+            body = json::parse(req.body);
+            stringField(body, "name");
+            stringField(body, "password");
+        } catch (const json::parse_error& e) {
+            return sendError(res, 400, std::string("malformed JSON body: ") + e.what());
+        } catch (const BadRequestError& e) {
+            return sendError(res, 400, e.what());
+        }
+        auto account = owner.accounts_->verify(body["name"], body["password"]);
+        if (!account) {
+            throttle.failed(address);
+            // The typed name is not recorded: users type passwords into it by mistake.
+            owner.audit_->record("", "login", "refused: wrong name or password",
+                                 {{"address", address}});
+            return sendError(res, 401, "wrong name or password");
+        }
+        throttle.succeeded(address);
+        Session s = owner.sessions_->create(*account);
+        owner.audit_->record(account->name, "login", "ok", {{"address", address}});
+        res.set_header("Set-Cookie",
+                       sessionCookie(s.id, owner.sessions_->config().absoluteTimeout));
+        sendJson(
+            res, 200,
+            {{"name", account->name}, {"role", roleName(account->role)}, {"csrf", s.csrfToken}});
+    }
+
+    void registerRoutes(const WebConfig& config) {
+        server.Post("/api/login", [this](const httplib::Request& req, httplib::Response& res) {
+            login(req, res);
+        });
+        route("POST", "/api/logout", Access::User, "logout", [this](Call& c) {
+            owner.sessions_->remove(c.session->id);
+            c.res.set_header("Set-Cookie", std::string(kCookie) +
+                                               "=; Path=/; Max-Age=0; Secure; HttpOnly; "
+                                               "SameSite=Strict");
+            sendJson(c.res, 200, {{"ok", true}});
+        });
+        route("GET", "/api/me", Access::User, "", [](Call& c) {
+            sendJson(c.res, 200,
+                     {{"name", c.user()},
+                      {"role", roleName(c.session->account.role)},
+                      {"csrf", c.session->csrfToken}});
+        });
+        route("POST", "/api/me/password", Access::User, "account.password", [this](Call& c) {
+            const std::string& old = stringField(c.body, "old");
+            const std::string& next = stringField(c.body, "new");
+            if (!owner.accounts_->verify(c.user(), old))
+                throw BadRequestError("the current password is wrong");
+            owner.accounts_->setPassword(c.user(), next);
+            owner.sessions_->removeAccount(c.user());
+            sendJson(c.res, 200, {{"ok", true}});
+        });
+
+        // Catalog and scene: every logged-in account.
+        route("GET", "/api/datasets", Access::User, "", [this](Call& c) {
+            sendJson(c.res, 200, {{"datasets", backend.listDatasets()}});
+        });
+        route("GET", std::string("/api/datasets/") + kId, Access::User, "", [this](Call& c) {
+            // Patient and study info: for logged-in accounts only, which every caller here is.
+            sendJson(c.res, 200, backend.datasetInfo(c.matches[1], true));
+        });
+        route("GET", std::string("/api/datasets/") + kId + "/histogram", Access::User, "",
+              [this](Call& c) { sendJson(c.res, 200, backend.histogram(c.matches[1])); });
+        route("GET", "/api/presets", Access::User, "", [this](Call& c) {
+            sendJson(c.res, 200, {{"presets", backend.presets()}});
+        });
+        route("POST", "/api/scene", Access::User, "", [this](Call& c) {
+            const std::string& dataset = stringField(c.body, "dataset");
+            if (!c.body.contains("scene") || !c.body["scene"].is_object())
+                throw BadRequestError("body needs an object field \"scene\"");
+            display::parseScene(c.body["scene"], "scene");  // throws ConfigError: 400
+            auto epoch = backend.submitScene(dataset, c.body["scene"]);
+            sendJson(c.res, 200, {{"epoch", epoch}});
+        });
+        route("GET", "/api/epoch", Access::User, "", [this](Call& c) {
+            sendJson(c.res, 200, {{"epoch", backend.currentEpoch()}});
+        });
+        route(
+            "GET", std::string("/api/preview/") + kId + "\\.jpg", Access::User, "",
+            [this](Call& c) {
+                auto jpeg = backend.previewJpeg(c.matches[1]);
+                if (!jpeg)
+                    throw NotFoundError("no image composed yet for output '" + c.matches[1] + "'");
+                c.res.status = 200;
+                c.res.set_header("Cache-Control", "no-store");
+                c.res.set_content(std::move(*jpeg), "image/jpeg");
+            });
+
+        // Administration.
+        route("GET", "/api/nodes", Access::Admin, "", [this](Call& c) {
+            sendJson(c.res, 200, {{"nodes", backend.nodeTable()}});
+        });
+        route("POST", std::string("/api/nodes/") + kId + "/drain", Access::Admin, "node.drain",
+              [this](Call& c) {
+                  c.audit["node"] = c.matches[1];
+                  backend.drainNode(c.matches[1]);
+                  sendJson(c.res, 200, {{"ok", true}});
+              });
+        route("DELETE", std::string("/api/nodes/") + kId, Access::Admin, "node.remove",
+              [this](Call& c) {
+                  c.audit["node"] = c.matches[1];
+                  backend.removeNode(c.matches[1]);
+                  sendJson(c.res, 200, {{"ok", true}});
+              });
+        route("DELETE", std::string("/api/datasets/") + kId, Access::Admin, "dataset.delete",
+              [this](Call& c) {
+                  c.audit["dataset"] = c.matches[1];
+                  backend.deleteDataset(c.matches[1]);
+                  sendJson(c.res, 200, {{"ok", true}});
+              });
+        route("POST", std::string("/api/datasets/") + kId + "/verify", Access::Admin,
+              "dataset.verify", [this](Call& c) {
+                  c.audit["dataset"] = c.matches[1];
+                  json result = backend.verifyDataset(c.matches[1]);
+                  if (result.is_object() && result.contains("ok"))
+                      c.audit["verified"] = result["ok"];
+                  sendJson(c.res, 200, result);
+              });
+        const auto roots = config.ingestRoots;
+        route("POST", "/api/ingest/folder", Access::Admin, "ingest.folder", [this, roots](Call& c) {
+            // The folder's name may carry a patient's name: the audit has the job only.
+            fs::path folder = resolveIngestFolder(stringField(c.body, "path"), roots);
+            std::string job = backend.startFolderIngest(folder);
+            c.audit["job"] = job;
+            sendJson(c.res, 202, {{"job", job}});
+        });
+        route("POST", "/api/pacs/query", Access::Admin, "pacs.query", [this](Call& c) {
+            static const std::vector<std::string> keys{"patient_id", "patient_name", "study_uid",
+                                                       "study_date", "modality",     "accession"};
+            if (!c.body.contains("query") || !c.body["query"].is_object())
+                throw BadRequestError("body needs an object field \"query\"");
+            json fields = json::array();
+            for (const auto& [k, v] : c.body["query"].items()) {
+                if (std::find(keys.begin(), keys.end(), k) == keys.end())
+                    throw BadRequestError("unknown PACS query field \"" + k + "\"");
+                if (!v.is_string())
+                    throw BadRequestError("PACS query field \"" + k + "\" must be a string");
+                fields.push_back(k);  // which fields, never their values
+            }
+            c.audit["fields"] = fields;
+            sendJson(c.res, 200, {{"results", backend.pacsQuery(c.body["query"])}});
+        });
+        route("POST", "/api/ingest/pacs", Access::Admin, "ingest.pacs", [this](Call& c) {
+            std::string job = backend.startPacsIngest(stringField(c.body, "study_uid"),
+                                                      stringField(c.body, "series_uid"));
+            c.audit["job"] = job;
+            sendJson(c.res, 202, {{"job", job}});
+        });
+        route("GET", std::string("/api/ingest/") + kId, Access::Admin, "",
+              [this](Call& c) { sendJson(c.res, 200, backend.ingestProgress(c.matches[1])); });
+
+        // Accounts.
+        route("GET", "/api/accounts", Access::Admin, "", [this](Call& c) {
+            json list = json::array();
+            for (const auto& a : owner.accounts_->list())
+                list.push_back({{"name", a.name}, {"role", roleName(a.role)}});
+            sendJson(c.res, 200, {{"accounts", list}});
+        });
+        route("POST", "/api/accounts", Access::Admin, "account.create", [this](Call& c) {
+            const std::string& name = stringField(c.body, "name");
+            c.audit["account"] = name;
+            owner.accounts_->createAccount(name, stringField(c.body, "password"),
+                                           parseRole(stringField(c.body, "role")));
+            sendJson(c.res, 201, {{"ok", true}});
+        });
+        route("DELETE", std::string("/api/accounts/") + kId, Access::Admin, "account.remove",
+              [this](Call& c) {
+                  c.audit["account"] = c.matches[1];
+                  if (!owner.accounts_->remove(c.matches[1]))
+                      throw NotFoundError("unknown account '" + c.matches[1] + "'");
+                  owner.sessions_->removeAccount(c.matches[1]);
+                  sendJson(c.res, 200, {{"ok", true}});
+              });
+    }
+};
+
+WebServer::WebServer(WebConfig config, ControlBackend& backend) : config_(std::move(config)) {
+    std::error_code ec;
+    for (const auto& [what, p] :
+         {std::pair{"certificate", config_.certFile}, std::pair{"private key", config_.keyFile}})
+        if (p.empty() || !fs::is_regular_file(p, ec))
+            throw WebError(std::string("web server ") + what + " not found: " + p.string());
+    if (config_.dataDir.empty() || !fs::is_directory(config_.dataDir, ec))
+        throw WebError("web data folder not found: " + config_.dataDir.string());
+    accounts_ = std::make_unique<AccountStore>(config_.dataDir / "accounts.json", config_.hashCost);
+    sessions_ = std::make_unique<SessionStore>(config_.sessions);
+    audit_ = std::make_unique<AuditLog>(config_.dataDir / "audit.log");
+    impl_ = std::make_unique<Impl>(*this, backend, config_);
+    auto& svr = impl_->server;
+    if (!svr.is_valid())
+        throw WebError("web server: cannot load certificate " + config_.certFile.string() +
+                       " with key " + config_.keyFile.string());
+    svr.set_payload_max_length(config_.maxBodyBytes);
+    svr.set_default_headers({
+        {"X-Content-Type-Options", "nosniff"},
+        {"X-Frame-Options", "DENY"},
+        {"Referrer-Policy", "no-referrer"},
+        {"Strict-Transport-Security", "max-age=31536000"},
+        {"Content-Security-Policy",
+         "default-src 'self'; img-src 'self' blob: data:; frame-ancestors 'none'"},
+    });
+    svr.set_error_handler(httplib::Server::HandlerWithResponse(
+        [](const httplib::Request& req, httplib::Response& res) {
+            if (!res.body.empty())
+                return httplib::Server::HandlerResponse::Unhandled;  // ours already
+            std::string message = res.status == 413   ? "request body too large"
+                                  : res.status == 404 ? "no such resource"
+                                                      : "HTTP error " + std::to_string(res.status);
+            if (req.path.rfind("/api/", 0) == 0 || res.status == 413)
+                sendError(res, res.status, message);
+            else
+                res.set_content(message + "\n", "text/plain");
+            return httplib::Server::HandlerResponse::Handled;
+        }));
+    svr.set_exception_handler(
+        [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+            sendError(res, 500, "internal error (see the server log)");
+        });
+    impl_->registerRoutes(config_);
+    if (!config_.pageDir.empty()) {
+        if (!svr.set_mount_point("/", config_.pageDir.string()))
+            throw WebError("web page folder not found: " + config_.pageDir.string());
+    }
+}
+
+WebServer::~WebServer() {
+    stop();
+}
+
+void WebServer::start() {
+    auto& svr = impl_->server;
+    if (config_.port == 0)
+        port_ = svr.bind_to_any_port(config_.host);
+    else
+        port_ = svr.bind_to_port(config_.host, config_.port) ? config_.port : -1;
+    if (port_ <= 0)
+        throw WebError("web server cannot bind " + config_.host + ":" +
+                       std::to_string(config_.port));
+    thread_ = std::thread([&svr] { svr.listen_after_bind(); });
+    spdlog::info("control page on https://{}:{}/", config_.host, port_);
+}
+
+void WebServer::stop() {
+    if (impl_) impl_->server.stop();
+    if (thread_.joinable()) thread_.join();
+}
+
+}  // namespace lightbox::web
