@@ -174,8 +174,8 @@ MotionConfig parseMotionConfig(std::string_view text, const std::string& sourceN
             const auto action = buttonActionFromString(value.get<std::string>());
             if (!action) {
                 p.fail(where, "is not an action (reset_view, next_preset, previous_preset, "
-                              "snap_anterior, snap_lateral, snap_axial, toggle_rotation, none): \"" +
-                                  value.get<std::string>() + "\"");
+                              "snap_anterior, snap_lateral, snap_axial, toggle_rotation, "
+                              "none): \"" + value.get<std::string>() + "\"");
             }
             config.buttons[index] = *action;
         }

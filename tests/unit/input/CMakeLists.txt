@@ -3,7 +3,7 @@ if(NOT TARGET lightbox_input)
 endif()
 lightbox_add_gtest(input_test
   SOURCES SpaceMouseReportTest.cpp MotionMapperTest.cpp ReplaySourceTest.cpp
-          SpaceMouseDeviceTest.cpp
+          SpaceMouseDeviceTest.cpp SpaceMouseControllerTest.cpp
   LIBS lightbox_input nlohmann_json::nlohmann_json
   LABELS input unit TIMEOUT 120)
 target_compile_definitions(input_test PRIVATE

@@ -115,7 +115,8 @@ void expectParseError(const std::string& text, const std::string& expected)
 
 TEST(ReportRecording, MalformedLinesAreOneLineErrors)
 {
-    expectParseError("0.0 01 02\n0.1 0g\n", "rec.txt:2: report bytes must be hex pairs, got \"0g\"");
+    expectParseError("0.0 01 02\n0.1 0g\n",
+                     "rec.txt:2: report bytes must be hex pairs, got \"0g\"");
     expectParseError("0.0 010\n", "rec.txt:1: report bytes must be hex pairs, got \"0\"");
     expectParseError("x 01\n", "rec.txt:1: expected a time in seconds at the start of the line");
     expectParseError("# c\n1.0 01\n0.5 01\n", "rec.txt:3: time goes backwards");
@@ -153,8 +154,8 @@ TEST(ReplaySource, DeliversAtRecordedTimesScaledBySpeed)
     // Every report, then the rest update at the end (the last state was already at rest: none).
     ASSERT_EQ(times.size(), rec.reports.size());
     for (std::size_t i = 0; i < times.size(); ++i) {
-        const auto expected = start + std::chrono::duration_cast<Duration>(
-                                          std::chrono::duration<double>(rec.reports[i].seconds / 2));
+        const auto offset = std::chrono::duration<double>(rec.reports[i].seconds / 2);
+        const auto expected = start + std::chrono::duration_cast<Duration>(offset);
         EXPECT_EQ(times[i], expected) << "report " << i;
     }
     // The same decode path as a device: the third report is x = 50.

@@ -37,7 +37,7 @@ public:
     ~SpaceMouseDevice() override;
 
     /// Starts the reader thread. When libusb cannot be initialised the status says so and
-    /// nothing is started.
+    /// nothing is started. Throws ConfigError only when `recordPath` cannot be created.
     void start(Callback callback) override;
     void stop() override;
 
