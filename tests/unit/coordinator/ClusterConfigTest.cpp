@@ -55,7 +55,7 @@ TEST(ClusterConfig, ShippedLocalhostConfigParses) {
     EXPECT_EQ(c.deadAfter.count(), 750);
     EXPECT_EQ(c.expectedNodes, 2);
     EXPECT_EQ(c.rebalance.policy, RebalancePolicy::Measured);
-    EXPECT_EQ(c.tls.certFile.filename(), "server.crt");
+    EXPECT_EQ(c.tls.certFile.filename(), "server.pem");  // deploy/make-dev-ca.sh names it so
     EXPECT_FALSE(c.tls.requireClientCert);
 }
 
