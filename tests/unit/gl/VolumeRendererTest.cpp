@@ -529,7 +529,9 @@ TEST_F(GpuRenderer, ProgressiveFramesAreNeverHoledAndConvergeToTheFullImage) {
             const double want = converged[0].pixels[k].value;
             ASSERT_TRUE(std::isfinite(img[0].pixels[k].value));
             // Never holed: coarse stand-ins integrate what the converged image shows.
-            if (want > 0.05 * maxRef) ASSERT_GT(img[0].pixels[k].value, 0.5 * want) << frame;
+            if (want > 0.05 * maxRef) {
+                ASSERT_GT(img[0].pixels[k].value, 0.5 * want) << frame;
+            }
         }
         if (!r.stats().converged) {
             sawPartial = true;
