@@ -261,17 +261,8 @@ void FrameWriter::discard() noexcept {
 }
 
 raycast::GreyWindow FrameWriter::greyWindow() const {
-    // greyWindow's own rule, fed the frame's extremes instead of one image.
-    raycast::RenderedImage extremes;
-    if (lo_ <= hi_) {
-        extremes.width = 2;
-        extremes.height = 1;
-        extremes.pixels.resize(2);
-        extremes.pixels[0].value = lo_;
-        extremes.pixels[1].value = hi_;
-        extremes.pixels[0].hit = extremes.pixels[1].hit = true;
-    }
-    return raycast::greyWindow(extremes, window_);
+    if (window_) return raycast::greyWindow(raycast::RenderedImage{}, window_);
+    return raycast::greyWindowOfRange(lo_, hi_);
 }
 
 }  // namespace lightbox::node

@@ -25,6 +25,10 @@ GreyWindow greyWindow(const RenderedImage& image, const std::optional<display::W
         lo = std::min(lo, r.value);
         hi = std::max(hi, r.value);
     }
+    return greyWindowOfRange(lo, hi);
+}
+
+GreyWindow greyWindowOfRange(double lo, double hi) {
     if (!(lo < hi)) return lo == hi ? GreyWindow{lo - 0.5, lo + 0.5} : GreyWindow{0, 1};
     return {lo, hi};
 }

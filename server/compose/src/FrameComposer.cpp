@@ -180,17 +180,7 @@ raycast::GreyWindow frameGreyWindow(const std::vector<cluster::RenderedTile>& ti
             hi = std::max(hi, double(v));
         }
     }
-    // raycast::greyWindow's own rule, fed the frame's extremes.
-    raycast::RenderedImage extremes;
-    if (lo <= hi) {
-        extremes.width = 2;
-        extremes.height = 1;
-        extremes.pixels.resize(2);
-        extremes.pixels[0].value = lo;
-        extremes.pixels[1].value = hi;
-        extremes.pixels[0].hit = extremes.pixels[1].hit = true;
-    }
-    return raycast::greyWindow(extremes, std::nullopt);
+    return raycast::greyWindowOfRange(lo, hi);
 }
 
 dvi::Rgba8Image tileImage(const cluster::RenderedTile& tile,

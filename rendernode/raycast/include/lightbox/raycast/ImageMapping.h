@@ -18,6 +18,9 @@ struct GreyWindow {
 /// The scene's window (center +- width/2) if it has one, else the range of the values of the
 /// pixels the rays hit (an empty image maps [0, 1]).
 GreyWindow greyWindow(const RenderedImage& image, const std::optional<display::WindowLevel>& w);
+/// The same rule from the extremes of the hit values (lo > hi: none), for a window that spans
+/// many images (a light-field frame).
+GreyWindow greyWindowOfRange(double lo, double hi);
 
 /// 8-bit RGBA of one pixel. MIP/X-ray: grey of value in the window, alpha 255 where hit.
 /// DVR/iso/labels: the composited (premultiplied) colour clamped to [0, 1], alpha = opacity.
