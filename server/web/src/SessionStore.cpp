@@ -101,6 +101,12 @@ bool LoginThrottle::allowed(const std::string& address) {
 void LoginThrottle::failed(const std::string& address) {
     auto now = clock_();
     std::lock_guard lock(mutex_);
+    if (entries_.size() >= 4096) {
+        // Many addresses failing: forget the ones whose window is over, so memory stays bounded.
+        for (auto it = entries_.begin(); it != entries_.end();)
+            it =
+                now - it->second.windowStart >= config_.window ? entries_.erase(it) : std::next(it);
+    }
     auto& e = entries_[address];
     if (e.failures == 0 || now - e.windowStart >= config_.window) e = {0, now};
     ++e.failures;
