@@ -131,10 +131,19 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
 
     while (!interrupted) {
         std::optional<ClusterConnection> conn;
-        std::thread beat;
         std::atomic<bool> lost{false}, stopBeat{false};
         NodeStatus status;
         std::string nodeId;
+        std::thread beat;
+        // Stops and joins the heartbeat thread on every way out of this connection.
+        struct BeatGuard {
+            std::atomic<bool>& stop;
+            std::thread& thread;
+            ~BeatGuard() {
+                stop = true;
+                if (thread.joinable()) thread.join();
+            }
+        } beatGuard{stopBeat, beat};
         try {
             conn = connect();
             const cluster::Registration reg = conn->coordinator->registerNode(caps);
@@ -254,7 +263,6 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                         if (next->scene.epoch > epoch) {
                             if (pending) mergeOrder(*pending, std::move(*next));
                             else pending = std::move(next);
-                            superseded = true;
                         } else if (next->scene.epoch == epoch) {
                             for (int im : next->images)
                                 if (std::find(todo.begin(), todo.end(), im) == todo.end())
@@ -262,6 +270,8 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                             std::sort(todo.begin(), todo.end());
                         }
                     }
+                    // Abandoned only if images were left: a finished epoch still counts.
+                    superseded = pending.has_value() && !todo.empty();
                 }
                 {
                     std::lock_guard lock(status.m);
@@ -284,28 +294,18 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
             }
         } catch (const cluster::StreamClosedError& e) {
             // Drained or removed on purpose: leave rather than register again.
-            stopBeat = true;
-            if (beat.joinable()) beat.join();
             spdlog::warn("node {}: the server closed this node's work stream: {}", caps.name,
                          e.what());
             return stats;
         } catch (const cluster::TransportError& e) {
             if (finished) {
-                stopBeat = true;
-                if (beat.joinable()) beat.join();
                 spdlog::info("node {}: the server ended the stream; leaving", caps.name);
                 return stats;
             }
             spdlog::warn("node {}: lost the server: {}", caps.name, e.what());
         } catch (const brick::StoreError& e) {
             spdlog::warn("node {}: store unavailable: {}", caps.name, e.what());
-        } catch (...) {
-            stopBeat = true;
-            if (beat.joinable()) beat.join();
-            throw;
         }
-        stopBeat = true;
-        if (beat.joinable()) beat.join();
         if (interrupted || finished) break;
         spdlog::info("node {}: reconnecting in {} ms", caps.name, backoff.count());
         sleepInterruptible(backoff);

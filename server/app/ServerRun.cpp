@@ -179,7 +179,6 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         grpc.reset();
         coord.shutdown();
     };
-    int status = 0;
     try {
         if (!o.scene.empty()) {
             const std::string sceneText = readText(o.scene, "scene");
@@ -208,14 +207,14 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
                 std::unique_lock lock(presented.m);
                 const auto deadline =
                     Clock::now() + std::chrono::milliseconds(long(o.frameWaitSeconds * 1000));
-                while (presented.epoch < epoch && !stop)
-                    if (presented.cv.wait_until(lock, std::min(deadline, Clock::now() +
-                                                               std::chrono::milliseconds(100))) ==
-                            std::cv_status::timeout &&
-                        Clock::now() >= deadline)
+                // Woken by every delivery; the short wait also notices `stop` from a signal.
+                while (presented.epoch < epoch && presented.failures == 0 && !stop) {
+                    if (Clock::now() >= deadline)
                         throw std::runtime_error("epoch " + std::to_string(epoch) +
                                                  " did not complete within " +
                                                  std::to_string(int(o.frameWaitSeconds)) + " s");
+                    presented.cv.wait_for(lock, std::chrono::milliseconds(100));
+                }
                 if (presented.failures > 0)
                     throw std::runtime_error("a frame could not be presented (see the log)");
                 lock.unlock();
@@ -228,12 +227,18 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
             while (!stop) std::this_thread::sleep_for(std::chrono::milliseconds(100));
         }
     } catch (...) {
+        // The report of a failed run says how far it got.
+        try {
+            writeReport();
+        } catch (const std::exception& e) {
+            spdlog::warn("cannot write the report: {}", e.what());
+        }
         finish();
         throw;
     }
     writeReport();
     finish();
-    return status;
+    return 0;
 }
 
 }  // namespace lightbox::server
