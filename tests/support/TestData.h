@@ -3,11 +3,21 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <unistd.h>
 
 namespace lightbox::test {
+
+/// A whole file as a string (empty when it cannot be read: the caller's assertions say so).
+inline std::string readFile(const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
 
 /// ../shared/data, from LIGHTBOX_DATA_DIR that ctest sets. A missing folder is a
 /// failure, not a skip: the tests exist to read that data.

@@ -33,7 +33,7 @@ def run_config(args, nodes, work):
         os.path.join(ROOT, "config", "clusters", "localhost.json"), "--data-dir", data,
         "--port", "0", "--port-file", port_file, "--expect-nodes", str(nodes),
         "--scene", args.scene, "--frames", str(args.frames), "--stats", stats],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=dict(os.environ, **args.env))
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     for _ in range(200):
         if os.path.exists(port_file) and open(port_file).read().strip():
             break
@@ -61,7 +61,6 @@ def main():
     ap.add_argument("--frames", type=int, default=3)
     ap.add_argument("--out", default=os.path.join(ROOT, "docs", "benchmarks", "cluster"))
     args = ap.parse_args()
-    args.env = {}
     work = tempfile.mkdtemp(prefix="lightbox-cluster-bench-")
     # localhost.json's TLS paths: out/dev-ca (made if missing; the script is idempotent).
     subprocess.run([os.path.join(ROOT, "deploy", "make-dev-ca.sh"), os.path.join(ROOT, "out", "dev-ca")],

@@ -19,13 +19,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 /// Counts the calls that reach the coordinator: a refused call must not.
 class CountingCoordinator : public cluster::CoordinatorService {
 public:
@@ -79,10 +72,10 @@ protected:
     static std::shared_ptr<grpc::ChannelCredentials> tls(const test::DevCredentials& c,
                                                          bool cert = false) {
         grpc::SslCredentialsOptions o;
-        o.pem_root_certs = slurp(c.ca());
+        o.pem_root_certs = lightbox::test::readFile(c.ca());
         if (cert) {
-            o.pem_cert_chain = slurp(c.nodeCert());
-            o.pem_private_key = slurp(c.nodeKey());
+            o.pem_cert_chain = lightbox::test::readFile(c.nodeCert());
+            o.pem_private_key = lightbox::test::readFile(c.nodeKey());
         }
         return grpc::SslCredentials(o);
     }
@@ -95,7 +88,7 @@ protected:
 fs::path* SecurityTest::dir_ = nullptr;
 
 std::string token() {
-    std::string t = slurp(test::credentials().token());
+    std::string t = lightbox::test::readFile(test::credentials().token());
     while (!t.empty() && (t.back() == '\n' || t.back() == '\r')) t.pop_back();
     return t;
 }

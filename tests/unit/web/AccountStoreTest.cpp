@@ -18,13 +18,6 @@ using namespace lightbox::web;
 
 namespace {
 
-std::string readFile(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 class AccountStoreTest : public ::testing::Test {
 protected:
     void SetUp() override { dir = lightbox::test::scratchDir("web-accounts"); }
@@ -46,7 +39,7 @@ TEST_F(AccountStoreTest, HashesVerifyAndAreNotThePassword) {
     EXPECT_FALSE(store.verify("nobody", "correct horse battery"));
 
     // The file holds Argon2id strings that libsodium itself verifies, not the passwords.
-    const std::string text = readFile(dir / "accounts.json");
+    const std::string text = lightbox::test::readFile(dir / "accounts.json");
     EXPECT_EQ(text.find("correct horse battery"), std::string::npos);
     EXPECT_EQ(text.find("another long secret"), std::string::npos);
     auto j = nlohmann::json::parse(text);
@@ -60,7 +53,7 @@ TEST_F(AccountStoreTest, HashesVerifyAndAreNotThePassword) {
     }
     // Two accounts with the same password still get different (salted) hashes.
     store.createAccount("rad2", "correct horse battery", Role::Viewer);
-    j = nlohmann::json::parse(readFile(dir / "accounts.json"));
+    j = nlohmann::json::parse(lightbox::test::readFile(dir / "accounts.json"));
     EXPECT_NE(j["accounts"][0]["hash"], j["accounts"][2]["hash"]);
 
     struct stat st {};
@@ -71,7 +64,7 @@ TEST_F(AccountStoreTest, HashesVerifyAndAreNotThePassword) {
 TEST_F(AccountStoreTest, DefaultCostIsInteractiveArgon2id) {
     AccountStore store(dir / "accounts.json");
     store.createAccount("admin", "a password of some length", Role::Admin);
-    auto j = nlohmann::json::parse(readFile(dir / "accounts.json"));
+    auto j = nlohmann::json::parse(lightbox::test::readFile(dir / "accounts.json"));
     const std::string h = j["accounts"][0]["hash"];
     // libsodium's own judgement: a hash made with other limits "needs rehash".
     EXPECT_EQ(crypto_pwhash_str_needs_rehash(h.c_str(), crypto_pwhash_OPSLIMIT_INTERACTIVE,

@@ -26,13 +26,6 @@ using namespace std::chrono_literals;
 
 namespace {
 
-std::string readFile(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
 /// An HTTPS client that trusts only the test CA and carries the session cookie and CSRF token.
 struct Client {
     Client(int port, const fs::path& ca)
@@ -169,7 +162,7 @@ protected:
     }
     std::vector<json> auditLines() {
         std::vector<json> out;
-        std::istringstream in(readFile(config.dataDir / "audit.log"));
+        std::istringstream in(lightbox::test::readFile(config.dataDir / "audit.log"));
         for (std::string line; std::getline(in, line);) out.push_back(json::parse(line));
         return out;
     }
@@ -530,7 +523,7 @@ TEST_F(WebServerTest, EveryAdminActionIsAuditedWithoutPatientData) {
     EXPECT_EQ(seen, expected);
     EXPECT_EQ(lines[5]["fields"], json::array({"patient_id", "patient_name"}));
 
-    const std::string text = readFile(config.dataDir / "audit.log");
+    const std::string text = lightbox::test::readFile(config.dataDir / "audit.log");
     for (const char* secret : {"DOE", "JANE", "PID-4711", "4711", "long enough"})
         EXPECT_EQ(text.find(secret), std::string::npos) << secret << " in " << text;
     struct stat st {};
@@ -579,7 +572,7 @@ TEST_F(WebServerTest, PreviewEpochPresetsAndThePage) {
     Client anon = client();  // the page itself needs no login
     auto page = anon.send("GET", "/");
     ASSERT_EQ(page->status, 200);
-    EXPECT_EQ(page->body, readFile(dir / "page" / "index.html"));
+    EXPECT_EQ(page->body, lightbox::test::readFile(dir / "page" / "index.html"));
     EXPECT_EQ(page->get_header_value("X-Frame-Options"), "DENY");
     EXPECT_EQ(anon.send("GET", "/missing.html")->status, 404);
 }
@@ -590,10 +583,10 @@ TEST_F(WebServerTest, TheSourcePageIsServed) {
     Client anon = client();
     auto page = anon.send("GET", "/");
     ASSERT_EQ(page->status, 200);
-    EXPECT_EQ(page->body, readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "index.html"));
+    EXPECT_EQ(page->body, lightbox::test::readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "index.html"));
     auto js = anon.send("GET", "/app.js");
     ASSERT_EQ(js->status, 200);
-    EXPECT_EQ(js->body, readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "app.js"));
+    EXPECT_EQ(js->body, lightbox::test::readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "app.js"));
 }
 
 TEST_F(WebServerTest, BadCredentialsOrFoldersAreOneLineErrors) {
