@@ -55,6 +55,12 @@ public:
     }
     pid_t pid() const { return pid_; }
     void kill(int sig) { ::kill(pid_, sig); }
+    /// True once the process has ended; it stays unreaped, so wait() still reports it.
+    bool exited() const {
+        siginfo_t info{};
+        return ::waitid(P_PID, static_cast<id_t>(pid_), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+               info.si_pid == pid_;
+    }
     ProcessResult wait() {
         int status = 0;
         struct rusage ru{};

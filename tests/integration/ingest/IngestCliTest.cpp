@@ -151,17 +151,19 @@ TEST_F(IngestCli, KilledIngestLeavesNoValidStoreAndARerunSucceeds) {
     fs::path tmp;
     {
         test::Subprocess p({ingest(), raw.string(), "-o", store.string(), "--threads", "1"}, dir_);
-        const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-        // Kill it once blobs are being written.
-        while (std::chrono::steady_clock::now() < deadline) {
-            for (const auto& e : fs::directory_iterator(dir_))
+        // Kill it once blobs are being written. No deadline but the process's own end: on a
+        // loaded CI machine reading and building the first slab can take over a minute.
+        bool ended = false;
+        while (tmp.empty() && !(ended = p.exited())) {
+            std::error_code ec;
+            for (const auto& e : fs::directory_iterator(dir_, ec))
                 if (e.path().filename().string().starts_with("big.lbx.tmp-") &&
-                    fs::file_size(e.path()) > (2u << 20))
+                    fs::file_size(e.path(), ec) > (2u << 20) && !ec)
                     tmp = e.path();
-            if (!tmp.empty()) break;
             std::this_thread::sleep_for(std::chrono::milliseconds(20));
         }
-        ASSERT_FALSE(tmp.empty()) << "ingest never started writing";
+        ASSERT_FALSE(ended) << "the ingest ended before it had written 2 MiB of blobs: "
+                            << p.wait().err;
         p.kill(SIGKILL);
         EXPECT_EQ(p.wait().exitCode, -SIGKILL);
     }
