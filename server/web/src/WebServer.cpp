@@ -301,12 +301,24 @@ struct WebServer::Impl {
             "GET", std::string("/api/preview/") + kId + "\\.jpg", Access::User, "",
             [this](Call& c) {
                 auto jpeg = backend.previewJpeg(c.matches[1]);
-                if (!jpeg)
+                if (!jpeg || !jpeg->bytes || jpeg->bytes->empty())
                     throw NotFoundError("no image composed yet for output '" + c.matches[1] + "'");
                 c.res.status = 200;
                 c.res.set_header("Cache-Control", "no-store");
-                c.res.set_content(std::move(*jpeg), "image/jpeg");
+                // The page compares it with the epoch it sent to know when a change shows.
+                c.res.set_header("X-Lightbox-Epoch", std::to_string(jpeg->epoch));
+                const auto& b = *jpeg->bytes;
+                c.res.set_content(reinterpret_cast<const char*>(b.data()), b.size(), "image/jpeg");
             });
+        route("GET", "/api/outputs", Access::User, "", [this](Call& c) {
+            json list = backend.outputs();
+            if (list.is_object() && list.contains("outputs")) list = list["outputs"];
+            if (!list.is_array()) throw std::runtime_error("backend outputs() is not a list");
+            sendJson(c.res, 200, {{"outputs", list}});
+        });
+        route("GET", "/api/scene", Access::User, "", [this](Call& c) {
+            sendJson(c.res, 200, backend.sceneState());
+        });
 
         // Administration.
         route("GET", "/api/nodes", Access::Admin, "", [this](Call& c) {

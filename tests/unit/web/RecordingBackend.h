@@ -4,6 +4,7 @@
 #include "lightbox/web/ControlBackend.h"
 #include "lightbox/web/Errors.h"
 
+#include <memory>
 #include <mutex>
 #include <set>
 #include <string>
@@ -12,7 +13,7 @@
 namespace lightbox::web::test {
 
 /// Datasets "ct1" and "mr2" (patient "DOE^JANE", id "PID-4711" on ct1), nodes "n1" and "n2",
-/// output "viewer". Every method appends "<name> <args>" to calls() before anything else.
+/// outputs "viewer" and "dvi-0-0" (images) and "dvi-1-0" (none composed yet). Every method appends "<name> <args>" to calls() before anything else.
 class RecordingBackend : public ControlBackend {
 public:
     static constexpr const char* kPatientName = "DOE^JANE";
@@ -66,10 +67,37 @@ public:
         std::lock_guard lock(mutex_);
         return epoch_;
     }
-    std::optional<std::string> previewJpeg(const std::string& output) override {
+    nlohmann::json sceneState() override {
+        note("sceneState");
+        std::lock_guard lock(mutex_);
+        if (submits_.empty())
+            return {{"dataset", nullptr}, {"scene", nullptr}, {"epoch", epoch_}};
+        return {{"dataset", submits_.back().first},
+                {"scene", submits_.back().second},
+                {"epoch", epoch_}};
+    }
+    nlohmann::json outputs() override {
+        note("outputs");
+        std::lock_guard lock(mutex_);
+        return nlohmann::json::array(
+            {{{"name", "viewer"}, {"kind", "viewer"}, {"width", 640}, {"height", 480},
+              {"epoch", epoch_}},
+             {{"name", "dvi-0-0"}, {"kind", "dvi"}, {"width", 1920}, {"height", 1080},
+              {"epoch", epoch_ - 1}},
+             {{"name", "dvi-1-0"}, {"kind", "dvi"}, {"width", 1920}, {"height", 1080},
+              {"epoch", 0}}});
+    }
+    /// The bytes of an output's image: not a decodable JPEG, only its markers around the name.
+    static std::string fakeJpeg(const std::string& output) {
+        return "\xff\xd8\xff\xe0 " + output + " \xff\xd9";
+    }
+    std::optional<PreviewJpeg> previewJpeg(const std::string& output) override {
         note("previewJpeg " + output);
-        if (output != "viewer") return std::nullopt;
-        return std::string("\xff\xd8\xff\xe0 fake jpeg \xff\xd9", 16);
+        if (output != "viewer" && output != "dvi-0-0") return std::nullopt;
+        const std::string b = fakeJpeg(output);
+        std::lock_guard lock(mutex_);
+        return PreviewJpeg{std::make_shared<const std::vector<std::uint8_t>>(b.begin(), b.end()),
+                           output == "viewer" ? epoch_ : epoch_ - 1};
     }
     nlohmann::json nodeTable() override {
         note("nodeTable");

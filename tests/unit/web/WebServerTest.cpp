@@ -108,6 +108,9 @@ std::vector<Route> userRoutes() {
         {"POST", "/api/scene", R"({"dataset": "ct1", "scene": {"mode": "mip"}})"},
         {"GET", "/api/epoch", ""},
         {"GET", "/api/preview/viewer.jpg", ""},
+        {"GET", "/api/preview/dvi-0-0.jpg", ""},
+        {"GET", "/api/outputs", ""},
+        {"GET", "/api/scene", ""},
         {"GET", "/api/me", ""},
         {"POST", "/api/logout", ""},
     };
@@ -559,7 +562,8 @@ TEST_F(WebServerTest, PreviewEpochPresetsAndThePage) {
     auto jpeg = a.send("GET", "/api/preview/viewer.jpg");
     ASSERT_EQ(jpeg->status, 200);
     EXPECT_EQ(jpeg->get_header_value("Content-Type"), "image/jpeg");
-    EXPECT_EQ(jpeg->body, std::string("\xff\xd8\xff\xe0 fake jpeg \xff\xd9", 16));
+    EXPECT_EQ(jpeg->body, RecordingBackend::fakeJpeg("viewer"));
+    EXPECT_EQ(jpeg->get_header_value("X-Lightbox-Epoch"), "7");
     EXPECT_EQ(json::parse(a.send("GET", "/api/epoch")->body)["epoch"], 7);
     auto presets = json::parse(a.send("GET", "/api/presets")->body)["presets"];
     ASSERT_EQ(presets.size(), 2u);
@@ -575,6 +579,51 @@ TEST_F(WebServerTest, PreviewEpochPresetsAndThePage) {
     EXPECT_EQ(page->body, lightbox::test::readFile(dir / "page" / "index.html"));
     EXPECT_EQ(page->get_header_value("X-Frame-Options"), "DENY");
     EXPECT_EQ(anon.send("GET", "/missing.html")->status, 404);
+}
+
+TEST_F(WebServerTest, OutputsSceneStateAndPreviewsCarryTheirEpoch) {
+    start();
+    Client a = admin();
+    // Before any scene: no dataset, no scene, the backend's epoch.
+    auto state = a.send("GET", "/api/scene");
+    ASSERT_EQ(state->status, 200);
+    EXPECT_EQ(state->get_header_value("Cache-Control"), "no-store");
+    EXPECT_EQ(json::parse(state->body),
+              (json{{"dataset", nullptr}, {"scene", nullptr}, {"epoch", 7}}));
+
+    auto outs = a.send("GET", "/api/outputs");
+    ASSERT_EQ(outs->status, 200);
+    json list = json::parse(outs->body);
+    ASSERT_TRUE(list.is_object() && list.size() == 1 && list["outputs"].is_array()) << outs->body;
+    ASSERT_EQ(list["outputs"].size(), 3u);
+    EXPECT_EQ(list["outputs"][0]["name"], "viewer");
+    EXPECT_EQ(list["outputs"][0]["kind"], "viewer");
+    EXPECT_EQ(list["outputs"][1]["name"], "dvi-0-0");
+    EXPECT_EQ(list["outputs"][1]["width"], 1920);
+
+    // Each image comes with the epoch it shows, which need not be the newest.
+    auto dvi = a.send("GET", "/api/preview/dvi-0-0.jpg");
+    ASSERT_EQ(dvi->status, 200);
+    EXPECT_EQ(dvi->body, RecordingBackend::fakeJpeg("dvi-0-0"));
+    EXPECT_EQ(dvi->get_header_value("X-Lightbox-Epoch"), "6");
+    EXPECT_EQ(dvi->get_header_value("Cache-Control"), "no-store");
+    auto none = a.send("GET", "/api/preview/dvi-1-0.jpg");  // listed, nothing composed yet
+    EXPECT_EQ(none->status, 404);
+    EXPECT_FALSE(none->has_header("X-Lightbox-Epoch"));
+    EXPECT_NE(errorOf(none).find("dvi-1-0"), std::string::npos);
+
+    // A submitted scene becomes the state a second tablet starts from.
+    json scene = {{"mode", "mip"}, {"window", {{"center", 40}, {"width", 400}}}};
+    auto ok = a.send("POST", "/api/scene", json{{"dataset", "mr2"}, {"scene", scene}}.dump());
+    ASSERT_EQ(ok->status, 200) << ok->body;
+    Client v = client();
+    ASSERT_EQ(v.login("rad1", "viewer password"), 200);
+    state = v.send("GET", "/api/scene");
+    ASSERT_EQ(state->status, 200);
+    EXPECT_EQ(json::parse(state->body),
+              (json{{"dataset", "mr2"}, {"scene", scene}, {"epoch", 8}}));
+    auto viewer = v.send("GET", "/api/preview/viewer.jpg");
+    EXPECT_EQ(viewer->get_header_value("X-Lightbox-Epoch"), "8");
 }
 
 TEST_F(WebServerTest, TheSourcePageIsServed) {

@@ -4,12 +4,21 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 namespace lightbox::web {
+
+/// One composed output image as JPEG, and the scene epoch it shows. The bytes are shared so
+/// that a backend can hand out its latest frame without copying it per request.
+struct PreviewJpeg {
+    std::shared_ptr<const std::vector<std::uint8_t>> bytes;
+    std::uint64_t epoch = 0;
+};
 
 /// Every method may be called from several HTTP worker threads at once. Unknown ids throw
 /// NotFoundError (answered 404), refused requests BadRequestError (400), conflicts
@@ -35,9 +44,18 @@ public:
     virtual std::uint64_t submitScene(const std::string& datasetId,
                                       const nlohmann::json& scene) = 0;
     virtual std::uint64_t currentEpoch() = 0;
-    /// The latest composed image of an output (the central viewer: "viewer"; DVI outputs by
-    /// their sink names) as JPEG bytes; nullopt when none was composed yet (answered 404).
-    virtual std::optional<std::string> previewJpeg(const std::string& output) = 0;
+    /// {"dataset": id or null, "scene": {SCENE.md} or null, "epoch"}: the scene being shown,
+    /// so that a page opened late (or a second tablet) starts from it.
+    virtual nlohmann::json sceneState() = 0;
+    /// [{"name", "kind", "width", "height", "epoch"}], answered as {"outputs": [...]} (an
+    /// object that already is {"outputs": [...]} is answered as it is): "viewer" (kind "viewer",
+    /// the central viewer's pinhole preview, rendered first for every scene change), DVI
+    /// outputs "dvi-<channel>-<batch>" (kind "dvi"), a monitor's "view-000" (kind "image"),
+    /// a quilt panel's "quilt-000" (kind "quilt").
+    virtual nlohmann::json outputs() = 0;
+    /// The latest composed image of an output (a name from outputs()) as JPEG bytes with the
+    /// epoch it shows; nullopt (answered 404) when none was composed yet or the name is unknown.
+    virtual std::optional<PreviewJpeg> previewJpeg(const std::string& output) = 0;
     /// [{"id", "state", "projectors", "tile_ms", "working_set_bytes", "gpu", ...}].
     virtual nlohmann::json nodeTable() = 0;
     virtual void drainNode(const std::string& id) = 0;
