@@ -30,7 +30,28 @@ packages=(
   # the control page: HTTPS (cpp-httplib over OpenSSL), password hashing (libsodium's Argon2id),
   # the 3D mouse (libusb)
   libcpp-httplib-dev libsodium-dev libusb-1.0-0-dev
+  # the control page's browser tests: Debian's Chromium driven by playwright-core under node
+  chromium nodejs
 )
+# npm: Debian's package, unless the installed nodejs already brings its own (NodeSource's does,
+# and conflicts with Debian's npm).
+command -v npm >/dev/null 2>&1 || packages+=(npm)
+root=$(cd "$(dirname "$0")/.." && pwd)
+
+# The browser tests' npm packages, exactly as tests/browser/package-lock.json pins them; done
+# again only when the lock file changes. playwright-core must never fetch a browser of its own.
+npm_packages() {
+  local dir=$root/tests/browser stamp=$root/tests/browser/node_modules/.lightbox-lock.sha256
+  local want
+  want=$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)
+  if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+    echo "install-deps: tests/browser npm packages present"
+    return
+  fi
+  PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 npm ci --prefix "$dir" --no-audit --no-fund --loglevel=error
+  echo "$want" >"$stamp"
+  echo "install-deps: installed tests/browser npm packages"
+}
 
 missing=()
 for p in "${packages[@]}"; do
@@ -38,6 +59,7 @@ for p in "${packages[@]}"; do
 done
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
+  npm_packages
   exit 0
 fi
 SUDO=""
@@ -50,3 +72,4 @@ if command -v systemctl >/dev/null && systemctl is-active --quiet orthanc 2>/dev
   $SUDO systemctl stop orthanc || true
 fi
 echo "install-deps: installed ${#missing[@]} packages"
+npm_packages

@@ -28,7 +28,7 @@ target_compile_definitions(lightbox_testsupport INTERFACE
 foreach(dir unit/brick unit/octree unit/volume unit/dicom unit/labels unit/gl unit/display unit/raycast
             unit/loader unit/transport unit/coordinator unit/dvi unit/input unit/web
             integration/ingest integration/pacs
-            integration/node integration/cluster emulator fuzz bench)
+            integration/node integration/cluster emulator fuzz bench browser)
   get_filename_component(module ${dir} NAME)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt AND NOT module IN_LIST LIGHTBOX_SKIP_MODULES)
     add_subdirectory(${dir})
