@@ -451,6 +451,12 @@ WebServer::WebServer(WebConfig config, ControlBackend& backend) : config_(std::m
             sendError(res, 500, "internal error (see the server log)");
         });
     impl_->registerRoutes(config_);
+    // The page's scripts are ES modules: with nosniff, browsers run them only with a
+    // JavaScript type.
+    svr.set_file_extension_and_mimetype_mapping("js", "text/javascript");
+    svr.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
+    svr.set_file_extension_and_mimetype_mapping("css", "text/css");
+    svr.set_file_extension_and_mimetype_mapping("html", "text/html");
     if (!config_.pageDir.empty()) {
         if (!svr.set_mount_point("/", config_.pageDir.string()))
             throw WebError("web page folder not found: " + config_.pageDir.string());

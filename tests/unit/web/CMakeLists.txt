@@ -8,3 +8,13 @@ lightbox_add_gtest(web_server_test SOURCES WebServerTest.cpp
   LIBS lightbox_web PkgConfig::HTTPLIB OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog
   LABELS web TIMEOUT 300)
 target_compile_definitions(web_server_test PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# The page's pose maths and transfer-function point model, in node's own test runner (no
+# browser, no npm packages).
+find_program(LIGHTBOX_NODE_EXECUTABLE node)
+if(LIGHTBOX_NODE_EXECUTABLE)
+  add_test(NAME web_page_js_test
+    COMMAND ${LIGHTBOX_NODE_EXECUTABLE} --test
+            ${CMAKE_CURRENT_SOURCE_DIR}/page/pose.test.mjs
+            ${CMAKE_CURRENT_SOURCE_DIR}/page/tf-editor.test.mjs)
+  set_tests_properties(web_page_js_test PROPERTIES LABELS "web" TIMEOUT 60)
+endif()

@@ -633,9 +633,26 @@ TEST_F(WebServerTest, TheSourcePageIsServed) {
     auto page = anon.send("GET", "/");
     ASSERT_EQ(page->status, 200);
     EXPECT_EQ(page->body, lightbox::test::readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "index.html"));
-    auto js = anon.send("GET", "/app.js");
-    ASSERT_EQ(js->status, 200);
-    EXPECT_EQ(js->body, lightbox::test::readFile(fs::path(LIGHTBOX_WEB_PAGE_DIR) / "app.js"));
+    EXPECT_EQ(page->get_header_value("Content-Type").rfind("text/html", 0), 0u);
+    // Every file of the page, with a type the browser accepts under nosniff (module scripts
+    // need a JavaScript type).
+    int scripts = 0;
+    for (const auto& entry : fs::directory_iterator(LIGHTBOX_WEB_PAGE_DIR)) {
+        const std::string name = entry.path().filename().string();
+        auto res = anon.send("GET", "/" + name);
+        ASSERT_TRUE(res) << name;
+        ASSERT_EQ(res->status, 200) << name;
+        EXPECT_EQ(res->body, lightbox::test::readFile(entry.path())) << name;
+        const std::string type = res->get_header_value("Content-Type");
+        if (entry.path().extension() == ".js") {
+            EXPECT_EQ(type.rfind("text/javascript", 0), 0u) << name << ": " << type;
+            ++scripts;
+        } else if (entry.path().extension() == ".css") {
+            EXPECT_EQ(type.rfind("text/css", 0), 0u) << name << ": " << type;
+        }
+        EXPECT_EQ(res->get_header_value("X-Content-Type-Options"), "nosniff");
+    }
+    EXPECT_GE(scripts, 4);  // app, api, pose, tf-editor
 }
 
 TEST_F(WebServerTest, BadCredentialsOrFoldersAreOneLineErrors) {
