@@ -68,6 +68,38 @@ const std::string& stringField(const json& body, const char* key) {
     return body[key].get_ref<const std::string&>();
 }
 
+// The GL renderer takes 8 clip planes and a light-field display's depth range uses 2 of them.
+constexpr std::size_t kMaxSceneClipPlanes = 6;
+
+bool isId(const std::string& s) {
+    static const std::regex re(kId);
+    return std::regex_match(s, re);
+}
+
+// DICOM UIDs: digits and dots, at most 64 characters (PS3.5 9.1).
+bool isUid(const std::string& s) {
+    static const std::regex re("[0-9]+(\\.[0-9]+)*");
+    return !s.empty() && s.size() <= 64 && std::regex_match(s, re);
+}
+
+/// A PACS query value, checked before it becomes a C-FIND key. Messages name the field, never
+/// the value (it may be a patient's name).
+void checkPacsValue(const std::string& key, const std::string& v) {
+    const std::string field = "PACS query field \"" + key + "\"";
+    if (v.size() > 64) throw BadRequestError(field + " is longer than 64 characters");
+    for (unsigned char ch : v)
+        if (ch < 0x20 || ch == 0x7f || ch == '\\')
+            throw BadRequestError(field + " contains a control character or backslash");
+    static const std::regex date("([0-9]{8})?(-([0-9]{8})?)?");
+    static const std::regex modality("[A-Z0-9_]{1,16}");
+    if (key == "study_date" && (v.empty() || v == "-" || !std::regex_match(v, date)))
+        throw BadRequestError(field + " must be YYYYMMDD or a range YYYYMMDD-YYYYMMDD");
+    if (key == "modality" && !std::regex_match(v, modality))
+        throw BadRequestError(field + " must be a DICOM modality such as CT or MR");
+    if (key == "study_uid" && !isUid(v))
+        throw BadRequestError(field + " must be a DICOM UID (digits and dots)");
+}
+
 bool changesState(const std::string& method) {
     return method == "POST" || method == "PUT" || method == "DELETE" || method == "PATCH";
 }
@@ -288,9 +320,15 @@ struct WebServer::Impl {
         });
         route("POST", "/api/scene", Access::User, "", [this](Call& c) {
             const std::string& dataset = stringField(c.body, "dataset");
+            if (!isId(dataset)) throw BadRequestError("\"dataset\" is not a dataset id");
             if (!c.body.contains("scene") || !c.body["scene"].is_object())
                 throw BadRequestError("body needs an object field \"scene\"");
-            display::parseScene(c.body["scene"], "scene");  // throws ConfigError: 400
+            const display::Scene parsed =
+                display::parseScene(c.body["scene"], "scene");  // throws ConfigError: 400
+            if (parsed.clipPlanes.size() > kMaxSceneClipPlanes)
+                throw BadRequestError("scene: clip_planes has " +
+                                      std::to_string(parsed.clipPlanes.size()) + " planes, at most " +
+                                      std::to_string(kMaxSceneClipPlanes) + " are rendered");
             auto epoch = backend.submitScene(dataset, c.body["scene"]);
             sendJson(c.res, 200, {{"epoch", epoch}});
         });
@@ -370,13 +408,23 @@ struct WebServer::Impl {
                 if (!v.is_string())
                     throw BadRequestError("PACS query field \"" + k + "\" must be a string");
                 fields.push_back(k);  // which fields, never their values
+                c.audit["fields"] = fields;
+                checkPacsValue(k, v.get<std::string>());
             }
             c.audit["fields"] = fields;
+            bool any = false;
+            for (const auto& [k, v] : c.body["query"].items()) any = any || !v.get<std::string>().empty();
+            if (!any)
+                throw BadRequestError("a PACS query needs at least one of patient_id, patient_name, "
+                                      "study_uid, study_date, modality, accession");
             sendJson(c.res, 200, {{"results", backend.pacsQuery(c.body["query"])}});
         });
         route("POST", "/api/ingest/pacs", Access::Admin, "ingest.pacs", [this](Call& c) {
-            std::string job = backend.startPacsIngest(stringField(c.body, "study_uid"),
-                                                      stringField(c.body, "series_uid"));
+            const std::string& study = stringField(c.body, "study_uid");
+            const std::string& series = stringField(c.body, "series_uid");
+            if (!isUid(study) || !isUid(series))
+                throw BadRequestError("study_uid and series_uid must be DICOM UIDs (digits and dots)");
+            std::string job = backend.startPacsIngest(study, series);
             c.audit["job"] = job;
             sendJson(c.res, 202, {{"job", job}});
         });

@@ -400,6 +400,83 @@ TEST_F(WebServerTest, MalformedScenesAre400AndNothingIsSubmitted) {
     EXPECT_EQ(json::parse(a.send("GET", "/api/epoch")->body)["epoch"], 8);
 }
 
+TEST_F(WebServerTest, ScenesTheRendererCannotTakeAre400) {
+    start();
+    Client a = admin();
+    auto planes = [](int n) {
+        json list = json::array();
+        for (int i = 0; i < n; ++i) list.push_back({{"normal", {0, 0, 1}}, {"offset", i}});
+        return json{{"dataset", "ct1"}, {"scene", {{"mode", "dvr"}, {"clip_planes", list}}}};
+    };
+    auto res = a.send("POST", "/api/scene", planes(7).dump());
+    ASSERT_TRUE(res);
+    EXPECT_EQ(res->status, 400);
+    EXPECT_NE(errorOf(res).find("clip_planes"), std::string::npos);
+    for (const char* dataset : {"", "../ct1", ".ct1", "ct1/histogram"}) {
+        json body = {{"dataset", dataset}, {"scene", {{"mode", "mip"}}}};
+        auto bad = a.send("POST", "/api/scene", body.dump());
+        EXPECT_EQ(bad->status, 400) << dataset;
+        errorOf(bad);
+    }
+    EXPECT_TRUE(backend.submits().empty());
+    auto ok = a.send("POST", "/api/scene", planes(6).dump());
+    ASSERT_EQ(ok->status, 200) << ok->body;
+    ASSERT_EQ(backend.submits().size(), 1u);
+    EXPECT_EQ(backend.submits()[0].second["clip_planes"].size(), 6u);
+}
+
+TEST_F(WebServerTest, MalformedPacsQueriesAndUidsAre400WithoutTheirValues) {
+    start();
+    Client a = admin();
+    const std::vector<std::pair<json, std::string>> bad = {
+        {json::object(), "at least one"},
+        {{{"patient_id", ""}}, "at least one"},
+        {{{"study_date", "2024-01-01"}}, "study_date"},
+        {{{"study_date", "-"}}, "study_date"},
+        {{{"study_date", "20240101-2024"}}, "study_date"},
+        {{{"modality", "CT;DROP"}}, "modality"},
+        {{{"modality", "ct"}}, "modality"},
+        {{{"patient_name", std::string(65, 'A')}}, "64"},
+        {{{"patient_name", "DOE\\JANE"}}, "backslash"},
+        {{{"patient_id", "PID\n4711"}}, "control"},
+        {{{"study_uid", "1.2.x"}}, "UID"},
+    };
+    for (const auto& [query, part] : bad) {
+        auto res = a.send("POST", "/api/pacs/query", json{{"query", query}}.dump());
+        ASSERT_TRUE(res);
+        EXPECT_EQ(res->status, 400) << query.dump();
+        const std::string e = errorOf(res);
+        EXPECT_NE(e.find(part), std::string::npos) << e;
+        for (const char* secret : {"JANE", "4711", "DROP"})
+            EXPECT_EQ(e.find(secret), std::string::npos) << e;
+    }
+    const std::vector<json> badIngests = {
+        {{"study_uid", "1.2.3"}, {"series_uid", "1.2.3.4;rm"}},
+        {{"study_uid", ""}, {"series_uid", "1.2.3.4"}},
+        {{"study_uid", "1..2"}, {"series_uid", "1.2.3.4"}},
+        {{"study_uid", "1.2.3"}, {"series_uid", "1." + std::string(63, '1')}},
+    };
+    for (const auto& body : badIngests) {
+        auto res = a.send("POST", "/api/ingest/pacs", body.dump());
+        EXPECT_EQ(res->status, 400) << body.dump();
+        errorOf(res);
+    }
+    EXPECT_TRUE(backend.calls().empty());
+
+    // Dates as a single day, open and closed ranges, and wildcards in names are queries.
+    for (const json& query : {json{{"study_date", "20240101"}}, json{{"study_date", "20240101-"}},
+                              json{{"study_date", "-20240131"}},
+                              json{{"study_date", "20240101-20240131"}, {"modality", "CT"}},
+                              json{{"patient_name", "DOE^J*"}}, json{{"study_uid", "1.2.840.1"}}}) {
+        auto res = a.send("POST", "/api/pacs/query", json{{"query", query}}.dump());
+        EXPECT_EQ(res->status, 200) << query.dump() << ": " << res->body;
+    }
+    EXPECT_EQ(backend.calls().size(), 6u);
+    auto ok = a.send("POST", "/api/ingest/pacs",
+                     json{{"study_uid", "1.2.840.1"}, {"series_uid", "1.2.840.1.2"}}.dump());
+    EXPECT_EQ(ok->status, 202) << ok->body;
+}
+
 TEST_F(WebServerTest, OversizedBodiesAre413) {
     start();
     Client a = admin();
