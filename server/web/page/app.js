@@ -58,8 +58,10 @@ const guarded = (fn) => (...args) => Promise.resolve().then(() => fn(...args)).c
 
 function buildScene() {
   const scene = { mode: state.mode };
+  // Inline points win over the preset (SCENE.md); the name says what they started from.
+  const preset = presetByName(state.preset) ? { preset: state.preset } : {};
   scene.transfer_function = state.points.length >= 1
-    ? { points: state.points.map((p) => ({ value: p.value, rgba: p.rgba.map((c) => +c.toFixed(4)) })) }
+    ? { ...preset, points: state.points.map((p) => ({ value: p.value, rgba: p.rgba.map((c) => +c.toFixed(4)) })) }
     : { preset: state.preset || 'ct-soft-tissue' };
   scene.model = { matrix: modelMatrix(state.pose, state.info && state.info.center) };
   if (WINDOW_MODES.has(state.mode)) scene.window = { ...state.window };
@@ -273,7 +275,15 @@ function applyPreset(name) {
 }
 
 function showControls() {
-  $('preset-select').value = state.preset;
+  const select = $('preset-select');
+  let custom = select.querySelector('option[value=""]');
+  if (!presetByName(state.preset)) {
+    if (!custom) select.prepend(custom = new Option('Custom', ''));
+    select.value = '';
+  } else {
+    if (custom) custom.remove();
+    select.value = state.preset;
+  }
   $('mode-select').value = state.mode;
   $('tf-panel').hidden = state.mode !== 'dvr';
   $('window-panel').hidden = !WINDOW_MODES.has(state.mode);
