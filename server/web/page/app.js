@@ -5,7 +5,7 @@
 import { api, ApiError, onLoggedOut, previewImage, setCsrf } from './api.js';
 import { CLIP_AXES, VIEWS, clipHalfRange, clipPlaneJson, defaultPose, modelMatrix, moveByDrag,
          poseFromMatrix, rotateByDrag } from './pose.js';
-import { TfEditor, clamp, hexOf, rgbOfHex } from './tf-editor.js';
+import { TfEditor, clamp, hexOf, percentileRange, rescaler, rgbOfHex } from './tf-editor.js';
 
 const $ = (id) => document.getElementById(id);
 const el = (tag, props = {}, ...children) => {
@@ -26,6 +26,7 @@ const state = {
   presets: [],
   dataset: '',
   info: null,
+  hist: null,
   preset: '',
   points: [],           // the transfer function being edited
   mode: 'dvr',
@@ -168,6 +169,7 @@ async function openDataset(id, scene) {
     api('GET', '/api/datasets/' + encodeURIComponent(id) + '/histogram').catch(() => null)]);
   state.dataset = id;
   state.info = info;
+  state.hist = hist;
   for (const b of $('dataset-list').querySelectorAll('button.dataset'))
     b.setAttribute('aria-pressed', String(b.dataset.id === id));
   showInfo(info);
@@ -266,11 +268,20 @@ function presetByName(name) {
 function applyPreset(name) {
   state.preset = name;
   const p = presetByName(name) || {};
-  const points = (p.transfer_function && p.transfer_function.points) || p.points || [];
+  let points = (p.transfer_function && p.transfer_function.points) || p.points || [];
+  let window = p.window && typeof p.window.center === 'number' && p.window.width > 0 ? { ...p.window } : null;
+  // MR intensities have no unit: the MR preset's 0-1000 scale goes onto this series' 0.5 to
+  // 99.5 percentiles (its description asks for that), its window with it.
+  const range = state.info && (p.modality || '').toUpperCase() === 'MR' &&
+                (state.info.modality || '').toUpperCase() === 'MR' && percentileRange(state.hist);
+  if (range && points.length >= 2 && range[1] > range[0]) {
+    const r = rescaler([points[0].value, points[points.length - 1].value], range);
+    points = points.map((x) => ({ value: r.value(x.value), rgba: x.rgba }));
+    if (window) window = { center: r.value(window.center), width: r.width(window.width) };
+  }
   tf.setPoints(points);
   state.points = tf.points;
-  if (p.window && typeof p.window.center === 'number' && p.window.width > 0)
-    state.window = { center: p.window.center, width: p.window.width };
+  if (window) state.window = { center: window.center, width: window.width };
   if (p.mode) state.mode = p.mode;
 }
 

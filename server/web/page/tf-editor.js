@@ -56,6 +56,33 @@ export function removePoint(points, i) {
   return true;
 }
 
+/// The values below which `lo` and `hi` of the histogram's counts lie (fractions in [0, 1]),
+/// interpolated inside a bin; null without counts.
+export function percentileRange(hist, lo = 0.005, hi = 0.995) {
+  const bins = (hist && hist.bins) || [];
+  const total = bins.reduce((a, c) => a + Math.max(0, Number(c) || 0), 0);
+  if (!(total > 0) || !(hist.max > hist.min)) return null;
+  const width = (hist.max - hist.min) / bins.length;
+  const at = (f) => {
+    const target = f * total;
+    let sum = 0;
+    for (let i = 0; i < bins.length; i++) {
+      const c = Math.max(0, Number(bins[i]) || 0);
+      if (sum + c >= target && c > 0) return hist.min + (i + (target - sum) / c) * width;
+      sum += c;
+    }
+    return hist.max;
+  };
+  return [at(lo), at(hi)];
+}
+
+/// Maps values linearly from [from0, from1] to [to0, to1] (an MR preset's 0-1000 scale onto a
+/// series' own intensities); widths scale by the same factor.
+export function rescaler([from0, from1], [to0, to1]) {
+  const k = (to1 - to0) / (from1 - from0);
+  return { value: (v) => to0 + (v - from0) * k, width: (w) => w * k };
+}
+
 export function hexOf(rgba) {
   return '#' + rgba.slice(0, 3).map((c) => Math.round(clamp(c, 0, 1) * 255).toString(16).padStart(2, '0')).join('');
 }

@@ -6,7 +6,7 @@ import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { hexOf, insertPoint, interpolate, logBins, movePoint, normalizePoints, opacityToUnit,
+import { hexOf, insertPoint, interpolate, logBins, movePoint, normalizePoints, opacityToUnit, percentileRange, rescaler,
          removePoint, rgbOfHex, unitToOpacity } from '../../../../server/web/page/tf-editor.js';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -93,4 +93,26 @@ test('the shipped presets load as they are', () => {
     const points = preset.points || preset.transfer_function.points;
     assert.deepEqual(normalizePoints(points), points.map(({ value, rgba }) => ({ value, rgba })), f);
   }
+});
+
+test('percentiles of a histogram interpolate inside bins', () => {
+  // 100 counts evenly over [0, 100): the 10% point is at 10, the 90% point at 90.
+  const even = { min: 0, max: 100, bins: new Array(10).fill(10) };
+  const [a, b] = percentileRange(even, 0.1, 0.9);
+  assert.ok(Math.abs(a - 10) < 1e-9 && Math.abs(b - 90) < 1e-9, `${a} ${b}`);
+  // An outlier bin at the top barely moves the 99.5% point.
+  const skewed = { min: 0, max: 1000, bins: [0, 500, 500, 0, 0, 0, 0, 0, 0, 1] };
+  const [lo, hi] = percentileRange(skewed);
+  assert.ok(lo > 100 && lo < 110, String(lo));
+  assert.ok(hi > 290 && hi < 300, String(hi));
+  assert.equal(percentileRange({ min: 0, max: 1, bins: [0, 0] }), null);
+  assert.equal(percentileRange(null), null);
+});
+
+test('rescaler maps the preset scale onto a range, widths by the same factor', () => {
+  const r = rescaler([0, 1000], [200, 2200]);
+  assert.equal(r.value(0), 200);
+  assert.equal(r.value(500), 1200);
+  assert.equal(r.value(1000), 2200);
+  assert.equal(r.width(800), 1600);
 });
