@@ -10,7 +10,7 @@ import { after, before, describe, it } from 'node:test';
 import { request } from './lib/https.mjs';
 import {
   changedFraction, csrfOf, decodeJpeg, fetchPreview, greyStdDev, launchBrowser, login, newContext,
-  previewShown, shownEpoch,
+  previewShown, shownEpoch, trackScenePosts,
 } from './lib/page.mjs';
 import { waitFor } from './lib/processes.mjs';
 import { Stack, pacsSeriesDir } from './lib/stack.mjs';
@@ -19,7 +19,7 @@ import { Stack, pacsSeriesDir } from './lib/stack.mjs';
 const FRAME_MS = Number(process.env.LIGHTBOX_BROWSER_FRAME_MS || 60000);
 
 describe('control page in Chromium', { timeout: 540000 }, () => {
-  let stack, browser, ctx, page;
+  let stack, browser, ctx, page, scenePosts;
   let failed = false;
 
   before(async () => {
@@ -29,10 +29,11 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
       browser = await launchBrowser();
       ctx = await newContext(browser, stack.baseUrl);
       page = await ctx.newPage();
+      scenePosts = trackScenePosts(page);
       page.on('pageerror', (e) => process.stderr.write(`[page error] ${e.message}\n`));
     } catch (e) {
       failed = true;
-      throw new Error(`${e.message}\n${stack.tails()}`);
+      throw e;
     }
   }, { timeout: 300000 });
 
@@ -80,23 +81,25 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     assert.ok(await page.isVisible('#admin-section'), 'an admin sees the admin section');
   });
 
-  let ctFrame;  // {epoch, bytes, image} of the CT's first preview
+  let ctFrame;  // {epoch, bytes, image} of the CT's newest preview
   step('choosing the bundled CT shows its preview', async () => {
+    const from = scenePosts.count;
     await page.click(`#dataset-list [data-id="${stack.ctId}"]`);
-    const scene = await waitFor('GET /api/scene on the CT', async () => {
-      const s = (await stack.admin.call('GET', '/api/scene')).json;
-      return s.dataset === stack.ctId && s.epoch > 0 ? s : null;
-    }, { timeoutMs: 15000 });
-    ctFrame = await waitFor(`a viewer preview of epoch >= ${scene.epoch}`, async () => {
+    // The epoch the page's scene got: the viewer preview of that epoch is what must show.
+    const epoch = await scenePosts.settled(from);
+    const scene = (await stack.admin.call('GET', '/api/scene')).json;
+    assert.equal(scene.dataset, stack.ctId, 'the cluster shows the CT');
+    assert.ok(scene.epoch >= epoch);
+    ctFrame = await waitFor(`a viewer preview of epoch >= ${epoch}`, async () => {
       const p = await fetchPreview(page);
-      return p.status === 200 && p.epoch >= scene.epoch ? p : null;
+      return p.status === 200 && p.epoch >= epoch ? p : null;
     }, { timeoutMs: FRAME_MS, intervalMs: 100 });
     ctFrame.image = await decodeJpeg(page, ctFrame.bytes);
     assert.ok(greyStdDev(ctFrame.image) > 5, 'the CT preview is not a blank image');
     // The page's own <img> shows a frame of the CT too (not an empty element).
     const shown = await waitFor('#preview to show an image', () => previewShown(page), { timeoutMs: 15000 });
     assert.equal(shown.width, ctFrame.image.width);
-    await waitFor('#epoch to show the CT epoch', async () => (await shownEpoch(page)) >= scene.epoch,
+    await waitFor('#epoch to show the CT epoch', async () => (await shownEpoch(page)) >= epoch,
                   { timeoutMs: 10000 });
   });
 
@@ -122,16 +125,26 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     // Bone against soft tissue: most of the abdomen turns transparent.
     const next = current === 'ct-bone' ? 'ct-soft-tissue' : 'ct-bone';
     assert.ok(options.includes(next), `#preset-select offers ${next} (has ${options.join(', ')})`);
-    const posted = page.waitForResponse((r) => r.url().endsWith('/api/scene') && r.request().method() === 'POST');
+    const from = scenePosts.count;
     await page.selectOption('#preset-select', next);
-    const res = await posted;
-    assert.equal(res.status(), 200);
-    const { epoch } = await res.json();
+    const epoch = await scenePosts.settled(from);
     assert.ok(epoch > ctFrame.epoch, `the submitted epoch ${epoch} is after ${ctFrame.epoch}`);
     await waitFor('#epoch to advance', async () => (await shownEpoch(page)) >= epoch, { timeoutMs: 10000 });
     assert.ok((await shownEpoch(page)) > before);
+    // The scene on the cluster carries the new preset: by name, or as its points inline.
     const sent = (await stack.admin.call('GET', '/api/scene')).json;
-    assert.equal(sent.scene.transfer_function.preset ?? next, next, 'the scene names the new preset');
+    const tf = sent.scene.transfer_function;
+    if (tf.preset !== undefined) {
+      assert.equal(tf.preset, next);
+    } else {
+      const preset = (await stack.admin.call('GET', '/api/presets')).json.presets.find((x) => x.name === next);
+      const want = (preset.transfer_function || preset).points;
+      assert.equal(tf.points.length, want.length, `the ${next} preset's points`);
+      tf.points.forEach((pt, k) => {
+        assert.ok(Math.abs(pt.value - want[k].value) < 1e-6, `point ${k} value`);
+        pt.rgba.forEach((c, j) => assert.ok(Math.abs(c - want[k].rgba[j]) < 1e-3, `point ${k} rgba[${j}]`));
+      });
+    }
 
     const { p, shown } = await waitForNewPreview(epoch, beforeShown);
     assert.ok(!p.bytes.equals(ctFrame.bytes), 'the JPEG bytes differ');
@@ -148,15 +161,16 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     const box = await page.locator('#preview').boundingBox();
     assert.ok(box && box.width > 50 && box.height > 50, 'the preview is a sizeable target');
     const [x, y] = [box.x + box.width / 2, box.y + box.height / 2];
+    const from = scenePosts.count;
     await page.mouse.move(x, y);
     await page.mouse.down();
     await page.mouse.move(x + box.width * 0.3, y + box.height * 0.05, { steps: 12 });
     await page.mouse.up();
-    const scene = await waitFor('a new scene epoch after the drag', async () => {
-      const s = (await stack.admin.call('GET', '/api/scene')).json;
-      return s.epoch > beforeScene.epoch ? s : null;
-    }, { timeoutMs: 10000 });
-    await waitFor('#epoch to advance', async () => (await shownEpoch(page)) > beforeEpoch, { timeoutMs: 10000 });
+    const epoch = await scenePosts.settled(from);
+    assert.ok(epoch > beforeScene.epoch, `the drag's epoch ${epoch} is after ${beforeScene.epoch}`);
+    const scene = (await stack.admin.call('GET', '/api/scene')).json;
+    await waitFor('#epoch to advance', async () => (await shownEpoch(page)) >= epoch, { timeoutMs: 10000 });
+    assert.ok((await shownEpoch(page)) > beforeEpoch);
     // The model matrix is still a rotation (orthonormal 3x3), and a different one.
     const m = scene.scene.model.matrix, m0 = beforeScene.scene.model.matrix;
     const r = [0, 1, 2].map((i) => [m[4 * i], m[4 * i + 1], m[4 * i + 2]]);
@@ -168,7 +182,7 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     }
     const delta = [0, 1, 2, 4, 5, 6, 8, 9, 10].reduce((s, k) => s + Math.abs(m[k] - m0[k]), 0);
     assert.ok(delta > 0.05, `the rotation changed (${delta})`);
-    const { p } = await waitForNewPreview(scene.epoch, beforeShown);
+    const { p } = await waitForNewPreview(epoch, beforeShown);
     assert.ok(changedFraction(p.image, ctFrame.image) > 0.02, 'the rotated CT looks different');
   });
 

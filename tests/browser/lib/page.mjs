@@ -102,3 +102,35 @@ export async function shownEpoch(page) {
   const m = t.match(/\d+/);
   return m ? Number(m[0]) : NaN;
 }
+
+/// Records the epoch of every POST /api/scene answer the page gets. `settled(from)` waits for a
+/// first answer after index `from`, then until the page has posted nothing for quietMs (a drag
+/// is sent as several coalesced POSTs), and returns the newest epoch: what the page submitted.
+export function trackScenePosts(page) {
+  const posts = [];
+  page.on('response', async (r) => {
+    if (r.request().method() !== 'POST' || new URL(r.url()).pathname !== '/api/scene') return;
+    const entry = { t: Date.now(), status: r.status(), epoch: NaN };
+    posts.push(entry);
+    try { entry.epoch = (await r.json()).epoch; } catch { /* no JSON body */ }
+  });
+  return {
+    posts,
+    get count() { return posts.length; },
+    async settled(from, { timeoutMs = 15000, quietMs = 400 } = {}) {
+      const deadline = Date.now() + timeoutMs;
+      while (posts.length <= from) {
+        if (Date.now() > deadline) throw new Error(`no POST /api/scene within ${timeoutMs} ms`);
+        await new Promise((r) => setTimeout(r, 10));
+      }
+      for (let n = -1; n !== posts.length;) {
+        n = posts.length;
+        await new Promise((r) => setTimeout(r, quietMs));
+      }
+      const mine = posts.slice(from);
+      const bad = mine.find((p) => p.status !== 200 || !Number.isInteger(p.epoch));
+      if (bad) throw new Error(`POST /api/scene answered HTTP ${bad.status}`);
+      return Math.max(...mine.map((p) => p.epoch));
+    },
+  };
+}

@@ -102,7 +102,11 @@ export function freePort() {
 
 export const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
+/// An error that ends a waitFor at once (a process it waits on has died).
+export class FatalError extends Error {}
+
 /// Polls fn (sync or async) until it returns a truthy value; throws `what` after timeoutMs.
+/// Other errors thrown by fn count as "not yet" (a server still starting), FatalError ends it.
 export async function waitFor(what, fn, { timeoutMs = 30000, intervalMs = 50 } = {}) {
   const deadline = Date.now() + timeoutMs;
   let last;
@@ -110,7 +114,10 @@ export async function waitFor(what, fn, { timeoutMs = 30000, intervalMs = 50 } =
     try {
       const v = await fn();
       if (v) return v;
-    } catch (e) { last = e; }
+    } catch (e) {
+      if (e instanceof FatalError) throw e;
+      last = e;
+    }
     if (Date.now() > deadline) {
       throw new Error(`timed out after ${timeoutMs} ms waiting for ${what}` +
                       (last ? ` (last error: ${last.message})` : ''));

@@ -8,7 +8,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 import { ApiClient, checkChainsToCa, request } from './https.mjs';
-import { Child, freePort, run, waitFor } from './processes.mjs';
+import { Child, FatalError, freePort, run, waitFor } from './processes.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 
@@ -158,7 +158,7 @@ export class Stack {
       this.orthanc = this.spawn('orthanc', ['/usr/sbin/Orthanc', cfg]);
       try {
         await waitFor('Orthanc /system', async () => {
-          if (!this.orthanc.running) throw new Error('Orthanc exited during start-up');
+          if (!this.orthanc.running) throw new FatalError('Orthanc exited during start-up');
           const r = await request(`http://127.0.0.1:${this.orthancHttpPort}/system`);
           return r.status === 200 && r.json && r.json.DicomAet === this.pacsAet;
         }, { timeoutMs: 30000, intervalMs: 100 });
@@ -218,6 +218,7 @@ export class Stack {
       expected_nodes: 1,
     }, null, 2));
     this.webDataDir = path.join(this.dir, 'web');
+    fs.mkdirSync(this.webDataDir);
     this.grpcPortFile = path.join(this.dir, 'grpc.port');
     this.webPortFile = path.join(this.dir, 'web.port');
     this.passwordFile = path.join(this.dir, 'admin.password');
@@ -231,7 +232,9 @@ export class Stack {
     }
     this.server = this.spawn('lightbox-server', argv);
     const readPort = (f) => { const t = fs.readFileSync(f, 'utf8').trim(); return /^\d+$/.test(t) && Number(t) > 0 ? Number(t) : 0; };
-    const alive = () => { if (!this.server.running) throw new Error(`lightbox-server exited: ${this.server.tail(5)}`); };
+    const alive = () => {
+      if (!this.server.running) throw new FatalError(`lightbox-server exited: ${this.server.tail(3)}`);
+    };
     this.grpcPort = await waitFor('the gRPC port file', () => { alive(); return readPort(this.grpcPortFile); });
     this.webPort = await waitFor('the web port file', () => { alive(); return readPort(this.webPortFile); });
     this.adminPassword = await waitFor('the admin password file', () => {
@@ -256,6 +259,7 @@ export class Stack {
 
   async waitForNodes(n) {
     await waitFor(`${n} active nodes in GET /api/nodes`, async () => {
+      for (const c of this.children) if (!c.running) throw new FatalError(`${c.name} exited: ${c.tail(3)}`);
       const r = await this.admin.call('GET', '/api/nodes');
       return r.status === 200 && r.json.nodes.filter((x) => x.state === 'active').length >= n;
     }, { timeoutMs: 60000, intervalMs: 200 });
