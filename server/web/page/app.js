@@ -51,8 +51,16 @@ function clearError() {
   $('error').hidden = true;
   $('error').textContent = '';
 }
-/// Runs an async action from a control; its error goes to #error.
-const guarded = (fn) => (...args) => Promise.resolve().then(() => fn(...args)).catch(showError);
+/// Runs an async action from a control; its error goes to #error. fn starts synchronously, so
+/// that its ev.preventDefault() still counts.
+const guarded = (fn) => (...args) => {
+  try {
+    return Promise.resolve(fn(...args)).catch(showError);
+  } catch (e) {
+    showError(e);
+    return Promise.resolve();
+  }
+};
 
 // ---------------------------------------------------------------------------------------------
 // Scene: built from the controls, sent coalesced.
