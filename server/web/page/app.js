@@ -474,6 +474,19 @@ function setupPreviewGestures() {
   };
   img.addEventListener('pointerup', up);
   img.addEventListener('pointercancel', up);
+  img.addEventListener('keydown', (e) => {
+    if (!state.dataset) return;
+    const step = 5 / 0.01 * Math.PI / 180;  // 5 degrees in drag pixels
+    const turn = { ArrowLeft: [-step, 0], ArrowRight: [step, 0], ArrowUp: [0, -step], ArrowDown: [0, step] }[e.key];
+    if (turn) {
+      e.preventDefault();
+      state.pose = rotateByDrag(state.pose, turn[0], turn[1]);
+      sceneChanged();
+    } else if (e.key === '+' || e.key === '=' || e.key === '-') {
+      e.preventDefault();
+      setScale(state.pose.scale * (e.key === '-' ? 1 / 1.1 : 1.1));
+    }
+  });
   img.addEventListener('wheel', (e) => {
     e.preventDefault();
     if (state.dataset) setScale(state.pose.scale * Math.exp(-e.deltaY * 0.0015));
