@@ -255,5 +255,12 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     assert.deepEqual((await stack.admin.call('GET', '/api/datasets')).json.datasets, datasetsBefore,
                      'the datasets are unchanged');
     assert.deepEqual(fs.readdirSync(stack.dataDir).sort(), storesBefore, 'no store added or removed');
+    // The audit log has both refusals, and no patient id or folder path (after the PACS query).
+    const auditText = fs.readFileSync(path.join(stack.webDataDir, 'audit.log'), 'utf8');
+    const audit = auditText.trim().split('\n').map((l) => JSON.parse(l));
+    const refused = audit.filter((a) => a.user === 'radiologist' && /^refused/.test(a.result));
+    assert.ok(refused.length >= 2, `audit lines refusing the viewer: ${JSON.stringify(refused)}`);
+    assert.ok(!auditText.includes(stack.pacsSeries.patientId), 'no patient id in the audit log');
+    assert.ok(!auditText.includes(folder), 'no folder path in the audit log');
   });
 });
