@@ -193,7 +193,7 @@ async function openDataset(id, scene) {
   if (scene && typeof scene === 'object') {
     adoptScene(scene);
   } else {
-    state.pose = startPose();
+    state.pose = defaultPose();
     state.mode = 'dvr';
     const modality = (info.modality || '').toUpperCase();
     const preferred = modality === 'MR' ? 'mr' : 'ct-soft-tissue';
@@ -227,7 +227,7 @@ function adoptScene(scene) {
     if (mine) { if (l.rgba) mine.rgba = l.rgba.slice(); mine.visible = l.visible !== false; }
   }
   const pose = scene.model && poseFromMatrix(scene.model.matrix, state.info.center);
-  state.pose = pose || startPose();
+  state.pose = pose || defaultPose();
   state.foreignClips = Array.isArray(scene.clip_planes) && scene.clip_planes.length ? scene.clip_planes : null;
 }
 
@@ -396,20 +396,10 @@ function showClips() {
 // Pose: views, drag, wheel, pinch, scale slider.
 
 function setView(name) {
-  if (name === 'reset') state.pose = startPose();
+  if (name === 'reset') state.pose = defaultPose();
   else state.pose = { ...state.pose, rotation: VIEWS[name].map((r) => r.slice()) };
   showControls();
   sceneChanged();
-}
-
-// Reset and a newly opened study: AP, centred, the largest side at most 250 mm so that it fits
-// a light-field display's screen and depth range (life size for smaller volumes).
-const FIT_MM = 250;
-function startPose() {
-  const e = state.info && state.info.extent_mm;
-  const biggest = Array.isArray(e) ? Math.max(...e) : 0;
-  const scale = biggest > FIT_MM ? Math.max(0.25, Math.round(FIT_MM / biggest * 20) / 20) : 1;
-  return { ...defaultPose(), scale };
 }
 
 function setScale(s) {
