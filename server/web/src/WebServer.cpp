@@ -70,6 +70,8 @@ const std::string& stringField(const json& body, const char* key) {
 
 // The GL renderer takes 8 clip planes and a light-field display's depth range uses 2 of them.
 constexpr std::size_t kMaxSceneClipPlanes = 6;
+// Every epoch's scene goes to every node; an editor needs far fewer points than this.
+constexpr std::size_t kMaxTransferFunctionPoints = 1024;
 
 bool isId(const std::string& s) {
     static const std::regex re(kId);
@@ -329,6 +331,9 @@ struct WebServer::Impl {
                 throw BadRequestError("scene: clip_planes has " +
                                       std::to_string(parsed.clipPlanes.size()) + " planes, at most " +
                                       std::to_string(kMaxSceneClipPlanes) + " are rendered");
+            if (parsed.transferFunction.points.size() > kMaxTransferFunctionPoints)
+                throw BadRequestError("scene: transfer_function.points has more than " +
+                                      std::to_string(kMaxTransferFunctionPoints) + " points");
             auto epoch = backend.submitScene(dataset, c.body["scene"]);
             sendJson(c.res, 200, {{"epoch", epoch}});
         });

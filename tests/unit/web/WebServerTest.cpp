@@ -418,11 +418,20 @@ TEST_F(WebServerTest, ScenesTheRendererCannotTakeAre400) {
         EXPECT_EQ(bad->status, 400) << dataset;
         errorOf(bad);
     }
+    json points = json::array();
+    for (int i = 0; i < 1025; ++i) points.push_back({{"value", i}, {"rgba", {1, 1, 1, 0.5}}});
+    json many = {{"dataset", "ct1"}, {"scene", {{"transfer_function", {{"points", points}}}}}};
+    auto tooMany = a.send("POST", "/api/scene", many.dump());
+    EXPECT_EQ(tooMany->status, 400);
+    EXPECT_NE(errorOf(tooMany).find("1024"), std::string::npos);
     EXPECT_TRUE(backend.submits().empty());
+    points.erase(points.end() - 1);
+    many["scene"]["transfer_function"]["points"] = points;
+    EXPECT_EQ(a.send("POST", "/api/scene", many.dump())->status, 200);
     auto ok = a.send("POST", "/api/scene", planes(6).dump());
     ASSERT_EQ(ok->status, 200) << ok->body;
-    ASSERT_EQ(backend.submits().size(), 1u);
-    EXPECT_EQ(backend.submits()[0].second["clip_planes"].size(), 6u);
+    ASSERT_EQ(backend.submits().size(), 2u);
+    EXPECT_EQ(backend.submits()[1].second["clip_planes"].size(), 6u);
 }
 
 TEST_F(WebServerTest, MalformedPacsQueriesAndUidsAre400WithoutTheirValues) {
