@@ -241,13 +241,17 @@ function showInfo(info) {
   const rows = [];
   const p = info.patient || {};
   const add = (k, v) => { if (v !== undefined && v !== null && v !== '') rows.push([k, v]); };
-  add('Patient', p.name);
+  // DICOM dates (YYYYMMDD) and person names (FAMILY^GIVEN) in a readable form.
+  const date = (d) => (/^\d{8}$/.test(d || '') ? `${d.slice(0, 4)}-${d.slice(4, 6)}-${d.slice(6)}` : d);
+  const name = (n) => (typeof n === 'string' ? n.split('^').filter(Boolean).join(', ') : n);
+  add('Patient', name(p.name));
   add('Patient id', p.id);
-  add('Born', p.birth_date);
+  add('Born', date(p.birth_date));
   add('Sex', p.sex);
-  add('Study date', p.study_date);
+  add('Study date', date(p.study_date));
   add('Study', p.study_description);
-  add('Series', info.description);
+  add('Accession', p.accession);
+  add('Series', p.series_description || info.description);
   add('Modality', info.modality);
   if (info.dims) add('Voxels', info.dims.join(' x '));
   if (info.extent_mm) add('Size (mm)', info.extent_mm.map((x) => Math.round(x)).join(' x '));
