@@ -109,6 +109,15 @@ function setEpoch(epoch) {
   if (typeof epoch !== 'number') return;
   if (state.epoch === null || epoch > state.epoch) state.epoch = epoch;
   $('epoch').textContent = String(state.epoch);
+  showPreviewEpoch();
+}
+
+// Says whether the image is behind the scene (the cluster is still rendering the change).
+function showPreviewEpoch() {
+  const shown = preview.shown;
+  if (shown === null || shown === undefined) { $('preview-epoch').textContent = ''; return; }
+  $('preview-epoch').textContent = state.epoch !== null && shown < state.epoch
+    ? '(rendering; the image shows epoch ' + shown + ')' : '(image up to date)';
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -543,7 +552,7 @@ async function showImage(output, img) {
   if (output === 'viewer') {
     preview.shown = r.epoch;
     img.dataset.epoch = r.epoch === null ? '' : String(r.epoch);
-    $('preview-epoch').textContent = r.epoch === null ? '' : '(image shows epoch ' + r.epoch + ')';
+    showPreviewEpoch();
     if (r.epoch !== null) setEpoch(r.epoch);
   }
   return r.epoch;
@@ -605,6 +614,19 @@ async function refreshAdmin() {
     return tr;
   }));
   showNodes(nodes);
+  const { accounts } = await api('GET', '/api/accounts');
+  $('account-table').tBodies[0].replaceChildren(...accounts.map((a) => {
+    const remove = button('Remove', async () => {
+      if (!confirm('Remove the account ' + a.name + '? Its sessions end now.')) return;
+      await api('DELETE', '/api/accounts/' + encodeURIComponent(a.name));
+      await refreshAdmin();
+    }, 'danger');
+    remove.disabled = a.name === state.me.name;  // not the account in use
+    const tr = el('tr', {}, el('td', { textContent: a.name }),
+                  el('td', { textContent: a.role === 'admin' ? 'administrator' : 'viewer' }), el('td', {}, remove));
+    tr.dataset.name = a.name;
+    return tr;
+  }));
 }
 
 function showNodes(nodes) {
@@ -784,6 +806,14 @@ function wire() {
   setupPreviewGestures();
   $('output-large-close').addEventListener('click', () => { preview.large = ''; $('output-large').hidden = true; });
   $('pacs-form').addEventListener('submit', guarded(async (ev) => { ev.preventDefault(); await pacsQuery(); }));
+  $('account-form').addEventListener('submit', guarded(async (ev) => {
+    ev.preventDefault();
+    await api('POST', '/api/accounts', { name: $('account-name').value.trim(),
+                                         password: $('account-password').value, role: $('account-role').value });
+    $('account-name').value = '';
+    $('account-password').value = '';
+    await refreshAdmin();
+  }));
   $('folder-form').addEventListener('submit', guarded(async (ev) => {
     ev.preventDefault();
     const { job } = await api('POST', '/api/ingest/folder', { path: $('ingest-folder-path').value });

@@ -266,3 +266,24 @@ test('API errors show as one line in #error', async () => {
     assert.equal(await page.isVisible('#error'), false, 'dismissed by a click');
   } finally { await ctx.close(); }
 });
+
+test('an admin creates and removes a viewer account from the page', async () => {
+  const { ctx, page } = await openPage('admin', 'admin password');
+  try {
+    await page.waitForSelector('#account-table tr[data-name="rad1"]');
+    assert.equal(await page.isDisabled('#account-table tr[data-name="admin"] button'), true, 'not the own account');
+    await page.fill('#account-name', 'rad2');
+    await page.fill('#account-password', 'a long viewer password');
+    await page.selectOption('#account-role', 'viewer');
+    await page.click('#account-create');
+    await page.waitForSelector('#account-table tr[data-name="rad2"]');
+    assert.match(await page.textContent('#account-table tr[data-name="rad2"]'), /viewer/);
+    // The new account logs in as a viewer.
+    const v = await openPage('rad2', 'a long viewer password');
+    assert.equal(await v.page.isVisible('#admin-section'), false);
+    await v.ctx.close();
+    page.once('dialog', (d) => d.accept());
+    await page.click('#account-table tr[data-name="rad2"] button');
+    await page.waitForSelector('#account-table tr[data-name="rad2"]', { state: 'detached' });
+  } finally { await ctx.close(); }
+});
