@@ -2,7 +2,7 @@
 // (issue 5): the browser tests' stack (lightbox-server, two lightbox-nodes, loopback TLS) and
 // Debian's Chromium; N changes alternating a preset switch and a small rotation drag.
 //
-// Usage: node tests/bench/web/latency_bench.mjs [--n 30] [--dataset ct|phantom] [--out DIR]
+// Usage: node tests/bench/web/latency_bench.mjs [--n 30] [--dataset ct|phantom] [--out DIR] [--name STEM]
 //   (LIGHTBOX_BIN_DIR: the executables, default build/bin; --out default docs/benchmarks/web)
 // For each change: t0 = the page's own timestamp of the input event (a capture listener), then
 //   preview_ms: the #preview <img> load that follows the first /api/preview/viewer.jpg answer
@@ -10,7 +10,8 @@
 //   dvi_ms:     GET /api/outputs shows dvi-0-0 at that epoch (polled every 20 ms: the complete
 //               light-field DVI frame, all 16 projector images from both nodes, composed);
 //   post_ms:    the POST /api/scene answer (the scene accepted and numbered).
-// Writes latency.csv, latency.json (+ latency.png through plot_latency.py) into --out.
+// Writes STEM.csv, STEM.json (+ STEM.png through plot_latency.py) into --out; STEM is latency
+// for the CT, latency-phantom for the phantom.
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import os from 'node:os';
@@ -30,6 +31,7 @@ const opt = (name, def) => {
 const N = Number(opt('n', 30));
 const datasetKind = opt('dataset', 'ct');
 const outDir = path.resolve(opt('out', path.join(sourceDir, 'docs/benchmarks/web')));
+const stem = opt('name', datasetKind === 'ct' ? 'latency' : `latency-${datasetKind}`);
 const TIMEOUT = 120000;
 
 function percentile(values, p) {
@@ -43,6 +45,7 @@ const round1 = (x) => Math.round(x * 10) / 10;
 const summary = (v) => ({ p50: round1(percentile(v, 0.5)), p95: round1(percentile(v, 0.95)),
                           min: round1(Math.min(...v)), max: round1(Math.max(...v)), n: v.length });
 
+const loadAtStart = os.loadavg()[0];
 const stack = new Stack();
 let browser;
 try {
@@ -86,6 +89,11 @@ try {
     return p.status === 200 && p.epoch >= firstEpoch ? p : null;
   }, { timeoutMs: TIMEOUT, intervalMs: 100 });
   process.stderr.write(`[bench] first preview at epoch ${first.epoch}\n`);
+  // Start from rest: the first scene's light-field frame done, nothing in flight on the nodes.
+  await waitFor('the first light-field frame', async () => {
+    const o = (await stack.admin.call('GET', '/api/outputs')).json.outputs.find((x) => x.name === 'dvi-0-0');
+    return o && o.epoch >= firstEpoch;
+  }, { timeoutMs: TIMEOUT, intervalMs: 100 });
   await sleep(500);
 
   // The DVI output's epoch, sampled every 20 ms for the whole run: the first time each is seen.
@@ -162,7 +170,8 @@ try {
     display: `holovizio-16 (every 6th projector of holovizio-96, ${stack.projectors} x 320x240, one DVI output)`,
     viewer_preview: `${viewer.width}x${viewer.height}`,
     nodes: nodes.map((n) => ({ name: n.name, gpu: n.gpu, projectors: n.projectors.length, tile_ms: n.tile_ms })),
-    machine: { cpus: os.cpus().length, cpu: os.cpus()[0] && os.cpus()[0].model, chromium: browser.version() },
+    machine: { cpus: os.cpus().length, cpu: os.cpus()[0] && os.cpus()[0].model, chromium: browser.version(),
+               load_average_1min: { start: round1(loadAtStart), end: round1(os.loadavg()[0]) } },
     changes: N,
     preview_ms: summary(rows.map((r) => r.preview_ms)),
     dvi_ms: summary(rows.map((r) => r.dvi_ms)),
@@ -173,13 +182,13 @@ try {
     })),
   };
   fs.mkdirSync(outDir, { recursive: true });
-  fs.writeFileSync(path.join(outDir, 'latency.csv'),
+  fs.writeFileSync(path.join(outDir, `${stem}.csv`),
                    ['change,kind,epoch,post_ms,preview_ms,dvi_ms',
                     ...rows.map((r) => [r.i, r.kind, r.epoch, r.post_ms, r.preview_ms, r.dvi_ms].join(','))].join('\n') + '\n');
-  fs.writeFileSync(path.join(outDir, 'latency.json'), JSON.stringify({ ...result, rows }, null, 2) + '\n');
+  fs.writeFileSync(path.join(outDir, `${stem}.json`), JSON.stringify({ ...result, rows }, null, 2) + '\n');
   try {
-    execFileSync('/usr/bin/python3', [path.join(here, 'plot_latency.py'), path.join(outDir, 'latency.json'),
-                                      path.join(outDir, 'latency.png')], { stdio: 'inherit' });
+    execFileSync('/usr/bin/python3', [path.join(here, 'plot_latency.py'), path.join(outDir, `${stem}.json`),
+                                      path.join(outDir, `${stem}.png`)], { stdio: 'inherit' });
   } catch (e) { process.stderr.write(`[bench] plot failed: ${e.message}\n`); }
   console.log(JSON.stringify({ preview_ms: result.preview_ms, dvi_ms: result.dvi_ms, post_ms: result.post_ms }, null, 2));
 } catch (e) {
