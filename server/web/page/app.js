@@ -36,7 +36,9 @@ const state = {
   clips: [],            // [{axis, position, flip}]
   foreignClips: null,   // clip planes of a scene another page sent, kept until edited
   pose: defaultPose(),
-  epoch: null,
+  epoch: null,          // the newest epoch the page has heard of
+  sceneEpoch: null,     // the newest epoch whose scene the controls show (sent or adopted)
+  gesture: () => false, // a drag or pinch in progress
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -100,7 +102,10 @@ function pump() {
   sender.inFlight = true;
   sender.last = performance.now();
   api('POST', '/api/scene', { dataset: state.dataset, scene: buildScene() })
-    .then(({ epoch }) => setEpoch(epoch))
+    .then(({ epoch }) => {
+      setEpoch(epoch);
+      if (typeof epoch === 'number' && !(state.sceneEpoch >= epoch)) state.sceneEpoch = epoch;
+    })
     .catch(showError)
     .finally(() => { sender.inFlight = false; pump(); });
 }
@@ -138,7 +143,10 @@ async function enter(me) {
   state.presets = presets || [];
   $('preset-select').replaceChildren(...state.presets.map((p) => new Option(presetLabel(p), p.name)));
   showDatasets(datasets);
-  if (current && typeof current.epoch === 'number') setEpoch(current.epoch);
+  if (current && typeof current.epoch === 'number') {
+    setEpoch(current.epoch);
+    state.sceneEpoch = current.epoch;
+  }
   if (current && current.dataset && state.datasets.some((d) => d.id === current.dataset)) {
     await openDataset(current.dataset, current.scene);
   } else if (state.datasets.length === 1) {
@@ -237,6 +245,7 @@ function adoptScene(scene) {
   }
   const pose = scene.model && poseFromMatrix(scene.model.matrix, state.info.center);
   state.pose = pose || defaultPose();
+  state.clips = [];
   state.foreignClips = Array.isArray(scene.clip_planes) && scene.clip_planes.length ? scene.clip_planes : null;
 }
 
@@ -439,6 +448,7 @@ function setupPreviewGestures() {
   const pointers = new Map();
   let drag = null;
   let pinch = null;
+  state.gesture = () => pointers.size > 0 || !!tf.drag;
   img.addEventListener('contextmenu', (e) => e.preventDefault());
   img.addEventListener('pointerdown', (e) => {
     e.preventDefault();
@@ -530,6 +540,7 @@ async function previewTick() {
       if (e instanceof ApiError && e.status === 401) return;
       preview.outputs = [];  // an older server: fetch the viewer image every time
     }
+    await followOthers(Math.max(-1, ...preview.outputs.map((o) => (typeof o.epoch === 'number' ? o.epoch : -1))));
     if (viewerEpoch === undefined || viewerEpoch !== preview.shown) await showImage('viewer', $('preview'));
     if (performance.now() - preview.stripAt > STRIP_EVERY_MS) {
       preview.stripAt = performance.now();
@@ -539,6 +550,25 @@ async function previewTick() {
     showError(e);
   } finally {
     preview.busy = false;
+  }
+}
+
+/// Another page (a second tablet) changed the scene: while this one is idle, its controls take
+/// that scene, so that its next change does not undo the other's.
+async function followOthers(seen) {
+  const idle = () => !sender.dirty && !sender.inFlight && !sender.timer && !state.gesture() &&
+                     performance.now() - sender.last > 1000;
+  if (state.sceneEpoch === null || !(seen > state.sceneEpoch) || !idle()) return;
+  const cur = await api('GET', '/api/scene');
+  if (!cur || !(cur.epoch > state.sceneEpoch) || !idle()) return;
+  state.sceneEpoch = cur.epoch;
+  setEpoch(cur.epoch);
+  if (!cur.dataset || !cur.scene || !state.datasets.some((d) => d.id === cur.dataset)) return;
+  if (cur.dataset !== state.dataset) {
+    await openDataset(cur.dataset, cur.scene);
+  } else {
+    adoptScene(cur.scene);
+    showControls();
   }
 }
 

@@ -287,3 +287,28 @@ test('an admin creates and removes a viewer account from the page', async () => 
     await page.waitForSelector('#account-table tr[data-name="rad2"]', { state: 'detached' });
   } finally { await ctx.close(); }
 });
+
+test('a second tablet follows the first one\'s changes while it is idle', async () => {
+  const a = await openPage('admin', 'admin password');
+  const b = await openPage('rad1', 'viewer password');
+  try {
+    await a.page.click('#dataset-list [data-id="ct1"]');
+    await settled(a.rec);
+    await a.page.selectOption('#mode-select', 'mip');
+    await a.page.click('#view-lateral');
+    const sent = await settled(a.rec);
+    // b sends nothing, yet shows a's mode, and its next change keeps a's pose.
+    await until('b to take the MIP scene', async () => (await b.page.inputValue('#mode-select')) === 'mip', 5000);
+    assert.equal(b.rec.scenes.length, 0, 'following sends nothing');
+    await b.page.waitForTimeout(1200);
+    await b.page.fill('#window-level', '100');
+    const fromB = await settled(b.rec);
+    assert.equal(fromB.dataset, 'ct1');
+    assert.equal(fromB.scene.mode, 'mip');
+    assert.ok(near(fromB.scene.model.matrix, sent.scene.model.matrix), 'b kept a\'s lateral view');
+    assert.equal(fromB.scene.window.center, 100);
+  } finally {
+    await a.ctx.close();
+    await b.ctx.close();
+  }
+});
