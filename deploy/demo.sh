@@ -3,13 +3,18 @@
 # then start lightbox-server and two lightbox-nodes on localhost (TLS, development CA), render
 # one light-field frame set of the 96-projector display and compose it into DVI frames
 # (out/dvi-<channel>-<batch>.png, 1280x1024), and exit cleanly.
-# Usage: deploy/demo.sh [--standalone] [output folder, default out/]
+# Usage: deploy/demo.sh [--standalone | --serve] [output folder, default out/]
 #   --standalone: render the same frame with lightbox-node alone (out/lightfield/projector-*.png)
+#   --serve: leave the server, two nodes and the control page at https://localhost:8443/
+#            (LIGHTBOX_WEB_PORT overrides) running until interrupted; the first run creates the
+#            admin account and prints its password once (accounts in out/data/accounts.json)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${LIGHTBOX_BUILD_DIR:-$root/build}
 standalone=0
+serve=0
 if [ "${1:-}" = "--standalone" ]; then standalone=1; shift; fi
+if [ "${1:-}" = "--serve" ]; then serve=1; shift; fi
 out=${1:-$root/out}
 ct=${LIGHTBOX_DEMO_CT:-$root/../shared/data/dicom/ct-abdomen-philips}
 scene=$root/config/scenes/ct-abdomen-lightfield.json
@@ -20,7 +25,9 @@ if [ ! -d "$ct" ]; then
 fi
 mkdir -p "$out/data"
 store=$out/data/ct-abdomen.lbx
-"$build/bin/lightbox-ingest" "$ct" -o "$store"
+if [ $serve = 0 ] || [ ! -s "$store" ]; then
+  "$build/bin/lightbox-ingest" "$ct" -o "$store" --patient-info "$out/data/ct-abdomen.patient.json"
+fi
 "$build/bin/lightbox-ingest" verify "$store"
 
 if [ $standalone = 1 ]; then
@@ -36,6 +43,29 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 portfile=$out/dev-ca/port
 rm -f "$portfile"
+if [ $serve = 1 ]; then
+  # Ingest from the bundled data or from out/incoming through the page.
+  mkdir -p "$out/incoming"
+  roots=(--ingest-root "$out/incoming")
+  [ -d "$root/../shared/data" ] && roots+=(--ingest-root "$root/../shared/data")
+  "$build/bin/lightbox-server" --cluster "$root/config/clusters/localhost.json" \
+    --data-dir "$out/data" --port 0 --port-file "$portfile" --expect-nodes 2 \
+    --web-port "${LIGHTBOX_WEB_PORT:-8443}" --initial-scene "$scene" --dataset ct-abdomen \
+    "${roots[@]}" &
+  pids+=("$!")
+  for _ in $(seq 100); do [ -s "$portfile" ] && break; sleep 0.1; done
+  if [ ! -s "$portfile" ]; then echo "demo: lightbox-server did not start" >&2; exit 1; fi
+  for name in node-a node-b; do
+    "$build/bin/lightbox-node" serve --server "localhost:$(cat "$portfile")" \
+      --ca "$out/dev-ca/ca.pem" --token-file "$out/dev-ca/token" --name "$name" &
+    pids+=("$!")
+  done
+  echo "demo: the control page is at https://localhost:${LIGHTBOX_WEB_PORT:-8443}/ (development CA:" \
+       "$out/dev-ca/ca.pem); Ctrl-C stops it"
+  trap 'exit 0' INT TERM
+  wait "${pids[0]}"
+  exit 0
+fi
 # A free port (--port 0), written to a file the nodes read.
 "$build/bin/lightbox-server" --cluster "$root/config/clusters/localhost.json" \
   --data-dir "$out/data" --port 0 --port-file "$portfile" --scene "$scene" --frames 1 \

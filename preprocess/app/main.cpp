@@ -1,6 +1,7 @@
 /// @brief lightbox-ingest: DICOM folders, PACS studies and research volumes into brick stores.
 #include "app/IngestProgress.h"
 #include "app/NiftiExport.h"
+#include "dicom/DicomPatientStudy.h"
 #include "dicom/DicomSeries.h"
 #include "labels/LabelFiles.h"
 #include "lightbox/brick/BrickStoreReader.h"
@@ -14,6 +15,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -21,6 +23,7 @@
 #include <cstdio>
 #include <fstream>
 #include <thread>
+#include <fcntl.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -79,6 +82,7 @@ struct BuildArgs {
     std::string memoryLimit;
     int threads = 0;
     std::string progress = "auto";
+    std::string patientInfo;
 };
 
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
@@ -96,6 +100,41 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
     app.add_option("--threads", a.threads, "Worker threads (default: all cores)");
     app.add_option("--progress", a.progress, "auto | bar | json | none")
         ->check(CLI::IsMember({"auto", "bar", "json", "none"}));
+    app.add_option("--patient-info", a.patientInfo,
+                   "DICOM input: also write the patient and study identity here (JSON, mode 600) "
+                   "for lightbox-server; the store itself never carries it");
+}
+
+/// The patient/study sidecar of a DICOM store: temp file (mode 600) + rename, like the store.
+void writePatientInfo(const fs::path& dicomInput, const BuildArgs& a) {
+    if (a.patientInfo.empty()) return;
+    const brick::BrickStoreReader store(a.output);
+    const auto& uids = store.metadata().seriesUids;
+    for (const auto& s : dicom::scanDicomFolder(dicomInput)) {
+        if (s.files.empty() || std::find(uids.begin(), uids.end(), s.seriesUid) == uids.end()) continue;
+        const auto p = dicom::readPatientStudy(s.files.front());
+        const nlohmann::json j = {{"name", p.patientName},          {"id", p.patientId},
+                                  {"birth_date", p.birthDate},      {"sex", p.sex},
+                                  {"study_date", p.studyDate},      {"study_description", p.studyDescription},
+                                  {"accession", p.accession},       {"study_uid", p.studyUid},
+                                  {"series_description", s.description}};
+        const fs::path target = a.patientInfo;
+        const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid());
+        const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+        if (fd < 0) throw volume::InputError("cannot write " + target.string());
+        const std::string text = j.dump(2) + "\n";
+        const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) &&
+                        ::fsync(fd) == 0;
+        ::close(fd);
+        if (!ok) {
+            std::error_code ec;
+            fs::remove(tmp, ec);
+            throw volume::InputError("cannot write " + target.string());
+        }
+        fs::rename(tmp, target);
+        return;
+    }
+    throw volume::InputError("the ingested series was not found again for --patient-info");
 }
 
 ingest::ProgressStyle progressStyle(const std::string& s) {
@@ -246,6 +285,21 @@ int main(int argc, char** argv) {
     pacsCmd->add_flag("--resample", resample, "As for folder ingest");
     addBuildOptions(*pacsCmd, build);
 
+    auto* findCmd = app.add_subcommand(
+        "pacs-find", "Query a PACS (C-FIND, study then series level); print one JSON row per series");
+    pacs::PacsEndpoint findEp;
+    pacs::StudyQuery findQuery;
+    findCmd->add_option("--host", findEp.host, "PACS host")->required();
+    findCmd->add_option("--port", findEp.port, "PACS DICOM port")->required();
+    findCmd->add_option("--aet", findEp.callingAet, "Our AE title")->required();
+    findCmd->add_option("--called-aet", findEp.calledAet, "The PACS AE title")->required();
+    findCmd->add_option("--timeout", findEp.timeoutSeconds, "Network timeout in seconds");
+    findCmd->add_option("--patient-id", findQuery.patientId, "PatientID");
+    findCmd->add_option("--patient-name", findQuery.patientName, "PatientName (DICOM wildcards * ?)");
+    findCmd->add_option("--study-date", findQuery.studyDate, "StudyDate or range, e.g. 20200101-");
+    findCmd->add_option("--study", findQuery.studyUid, "StudyInstanceUID");
+    findCmd->add_option("--modality", findQuery.modality, "ModalitiesInStudy, e.g. CT");
+
     auto* infoCmd = app.add_subcommand("info", "Print a store's metadata as JSON");
     std::string storePath;
     infoCmd->add_option("store", storePath, "Brick store")->required();
@@ -301,6 +355,23 @@ int main(int argc, char** argv) {
                                 extractOut);
             return 0;
         }
+        if (*findCmd) {
+            nlohmann::json rows = nlohmann::json::array();
+            for (const auto& st : pacs::findStudies(findEp, findQuery))
+                for (const auto& se : pacs::findSeries(findEp, st.studyUid))
+                    rows.push_back({{"study_uid", st.studyUid},
+                                    {"series_uid", se.seriesUid},
+                                    {"patient_name", st.patientName},
+                                    {"patient_id", st.patientId},
+                                    {"study_date", st.studyDate},
+                                    {"study_description", st.description},
+                                    {"series_description", se.description},
+                                    {"series_number", se.seriesNumber},
+                                    {"modality", se.modality},
+                                    {"instances", se.instances}});
+            std::printf("%s\n", nlohmann::json({{"results", rows}}).dump().c_str());
+            return 0;
+        }
         if (*seriesCmd) {
             nlohmann::json list = nlohmann::json::array();
             for (const auto& s : dicom::scanDicomFolder(scanPath))
@@ -347,7 +418,9 @@ int main(int argc, char** argv) {
             const auto got = pacs::retrieve(ep, study, ser, folder, ro);
             if (got.filesReceived == 0) throw volume::InputError("the PACS sent no instances");
             auto source = dicom::openDicomSeries(folder, {ser, resample});
-            return buildStore(*source, build, progress, t0);
+            const int rc = buildStore(*source, build, progress, t0);
+            if (rc == 0) writePatientInfo(folder, build);
+            return rc;
         }
         if (input.empty()) {
             std::fprintf(stderr, "%s", app.help().c_str());
@@ -357,7 +430,13 @@ int main(int argc, char** argv) {
         std::optional<std::string> ser;
         if (!series.empty()) ser = series;
         auto source = openInput(input, ser, resample);
-        return buildStore(*source, build, progress, t0);
+        const int rc = buildStore(*source, build, progress, t0);
+        if (rc == 0 && !build.patientInfo.empty()) {
+            if (source->info().sourceFormat != "dicom")
+                throw volume::InputError("--patient-info applies to DICOM input only");
+            writePatientInfo(input, build);
+        }
+        return rc;
     } catch (const Interrupted& e) {
         std::fprintf(stderr, "lightbox-ingest: %s\n", e.what());
         return 130;

@@ -9,7 +9,8 @@ add_library(lightbox_dicom STATIC
   DicomFileScanner.cpp
   DicomFrameReader.cpp
   DicomSeriesSource.cpp
-  DicomSeries.cpp)
+  DicomSeries.cpp
+  DicomPatientStudy.cpp)
 target_include_directories(lightbox_dicom PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(lightbox_dicom
   PUBLIC lightbox_volume_api

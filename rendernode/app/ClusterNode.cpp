@@ -236,8 +236,27 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                         batch.push_back(todo.front());
                         todo.erase(todo.begin());
                     }
+                    // Orders that arrived meanwhile: a newer epoch abandons this one (it is
+                    // asked between the renderer's dispatches, so a preview never waits for a
+                    // whole batch); more images of this epoch join it.
+                    const auto absorbQueued = [&] {
+                        while (auto next =
+                                   conn->coordinator->nextWorkOrder(std::chrono::milliseconds(0))) {
+                            if (next->scene.epoch > epoch) {
+                                if (pending) mergeOrder(*pending, std::move(*next));
+                                else pending = std::move(next);
+                            } else if (next->scene.epoch == epoch) {
+                                for (int im : next->images)
+                                    if (std::find(todo.begin(), todo.end(), im) == todo.end() &&
+                                        std::find(batch.begin(), batch.end(), im) == batch.end())
+                                        todo.push_back(im);
+                                std::sort(todo.begin(), todo.end());
+                            }
+                        }
+                        return pending.has_value();
+                    };
                     const auto t0 = Clock::now();
-                    const auto images = renderer->render(d, scene, batch);
+                    const auto images = renderer->render(d, scene, batch, absorbQueued);
                     const double ms =
                         std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
                     for (std::size_t i = 0; i < images.size(); ++i) {
@@ -257,21 +276,9 @@ ClusterNodeStats runClusterNode(const ClusterNodeOptions& options,
                         status.residentBytes = renderer->stats().residentBytes;
                         status.residentBricks = renderer->stats().residentNodes;
                     }
-                    // A newer epoch abandons this one; more images of this epoch join it.
-                    while (auto next =
-                               conn->coordinator->nextWorkOrder(std::chrono::milliseconds(0))) {
-                        if (next->scene.epoch > epoch) {
-                            if (pending) mergeOrder(*pending, std::move(*next));
-                            else pending = std::move(next);
-                        } else if (next->scene.epoch == epoch) {
-                            for (int im : next->images)
-                                if (std::find(todo.begin(), todo.end(), im) == todo.end())
-                                    todo.push_back(im);
-                            std::sort(todo.begin(), todo.end());
-                        }
-                    }
+                    absorbQueued();
                     // Abandoned only if images were left: a finished epoch still counts.
-                    superseded = pending.has_value() && !todo.empty();
+                    superseded = pending.has_value() && (!todo.empty() || images.size() < batch.size());
                 }
                 {
                     std::lock_guard lock(status.m);

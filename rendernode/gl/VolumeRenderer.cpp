@@ -170,7 +170,8 @@ void VolumeRenderer::uploadIndex(const loader::OctreeIndex& index) {
 
 std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::DisplayModel& d,
                                                            const display::Scene& scene,
-                                                           std::vector<int> images) {
+                                                           std::vector<int> images,
+                                                           const std::function<bool()>& stopEarly) {
     stats_ = {};
     const auto& meta = store_.metadata();
     if (images.empty())
@@ -362,11 +363,15 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     ensureBuffer(params_, sizeof(RaycastParams));
 
     const std::size_t perImage = std::size_t(W) * H * sizeof(RayResultGpu);
-    const int batch = int(std::clamp<std::size_t>(options_.resultBudgetBytes / perImage, 1, 64));
+    // An interruptible render dispatches a few images at a time (enough to fill the device)
+    // so that a newer scene waits for at most one small dispatch.
+    const int batch = int(std::clamp<std::size_t>(options_.resultBudgetBytes / perImage, 1,
+                                                  stopEarly ? 4 : 64));
     std::vector<raycast::RenderedImage> out;
     out.reserve(images.size());
     std::vector<RayResultGpu> readback;
     for (std::size_t first = 0; first < images.size(); first += std::size_t(batch)) {
+        if (first > 0 && stopEarly && stopEarly()) break;
         const int m = int(std::min<std::size_t>(std::size_t(batch), images.size() - first));
         std::vector<RayFrameGpu> frames(static_cast<std::size_t>(m));
         if (!lenticular)

@@ -15,6 +15,7 @@
 #include "lightbox/raycast/ReferenceRenderer.h"
 
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <vector>
@@ -65,9 +66,13 @@ public:
     /// set for those images, loads what it misses (all of it, or within frameLoadBudgetMs with
     /// nearest resident ancestors standing in), builds the index and casts. Throws GlError,
     /// brick::StoreError, display::ConfigError or std::invalid_argument.
+    /// With `stopEarly`, images are cast a few per dispatch and it is asked between
+    /// dispatches: once it answers true the images cast so far are returned (the first ones
+    /// of `images`, each exactly as an uninterrupted render makes it).
     std::vector<raycast::RenderedImage> render(const display::DisplayModel& d,
                                                const display::Scene& scene,
-                                               std::vector<int> images = {});
+                                               std::vector<int> images = {},
+                                               const std::function<bool()>& stopEarly = {});
 
     const RenderStats& stats() const { return stats_; }
     const brick::BrickStoreReader& store() const { return store_; }

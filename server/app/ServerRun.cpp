@@ -1,6 +1,10 @@
 /// @brief lightbox-server's run: brick library + coordinator + gRPC server + composition/sinks.
 #include "app/ServerRun.h"
 
+#include "app/IngestJobs.h"
+#include "app/SceneDriver.h"
+#include "app/ServerControl.h"
+
 #include "lightbox/bricks/BrickLibrary.h"
 #include "lightbox/compose/FrameComposer.h"
 #include "lightbox/coordinator/ClusterConfig.h"
@@ -10,6 +14,7 @@
 #include "lightbox/sinks/LatestFrameSink.h"
 #include "lightbox/sinks/PngDirectorySink.h"
 #include "lightbox/transport/GrpcServer.h"
+#include "lightbox/web/WebServer.h"
 
 #include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
@@ -22,6 +27,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace lightbox::server {
@@ -54,6 +61,60 @@ void writeAtomically(const fs::path& path, const std::string& text) {
         if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
     }
     fs::rename(tmp, path);
+}
+
+fs::path executableDir() {
+    std::error_code ec;
+    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+    return ec ? fs::path(".") : self.parent_path();
+}
+
+/// --presets, else $LIGHTBOX_CONFIG_DIR/presets, else the source tree's, else the installed.
+fs::path presetsFolder(const fs::path& flag) {
+    std::error_code ec;
+    if (!flag.empty()) {
+        if (!fs::is_directory(flag, ec)) throw std::runtime_error("--presets " + flag.string() + ": no such folder");
+        return flag;
+    }
+    if (const char* env = std::getenv("LIGHTBOX_CONFIG_DIR"); env && *env)
+        if (fs::is_directory(fs::path(env) / "presets", ec)) return fs::path(env) / "presets";
+#ifdef LIGHTBOX_SOURCE_PRESET_DIR
+    if (fs::is_directory(LIGHTBOX_SOURCE_PRESET_DIR, ec)) return LIGHTBOX_SOURCE_PRESET_DIR;
+#endif
+    const fs::path installed = executableDir() / ".." / "share" / "lightbox" / "presets";
+    if (fs::is_directory(installed, ec)) return installed.lexically_normal();
+    return {};
+}
+
+/// The generated admin password for scripts and tests: mode 600, temp file + rename.
+void writeSecret(const fs::path& path, const std::string& text) {
+    const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    if (fd < 0) throw std::runtime_error("cannot write " + path.string());
+    const std::string line = text + "\n";
+    const bool ok = ::write(fd, line.data(), line.size()) == ssize_t(line.size());
+    ::close(fd);
+    if (!ok) throw std::runtime_error("cannot write " + path.string());
+    fs::rename(tmp, path);
+}
+
+PacsSettings parsePacs(const ServerRunOptions& o) {
+    PacsSettings p;
+    const std::string& hp = *o.pacs;
+    const auto colon = hp.rfind(':');
+    if (colon == std::string::npos || colon == 0) throw std::runtime_error("--pacs wants HOST:PORT");
+    p.host = hp.substr(0, colon);
+    try {
+        p.port = std::stoi(hp.substr(colon + 1));
+    } catch (const std::exception&) {
+        throw std::runtime_error("--pacs wants HOST:PORT");
+    }
+    if (p.port < 1 || p.port > 65535) throw std::runtime_error("--pacs port out of range");
+    if (o.pacsCalledAet.empty()) throw std::runtime_error("--pacs needs --pacs-called-aet");
+    p.calledAet = o.pacsCalledAet;
+    p.callingAet = o.pacsAet;
+    p.method = o.pacsMethod;
+    return p;
 }
 
 double msBetween(Clock::time_point a, Clock::time_point b) {
@@ -99,14 +160,34 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
 
     bricks::BrickLibrary library(cfg.dataDir, 512ull << 20);
     Presented presented;
+    // Set while the control page runs: its preview epochs go to the "viewer" output only.
+    std::atomic<SceneDriver*> scenes{nullptr};
+    std::unique_ptr<compose::FrameComposer> previewComposer;
+    const bool monoDisplay = composer.displayModel().kind == display::DisplayKind::Mono ||
+                             composer.displayModel().kind == display::DisplayKind::Stereo;
     coordinator::Coordinator coord(
         coordinator::CoordinatorOptions::from(cfg),
         [&](std::shared_ptr<const coordinator::Frame> f) {
+            SceneDriver* driver = scenes.load();
             try {
-                const auto outputs = composer.compose(f->epoch, f->tiles);
+                if (driver && previewComposer && driver->isPreview(f->epoch)) {
+                    auto outputs = previewComposer->compose(f->epoch, f->tiles);
+                    outputs.resize(1);
+                    outputs[0].spec.name = "viewer";
+                    latest->present(outputs);
+                    driver->presented(f->epoch);
+                    return;
+                }
+                auto outputs = composer.compose(f->epoch, f->tiles);
                 if (png) png->present(outputs);
-                latest->present(outputs);
                 if (windows) windows->present(outputs);
+                if (monoDisplay && !outputs.empty()) {
+                    // A monitor's own (left) view is the central viewer's image.
+                    outputs.push_back(outputs.front());
+                    outputs.back().spec.name = "viewer";
+                }
+                latest->present(outputs);
+                if (driver) driver->presented(f->epoch);
                 std::uint64_t bytes = 0;
                 for (const auto& t : f->tiles) bytes += t.pixels.size();
                 const auto now = Clock::now();
@@ -122,6 +203,8 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
                           std::chrono::system_clock::now().time_since_epoch())
                           .count()},
                      {"tile_bytes", bytes}});
+                // A serving server runs for months: the report keeps the latest frames.
+                if (presented.frames.size() > 1000) presented.frames.erase(presented.frames.begin());
             } catch (const std::exception& e) {
                 spdlog::error("epoch {}: not presented: {}", f->epoch, e.what());
                 std::lock_guard lock(presented.m);
@@ -141,6 +224,72 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
                 cfg.name.c_str(), cfg.listenAddress.c_str(), grpc->port(), cfg.dataDir.c_str());
     std::fflush(stdout);
     if (!o.portFile.empty()) writeAtomically(o.portFile, std::to_string(grpc->port()) + "\n");
+
+    std::unique_ptr<SceneDriver> driver;
+    std::unique_ptr<IngestJobs> jobs;
+    std::unique_ptr<ServerControl> control;
+    std::unique_ptr<web::WebServer> webServer;
+    std::thread initialSceneThread;
+    if (o.webPort) {
+        driver = std::make_unique<SceneDriver>(coord, displayText, composer.displayModel());
+        if (driver->previewDisplay())
+            previewComposer = std::make_unique<compose::FrameComposer>(*driver->previewDisplay());
+        scenes.store(driver.get());
+        const fs::path exeDir = executableDir();
+        IngestJobsOptions jo;
+        jo.ingestBinary = o.ingestBinary.empty() ? exeDir / "lightbox-ingest" : o.ingestBinary;
+        if (!fs::is_regular_file(jo.ingestBinary, ec))
+            throw std::runtime_error("no lightbox-ingest at " + jo.ingestBinary.string() + " (--ingest-binary)");
+        jo.dataDir = cfg.dataDir;
+        if (o.pacs) jo.pacs = parsePacs(o);
+        jo.onDatasetAdded = [&library](const std::string&) { library.rescan(); };
+        jobs = std::make_unique<IngestJobs>(jo);
+        ServerControlOptions co;
+        co.presetsDir = presetsFolder(o.presetsDir);
+        co.ingestBinary = jo.ingestBinary;
+        control = std::make_unique<ServerControl>(co, library, coord, *driver, *latest, *jobs);
+        web::WebConfig wc;
+        wc.port = *o.webPort;
+        wc.certFile = cfg.tls.certFile;
+        wc.keyFile = cfg.tls.keyFile;
+        wc.dataDir = o.webData.empty() ? cfg.dataDir : o.webData;
+        wc.pageDir = o.webPage.empty() ? fs::path(LIGHTBOX_WEB_PAGE_DIR) : o.webPage;
+        for (const auto& r : o.ingestRoots) {
+            if (!fs::is_directory(r, ec)) throw std::runtime_error("--ingest-root " + r.string() + " is not a folder");
+            wc.ingestRoots.push_back(fs::canonical(r));
+        }
+        webServer = std::make_unique<web::WebServer>(wc, *control);
+        if (const auto pw = webServer->accounts().ensureAdmin()) {
+            std::printf("lightbox-server: admin password: %s\n", pw->c_str());
+            if (!o.adminPasswordFile.empty()) writeSecret(o.adminPasswordFile, *pw);
+        }
+        webServer->start();
+        std::printf("lightbox-server: control page at https://localhost:%d/\n", webServer->port());
+        std::fflush(stdout);
+        if (!o.webPortFile.empty())
+            writeAtomically(o.webPortFile, std::to_string(webServer->port()) + "\n");
+        if (!o.initialScene.empty()) {
+            const nlohmann::json scene = nlohmann::json::parse(readText(o.initialScene, "initial scene"), nullptr, false);
+            if (scene.is_discarded()) throw std::runtime_error("the initial scene is not JSON");
+            std::string dataset = o.dataset;
+            if (dataset.empty())
+                for (const auto& d : library.list(true))
+                    if (d.status == "ok") {
+                        dataset = d.id;
+                        break;
+                    }
+            if (!dataset.empty())
+                initialSceneThread = std::thread([&, scene, dataset] {
+                    const auto wait = std::chrono::milliseconds(long(o.nodeWaitSeconds * 1000));
+                    if (!coord.waitForActiveNodes(cfg.expectedNodes, wait)) coord.startNow();
+                    try {
+                        if (!stop && driver->latestEpoch() == 0) control->submitScene(dataset, scene);
+                    } catch (const std::exception& e) {
+                        spdlog::error("the initial scene was not shown: {}", e.what());
+                    }
+                });
+        }
+    }
 
     // The run's report, rewritten after every frame (tests follow a run through it).
     const auto writeReport = [&] {
@@ -175,9 +324,16 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         writeAtomically(o.statsFile, report.dump(2) + "\n");
     };
     const auto finish = [&] {
+        if (webServer) webServer->stop();
+        if (initialSceneThread.joinable()) initialSceneThread.join();
         grpc->shutdown();
         grpc.reset();
         coord.shutdown();
+        scenes.store(nullptr);
+        webServer.reset();
+        control.reset();
+        jobs.reset();
+        driver.reset();
     };
     try {
         if (!o.scene.empty()) {

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace lightbox::server {
 
@@ -23,6 +24,19 @@ struct ServerRunOptions {
     double frameWaitSeconds = 300;
     std::filesystem::path statsFile;  ///< JSON report on exit (frames, latency, bytes, nodes)
     std::filesystem::path portFile;   ///< the port actually bound, for tests that ask for 0
+
+    // The control page (issue 5); no page unless webPort is set.
+    std::optional<int> webPort;                 ///< HTTPS port (0: a free one)
+    std::filesystem::path webPortFile;          ///< the bound web port, for tests
+    std::filesystem::path webData;              ///< accounts.json, audit.log (default: dataDir)
+    std::filesystem::path webPage;              ///< the page's files (default: the source's)
+    std::vector<std::filesystem::path> ingestRoots;  ///< folders the page may ingest from
+    std::optional<std::string> pacs;            ///< HOST:PORT of the PACS
+    std::string pacsCalledAet, pacsAet = "LIGHTBOX", pacsMethod = "get";
+    std::filesystem::path adminPasswordFile;    ///< the generated admin password also goes here
+    std::filesystem::path initialScene;         ///< shown once the nodes are there (with dataset)
+    std::filesystem::path presetsDir;           ///< config/presets (default: the source's)
+    std::filesystem::path ingestBinary;         ///< default: lightbox-ingest next to the server
 };
 
 /// Serves until `stop` (or until the frames are rendered when a scene is given) and returns

@@ -64,6 +64,28 @@ int main(int argc, char** argv) {
     app.add_option("--stats", o.statsFile, "Write a JSON report (frames, latency, bytes) on exit");
     app.add_option("--port-file", o.portFile, "Write the bound port here (with --port 0)");
 
+    int webPort = -1;
+    app.add_option("--web-port", webPort, "Serve the control page over HTTPS here (0: a free port)")
+        ->check(CLI::Range(0, 65535));
+    app.add_option("--web-port-file", o.webPortFile, "Write the bound web port here");
+    app.add_option("--web-data", o.webData, "Accounts and audit log folder (default: the data folder)");
+    app.add_option("--web-page", o.webPage, "The page's files (default: the source tree's server/web/page)")
+        ->check(CLI::ExistingDirectory);
+    app.add_option("--ingest-root", o.ingestRoots, "A server-side folder the page may ingest from")
+        ->check(CLI::ExistingDirectory);
+    std::string pacs;
+    app.add_option("--pacs", pacs, "The PACS to query and retrieve from, HOST:PORT");
+    app.add_option("--pacs-called-aet", o.pacsCalledAet, "The PACS's AE title");
+    app.add_option("--pacs-aet", o.pacsAet, "Our AE title (default LIGHTBOX)");
+    app.add_option("--pacs-method", o.pacsMethod, "get (C-GET, default) or move (C-MOVE)")
+        ->check(CLI::IsMember({"get", "move"}));
+    app.add_option("--admin-password-file", o.adminPasswordFile,
+                   "When the admin account is created, also write its password here (mode 600)");
+    app.add_option("--initial-scene", o.initialScene, "Show this scene once the nodes are there (with --web-port)")
+        ->check(CLI::ExistingFile);
+    app.add_option("--presets", o.presetsDir, "Transfer-function presets (default: config/presets)");
+    app.add_option("--ingest-binary", o.ingestBinary, "lightbox-ingest (default: next to this program)");
+
     transport::GrpcClientOptions health;
     auto* healthCmd = app.add_subcommand(
         "health", "Ask a running server's gRPC health service (Kubernetes probes); exit 0 if serving");
@@ -94,6 +116,10 @@ int main(int argc, char** argv) {
         if (!dataDir.empty()) o.dataDir = dataDir;
         if (port >= 0) o.port = port;
         if (expected > 0) o.expectedNodes = expected;
+        if (webPort >= 0) o.webPort = webPort;
+        if (!pacs.empty()) o.pacs = pacs;
+        if (!o.initialScene.empty() && !o.webPort)
+            throw std::invalid_argument("--initial-scene needs --web-port");
         return server::runServer(o, stopRequested);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "lightbox-server: error: %s\n", oneLine(e.what()).c_str());

@@ -3,3 +3,13 @@ lightbox_add_gtest(cluster_test SOURCES ClusterTest.cpp
   LABELS integration cluster TIMEOUT 900)
 target_compile_definitions(cluster_test PRIVATE LIGHTBOX_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(cluster_test lightbox-server lightbox-node lightbox-ingest)
+
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenSSL REQUIRED)
+lightbox_add_gtest(server_web_test SOURCES ServerWebTest.cpp
+  LIBS lightbox_dvi lightbox_sinks lightbox_display nlohmann_json::nlohmann_json
+       PkgConfig::HTTPLIB OpenSSL::SSL OpenSSL::Crypto ${OpenCV_LIBS}
+  LABELS integration cluster web TIMEOUT 900)
+target_include_directories(server_web_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(server_web_test PRIVATE LIGHTBOX_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(server_web_test lightbox-server lightbox-node lightbox-ingest)

@@ -1,0 +1,287 @@
+/// @brief lightbox-server's control API over its real backend: the brick library, the
+/// coordinator with two lightbox-node processes, the composed previews and ingest jobs. The
+/// page's own routes and refusals are unit-tested with a recording backend (tests/unit/web);
+/// here every answer comes from the real parts and is checked against an independent source.
+#include "ClusterFixture.h"
+
+#include <httplib.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <numeric>
+
+using namespace lightbox;
+using namespace lightbox::test;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+/// A logged-in HTTPS client of the control API that checks the server against the dev CA.
+class ApiClient {
+public:
+    ApiClient(int port, const fs::path& ca) : cli_("localhost", port) {
+        cli_.set_ca_cert_path(ca.c_str());
+        cli_.enable_server_certificate_verification(true);
+        cli_.set_read_timeout(120, 0);
+    }
+    int login(const std::string& name, const std::string& password) {
+        auto r = cli_.Post("/api/login", json({{"name", name}, {"password", password}}).dump(),
+                           "application/json");
+        if (!r) return -1;
+        if (r->status == 200) {
+            csrf_ = json::parse(r->body)["csrf"];
+            const auto cookie = r->get_header_value("Set-Cookie");
+            cookie_ = cookie.substr(0, cookie.find(';'));
+        }
+        return r->status;
+    }
+    httplib::Result get(const std::string& path) { return cli_.Get(path, headers(false)); }
+    httplib::Result post(const std::string& path, const json& body) {
+        return cli_.Post(path, headers(true), body.dump(), "application/json");
+    }
+    httplib::Result del(const std::string& path) { return cli_.Delete(path, headers(true)); }
+    json getJson(const std::string& path) {
+        auto r = get(path);
+        EXPECT_TRUE(r && r->status == 200) << path << ": " << (r ? r->body : "no answer");
+        return r && r->status == 200 ? json::parse(r->body) : json();
+    }
+
+private:
+    httplib::Headers headers(bool write) const {
+        httplib::Headers h;
+        if (!cookie_.empty()) h.emplace("Cookie", cookie_);
+        if (write && !csrf_.empty()) h.emplace("X-CSRF-Token", csrf_);
+        return h;
+    }
+    httplib::SSLClient cli_;
+    std::string cookie_, csrf_;
+};
+
+cv::Mat decodeJpeg(const std::string& bytes) {
+    const std::vector<std::uint8_t> buf(bytes.begin(), bytes.end());
+    return cv::imdecode(buf, cv::IMREAD_COLOR);
+}
+
+}  // namespace
+
+class ServerWeb : public Cluster {
+protected:
+    /// The server with the control page, and two nodes; returns the web port.
+    int startServing() {
+        fs::create_directories(dir_ / "incoming");
+        const fs::path webPortFile = dir_ / "web-port";
+        const int port = startServer({"--web-port", "0", "--web-port-file", webPortFile.string(),
+                                      "--admin-password-file", (dir_ / "admin-password").string(),
+                                      "--ingest-root", (dir_ / "incoming").string()},
+                                     2);
+        startNode("a", port);
+        startNode("b", port);
+        for (int i = 0; i < 200 && !fs::exists(webPortFile); ++i)
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        std::ifstream in(webPortFile);
+        int web = 0;
+        in >> web;
+        EXPECT_GT(web, 0) << "the control page did not start";
+        std::ifstream pw(dir_ / "admin-password");
+        std::getline(pw, adminPassword_);
+        EXPECT_FALSE(adminPassword_.empty());
+        return web;
+    }
+
+    /// Polls GET path until pred(answer) or the timeout; returns the last answer.
+    template <class Pred>
+    httplib::Result waitFor(ApiClient& api, const std::string& path, Pred pred, double seconds = 120) {
+        const auto deadline = Clock::now() + std::chrono::milliseconds(long(seconds * 1000));
+        for (;;) {
+            auto r = api.get(path);
+            if ((r && pred(*r)) || Clock::now() > deadline) return r;
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        }
+    }
+
+    std::string adminPassword_;
+};
+
+// The preview is the central viewer's pinhole image (seed 003's virtual viewer V: height 0,
+// 1000 mm in front of the 500 x 375 mm screen), rendered first; the light field follows.
+TEST_F(ServerWeb, ScenePreviewIsTheCentralViewersImageAndTheLightFieldFollows) {
+    const int port = startServing();
+    ApiClient anon(port, dir_ / "ca" / "ca.pem");
+    auto r = anon.get("/api/datasets");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 401);
+
+    ApiClient api(port, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(api.login("admin", "wrong-" + adminPassword_), 401);
+    ASSERT_EQ(api.login("admin", adminPassword_), 200);
+    const json list = api.getJson("/api/datasets");
+    ASSERT_EQ(list["datasets"].size(), 1u) << list.dump();
+    EXPECT_EQ(list["datasets"][0]["id"], "blobs");
+    EXPECT_EQ(list["datasets"][0]["status"], "ok");
+
+    // Geometry and histogram against what the fixture wrote: 96 x 80 x 64 voxels of 1.5 mm
+    // from the origin, so the centre voxel (47.5, 39.5, 31.5) is at 1.5 times that.
+    const json info = api.getJson("/api/datasets/blobs");
+    EXPECT_NEAR(info["center"][0].get<double>(), 71.25, 1e-9);
+    EXPECT_NEAR(info["center"][1].get<double>(), 59.25, 1e-9);
+    EXPECT_NEAR(info["center"][2].get<double>(), 47.25, 1e-9);
+    EXPECT_FALSE(info.contains("patient")) << "a raw volume has no patient sidecar";
+    const json hist = api.getJson("/api/datasets/blobs/histogram");
+    const auto bins = hist["bins"].get<std::vector<std::uint64_t>>();
+    EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), std::uint64_t(0)), 96u * 80u * 64u);
+    EXPECT_EQ(api.getJson("/api/presets")["presets"].size(), 4u);
+
+    const json scene = readJson(dvrScene_);
+    r = api.post("/api/scene", {{"dataset", "blobs"}, {"scene", scene}});
+    ASSERT_TRUE(r && r->status == 200) << (r ? r->body : "");
+    const std::uint64_t epoch = json::parse(r->body)["epoch"];
+
+    auto preview = waitFor(api, "/api/preview/viewer.jpg", [&](const httplib::Response& a) {
+        const std::string e = a.get_header_value("X-Lightbox-Epoch");
+        return a.status == 200 && !e.empty() && std::stoull(e) >= epoch;
+    });
+    ASSERT_TRUE(preview && preview->status == 200) << "no preview of epoch " << epoch;
+    EXPECT_EQ(preview->get_header_value("Content-Type"), "image/jpeg");
+    const cv::Mat shown = decodeJpeg(preview->body);
+    ASSERT_FALSE(shown.empty());
+
+    // The same view rendered standalone from the viewer's position, written out here.
+    const double fov = 2 * std::atan(187.5 / 1000) * 180 / M_PI;
+    const fs::path viewerDisplay = dir_ / "viewer.json";
+    std::ofstream(viewerDisplay) << json({{"type", "mono"}, {"width", 320}, {"height", 240},
+                                          {"camera", {{"type", "pinhole"}, {"eye", {0, 0, 1000}},
+                                                      {"look_at", {0, 0, 0}}, {"up", {0, 1, 0}},
+                                                      {"fov_y_deg", fov}}}})
+                                        .dump();
+    const auto ref = runProcess({bin("lightbox-node"), "render", "--store", store_.string(), "--display",
+                                 viewerDisplay.string(), "--scene", dvrScene_.string(), "--out",
+                                 (dir_ / "viewer").string(), "--threads", "1"},
+                                dir_);
+    ASSERT_EQ(ref.exitCode, 0) << ref.err;
+    const cv::Mat expected = cv::imread((dir_ / "viewer" / "view-000.png").string(), cv::IMREAD_COLOR);
+    ASSERT_EQ(shown.cols, expected.cols);
+    ASSERT_EQ(shown.rows, expected.rows);
+    cv::Mat diff;
+    cv::absdiff(shown, expected, diff);
+    const cv::Scalar meanDiff = cv::mean(diff);
+    cv::Mat grey;
+    cv::cvtColor(expected, grey, cv::COLOR_BGR2GRAY);
+    cv::Scalar mu, sigma;
+    cv::meanStdDev(grey, mu, sigma);
+    EXPECT_GT(sigma[0], 10) << "the reference view is blank: the test would prove nothing";
+    for (int c = 0; c < 3; ++c) EXPECT_LT(meanDiff[c], 2.5) << "JPEG q85 of the same image";
+
+    // Then the full light-field epoch of the same scene: its DVI frame, with every node's
+    // projectors together making the display's 16.
+    auto outputs = waitFor(api, "/api/outputs", [&](const httplib::Response& a) {
+        if (a.status != 200) return false;
+        const json answer = json::parse(a.body);
+        for (const auto& o : answer["outputs"])
+            if (o["name"] == "dvi-0-0" && o["epoch"].get<std::uint64_t>() > epoch) return true;
+        return false;
+    });
+    ASSERT_TRUE(outputs && outputs->status == 200);
+    bool haveDvi = false;
+    const json shownOutputs = json::parse(outputs->body);
+    for (const auto& o : shownOutputs["outputs"])
+        if (o["name"] == "dvi-0-0") {
+            haveDvi = o["epoch"].get<std::uint64_t>() > epoch;
+            EXPECT_EQ(o["kind"], "dvi");
+            EXPECT_EQ(o["width"], 1280);
+            EXPECT_EQ(o["height"], 1024);
+        }
+    EXPECT_TRUE(haveDvi) << "epoch " << epoch << ": " << outputs->body;
+    auto dvi = api.get("/api/preview/dvi-0-0.jpg");
+    ASSERT_TRUE(dvi && dvi->status == 200);
+    EXPECT_EQ(decodeJpeg(dvi->body).cols, 1280);
+
+    const json nodes = api.getJson("/api/nodes")["nodes"];
+    ASSERT_EQ(nodes.size(), 2u);
+    std::set<int> projectors;
+    for (const auto& n : nodes)
+        for (int p : n["projectors"]) projectors.insert(p);
+    EXPECT_EQ(projectors.size(), 16u) << nodes.dump();
+    const json state = api.getJson("/api/scene");
+    EXPECT_EQ(state["dataset"], "blobs");
+    EXPECT_EQ(state["scene"]["mode"], "dvr");
+    EXPECT_GT(state["epoch"].get<std::uint64_t>(), epoch);
+}
+
+// Folder ingest, patient sidecar, verify and delete against the real data folder; refused
+// requests change nothing.
+TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
+    const fs::path mosaic = test::dataDir() / "dicom" / "mr-mosaic-transfer-syntaxes" / "In" / "1.dcm";
+    fs::create_directories(dir_ / "incoming" / "mr");
+    fs::copy_file(mosaic, dir_ / "incoming" / "mr" / "1.dcm");
+    const int port = startServing();
+    ApiClient api(port, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(api.login("admin", adminPassword_), 200);
+
+    // Refused: traversal out of the ingest root, an unknown dataset, a malformed transfer
+    // function; the data folder is the same afterwards.
+    const auto filesBefore = std::distance(fs::directory_iterator(dir_ / "data"), {});
+    auto r = api.post("/api/ingest/folder", {{"path", "../data"}});
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    r = api.post("/api/scene", {{"dataset", "no-such"}, {"scene", readJson(dvrScene_)}});
+    EXPECT_EQ(r->status, 404) << r->body;
+    json bad = readJson(dvrScene_);
+    bad["transfer_function"]["points"][0]["rgba"] = {0, 0};
+    r = api.post("/api/scene", {{"dataset", "blobs"}, {"scene", bad}});
+    EXPECT_EQ(r->status, 400) << r->body;
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore);
+    EXPECT_EQ(api.getJson("/api/epoch")["epoch"], 0);
+
+    r = api.post("/api/ingest/folder", {{"path", "mr"}});
+    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "");
+    const std::string job = json::parse(r->body)["job"];
+    auto done = waitFor(api, "/api/ingest/" + job, [](const httplib::Response& a) {
+        return a.status == 200 && json::parse(a.body).value("done", false);
+    });
+    ASSERT_TRUE(done && done->status == 200);
+    const json progress = json::parse(done->body);
+    ASSERT_FALSE(progress.contains("error")) << progress.dump();
+    const std::string id = progress["dataset"];
+    EXPECT_EQ(progress["progress"]["event"], "done") << "the last --progress json line";
+
+    bool listed = false;
+    const json datasets = api.getJson("/api/datasets");
+    for (const auto& d : datasets["datasets"])
+        if (d["id"] == id) listed = d["status"] == "ok" && d["modality"] == "MR";
+    EXPECT_TRUE(listed) << id << " in " << datasets.dump();
+    // The patient name as DCMTK's dcmdump reads it from the source file.
+    const auto dump = runProcess({"dcmdump", "+P", "PatientName", mosaic.string()}, dir_);
+    ASSERT_EQ(dump.exitCode, 0);
+    const auto open = dump.out.find('['), close = dump.out.find(']');
+    ASSERT_NE(open, std::string::npos);
+    const std::string name = dump.out.substr(open + 1, close - open - 1);
+    const json info = api.getJson("/api/datasets/" + id);
+    EXPECT_EQ(info["patient"]["name"], name);
+    EXPECT_EQ(info["modality"], "MR");
+
+    const json verified = json::parse(api.post("/api/datasets/" + id + "/verify", json::object())->body);
+    EXPECT_EQ(verified["ok"], true) << verified.dump();
+
+    // A viewer may look but not ingest or delete.
+    r = api.post("/api/accounts", {{"name", "reader"}, {"password", "a long viewer password"}, {"role", "viewer"}});
+    ASSERT_TRUE(r && r->status < 300) << (r ? r->body : "");
+    ApiClient viewer(port, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(viewer.login("reader", "a long viewer password"), 200);
+    EXPECT_EQ(viewer.del("/api/datasets/" + id)->status, 403);
+    EXPECT_EQ(viewer.post("/api/ingest/folder", {{"path", "mr"}})->status, 403);
+    EXPECT_TRUE(fs::exists(dir_ / "data" / (id + ".lbx")));
+
+    // The dataset on display cannot be deleted; another one can, with its sidecar.
+    r = api.post("/api/scene", {{"dataset", "blobs"}, {"scene", readJson(dvrScene_)}});
+    ASSERT_EQ(r->status, 200);
+    EXPECT_EQ(api.del("/api/datasets/blobs")->status, 409);
+    EXPECT_TRUE(fs::exists(store_));
+    r = api.del("/api/datasets/" + id);
+    EXPECT_EQ(r->status, 200) << r->body;
+    EXPECT_FALSE(fs::exists(dir_ / "data" / (id + ".lbx")));
+    EXPECT_FALSE(fs::exists(dir_ / "data" / (id + ".patient.json")));
+    const json remaining = api.getJson("/api/datasets");
+    for (const auto& d : remaining["datasets"]) EXPECT_NE(d["id"], id);
+    EXPECT_EQ(api.get("/api/datasets/" + id)->status, 404);
+}
