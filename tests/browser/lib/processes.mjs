@@ -6,13 +6,27 @@ import net from 'node:net';
 import path from 'node:path';
 
 const live = new Set();
+const exitHooks = new Set();
+
+/// fn runs (synchronously) when node exits, after the children are killed; returns a remover.
+export function onExit(fn) {
+  exitHooks.add(fn);
+  return () => exitHooks.delete(fn);
+}
 
 // The last resort: a synchronous SIGKILL of every group still alive when node exits.
 process.on('exit', () => {
   for (const p of live) {
     try { process.kill(-p.pid, 'SIGKILL'); } catch { /* already gone */ }
   }
+  for (const fn of exitHooks) {
+    try { fn(); } catch { /* best effort */ }
+  }
 });
+// `node --test` runs this file in a child: if that runner is killed, end here too (and so the
+// children) instead of running on as an orphan.
+const parentAtStart = process.ppid;
+setInterval(() => { if (process.ppid !== parentAtStart) process.exit(130); }, 500).unref();
 for (const sig of ['SIGINT', 'SIGTERM', 'SIGHUP']) {
   process.on(sig, () => process.exit(128 + (sig === 'SIGINT' ? 2 : sig === 'SIGTERM' ? 15 : 1)));
 }

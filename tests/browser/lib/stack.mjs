@@ -8,7 +8,7 @@ import path from 'node:path';
 import { fileURLToPath } from 'node:url';
 
 import { ApiClient, checkChainsToCa, request } from './https.mjs';
-import { Child, FatalError, freePort, run, waitFor } from './processes.mjs';
+import { Child, FatalError, freePort, onExit, run, waitFor } from './processes.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 
@@ -91,6 +91,9 @@ export class Stack {
     this.logDir = path.join(this.dir, 'logs');
     fs.mkdirSync(this.logDir);
     this.children = [];
+    // An interrupted run removes its folder too (stores of ~500 MB), unless asked to keep it.
+    this.keep = process.env.LIGHTBOX_BROWSER_KEEP === '1';
+    this.removeExitHook = onExit(() => { if (!this.keep) fs.rmSync(this.dir, { recursive: true, force: true }); });
     this.pacsAet = 'LBX-BROWSER-PACS';
     this.ourAet = 'LIGHTBOX';
   }
@@ -270,9 +273,10 @@ export class Stack {
     return this.children.map((c) => `--- ${c.name} (${c.running ? 'running' : `exit ${c.exitCode ?? c.signal}`})\n${c.tail(lines)}`).join('\n');
   }
 
-  async stop({ keep = process.env.LIGHTBOX_BROWSER_KEEP === '1' } = {}) {
+  async stop() {
     await Promise.all(this.children.slice().reverse().map((c) => c.stop()));
-    if (keep) log(`kept ${this.dir}`);
+    this.removeExitHook();
+    if (this.keep) log(`kept ${this.dir}`);
     else fs.rmSync(this.dir, { recursive: true, force: true });
   }
 }
