@@ -373,7 +373,11 @@ function showLabels() {
     const colour = el('input', { type: 'color', value: hexOf(l.rgba) });
     colour.setAttribute('aria-label', 'colour of ' + l.name);
     colour.addEventListener('input', () => { l.rgba = [...rgbOfHex(colour.value), l.rgba[3]]; sceneChanged(); });
-    const tr = el('tr', {}, el('td', {}, show), el('td', { textContent: l.name }), el('td', {}, colour));
+    const opacity = el('input', { type: 'range', min: '0', max: '1', step: '0.05', value: String(l.rgba[3]) });
+    opacity.setAttribute('aria-label', 'opacity of ' + l.name);
+    opacity.addEventListener('input', () => { l.rgba = [...l.rgba.slice(0, 3), Number(opacity.value)]; sceneChanged(); });
+    const tr = el('tr', {}, el('td', {}, show), el('td', { textContent: l.name }), el('td', {}, colour),
+                  el('td', {}, opacity));
     tr.dataset.label = String(l.id);
     return tr;
   }));

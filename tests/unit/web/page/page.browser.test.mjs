@@ -201,6 +201,9 @@ test('the admin page builds scenes from its controls', async () => {
     assert.equal(s.dataset, 'mr2');
     assert.deepEqual(s.scene.labels.map((l) => [l.id, l.visible]), [[1, false], [2, true]]);
     assert.ok(near(s.scene.labels[1].rgba, [40 / 255, 200 / 255, 60 / 255, 1], 1e-3), 'colours from 0-255 tables');
+    await page.fill('#label-table tbody tr[data-label="2"] input[type=range]', '0.3');
+    s = await settled(rec);
+    assert.ok(Math.abs(s.scene.labels[1].rgba[3] - 0.3) < 1e-9, 'label opacity');
     assert.deepEqual(rec.errors, []);
   } finally { await ctx.close(); }
 });
