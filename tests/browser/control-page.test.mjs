@@ -1,7 +1,8 @@
 // @brief Browser tests of the control page (issue 5): Debian's Chromium, driven by playwright-core,
 // against a real lightbox-server, two lightbox-nodes and a real Orthanc (lib/stack.mjs).
-// The tests run in order on one stack: log in, choose the bundled CT, switch a preset, rotate by
-// dragging, ingest from the PACS, and a viewer account refused the admin actions.
+// The tests run in order on one stack: log in, choose the bundled CT (its preview, then its
+// light-field DVI frame), switch a preset, rotate by dragging, ingest from the PACS, and a viewer
+// account refused the admin actions.
 import assert from 'node:assert/strict';
 import fs from 'node:fs';
 import path from 'node:path';
@@ -101,6 +102,23 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     assert.equal(shown.width, ctFrame.image.width);
     await waitFor('#epoch to show the CT epoch', async () => (await shownEpoch(page)) >= epoch,
                   { timeoutMs: 10000 });
+  });
+
+  step('the composed light-field DVI frame of that scene follows, shown in the DVI strip', async () => {
+    // The full light-field epoch comes after the preview epoch, on the display's one DVI output.
+    const display = JSON.parse(fs.readFileSync(stack.displayFile, 'utf8'));
+    const dvi = await waitFor(`dvi-0-0 of an epoch after ${ctFrame.epoch}`, async () => {
+      const p = await fetchPreview(page, 'dvi-0-0');
+      return p.status === 200 && p.epoch > ctFrame.epoch ? p : null;
+    }, { timeoutMs: 2 * FRAME_MS, intervalMs: 250 });
+    const image = await decodeJpeg(page, dvi.bytes);
+    assert.deepEqual([image.width, image.height], [display.dvi.width, display.dvi.height], 'a whole DVI frame');
+    assert.ok(greyStdDev(image) > 5, 'the DVI frame is not blank');
+    const outputs = (await stack.admin.call('GET', '/api/outputs')).json.outputs;
+    assert.deepEqual(outputs.map((o) => o.name).sort(), ['dvi-0-0', 'viewer'], 'one DVI output and the viewer');
+    const thumb = await waitFor('#dvi-strip to show dvi-0-0', () => previewShown(page, '#dvi-strip [data-output="dvi-0-0"] img'),
+                                { timeoutMs: 15000, intervalMs: 100 });
+    assert.deepEqual([thumb.width, thumb.height], [display.dvi.width, display.dvi.height]);
   });
 
   /// Waits for a preview of epoch >= e and for #preview to show something other than `was`.
