@@ -328,9 +328,9 @@ struct WebServer::Impl {
             const display::Scene parsed =
                 display::parseScene(c.body["scene"], "scene");  // throws ConfigError: 400
             if (parsed.clipPlanes.size() > kMaxSceneClipPlanes)
-                throw BadRequestError("scene: clip_planes has " +
-                                      std::to_string(parsed.clipPlanes.size()) + " planes, at most " +
-                                      std::to_string(kMaxSceneClipPlanes) + " are rendered");
+                throw BadRequestError(
+                    "scene: clip_planes has " + std::to_string(parsed.clipPlanes.size()) +
+                    " planes, at most " + std::to_string(kMaxSceneClipPlanes) + " are rendered");
             if (parsed.transferFunction.points.size() > kMaxTransferFunctionPoints)
                 throw BadRequestError("scene: transfer_function.points has more than " +
                                       std::to_string(kMaxTransferFunctionPoints) + " points");
@@ -359,9 +359,8 @@ struct WebServer::Impl {
             if (!list.is_array()) throw std::runtime_error("backend outputs() is not a list");
             sendJson(c.res, 200, {{"outputs", list}});
         });
-        route("GET", "/api/scene", Access::User, "", [this](Call& c) {
-            sendJson(c.res, 200, backend.sceneState());
-        });
+        route("GET", "/api/scene", Access::User, "",
+              [this](Call& c) { sendJson(c.res, 200, backend.sceneState()); });
 
         // Administration.
         route("GET", "/api/nodes", Access::Admin, "", [this](Call& c) {
@@ -418,17 +417,20 @@ struct WebServer::Impl {
             }
             c.audit["fields"] = fields;
             bool any = false;
-            for (const auto& [k, v] : c.body["query"].items()) any = any || !v.get<std::string>().empty();
+            for (const auto& [k, v] : c.body["query"].items())
+                any = any || !v.get<std::string>().empty();
             if (!any)
-                throw BadRequestError("a PACS query needs at least one of patient_id, patient_name, "
-                                      "study_uid, study_date, modality, accession");
+                throw BadRequestError(
+                    "a PACS query needs at least one of patient_id, patient_name, "
+                    "study_uid, study_date, modality, accession");
             sendJson(c.res, 200, {{"results", backend.pacsQuery(c.body["query"])}});
         });
         route("POST", "/api/ingest/pacs", Access::Admin, "ingest.pacs", [this](Call& c) {
             const std::string& study = stringField(c.body, "study_uid");
             const std::string& series = stringField(c.body, "series_uid");
             if (!isUid(study) || !isUid(series))
-                throw BadRequestError("study_uid and series_uid must be DICOM UIDs (digits and dots)");
+                throw BadRequestError(
+                    "study_uid and series_uid must be DICOM UIDs (digits and dots)");
             std::string job = backend.startPacsIngest(study, series);
             c.audit["job"] = job;
             sendJson(c.res, 202, {{"job", job}});

@@ -34,8 +34,9 @@ public:
         } else {
             j["modality"] = "MR";
             j["value_range"] = {0, 4000};
-            j["labels"] = json::array({{{"value", 1}, {"name", "liver"}, {"color", {220, 120, 80}}},
-                                       {{"value", 2}, {"name", "kidney"}, {"color", {40, 200, 60}}}});
+            j["labels"] =
+                json::array({{{"value", 1}, {"name", "liver"}, {"color", {220, 120, 80}}},
+                             {{"value", 2}, {"name", "kidney"}, {"color", {40, 200, 60}}}});
             j["has_labels"] = true;
         }
         return j;

@@ -13,7 +13,8 @@
 namespace lightbox::web::test {
 
 /// Datasets "ct1" and "mr2" (patient "DOE^JANE", id "PID-4711" on ct1), nodes "n1" and "n2",
-/// outputs "viewer" and "dvi-0-0" (images) and "dvi-1-0" (none composed yet). Every method appends "<name> <args>" to calls() before anything else.
+/// outputs "viewer" and "dvi-0-0" (images) and "dvi-1-0" (none composed yet). Every method appends
+/// "<name> <args>" to calls() before anything else.
 class RecordingBackend : public ControlBackend {
 public:
     static constexpr const char* kPatientName = "DOE^JANE";
@@ -70,8 +71,7 @@ public:
     nlohmann::json sceneState() override {
         note("sceneState");
         std::lock_guard lock(mutex_);
-        if (submits_.empty())
-            return {{"dataset", nullptr}, {"scene", nullptr}, {"epoch", epoch_}};
+        if (submits_.empty()) return {{"dataset", nullptr}, {"scene", nullptr}, {"epoch", epoch_}};
         return {{"dataset", submits_.back().first},
                 {"scene", submits_.back().second},
                 {"epoch", epoch_}};
@@ -79,13 +79,21 @@ public:
     nlohmann::json outputs() override {
         note("outputs");
         std::lock_guard lock(mutex_);
-        return nlohmann::json::array(
-            {{{"name", "viewer"}, {"kind", "viewer"}, {"width", 640}, {"height", 480},
-              {"epoch", epoch_}},
-             {{"name", "dvi-0-0"}, {"kind", "dvi"}, {"width", 1920}, {"height", 1080},
-              {"epoch", epoch_ - 1}},
-             {{"name", "dvi-1-0"}, {"kind", "dvi"}, {"width", 1920}, {"height", 1080},
-              {"epoch", 0}}});
+        return nlohmann::json::array({{{"name", "viewer"},
+                                       {"kind", "viewer"},
+                                       {"width", 640},
+                                       {"height", 480},
+                                       {"epoch", epoch_}},
+                                      {{"name", "dvi-0-0"},
+                                       {"kind", "dvi"},
+                                       {"width", 1920},
+                                       {"height", 1080},
+                                       {"epoch", epoch_ - 1}},
+                                      {{"name", "dvi-1-0"},
+                                       {"kind", "dvi"},
+                                       {"width", 1920},
+                                       {"height", 1080},
+                                       {"epoch", 0}}});
     }
     /// The bytes of an output's image: not a decodable JPEG, only its markers around the name.
     static std::string fakeJpeg(const std::string& output) {

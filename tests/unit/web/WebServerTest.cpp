@@ -706,8 +706,7 @@ TEST_F(WebServerTest, OutputsSceneStateAndPreviewsCarryTheirEpoch) {
     ASSERT_EQ(v.login("rad1", "viewer password"), 200);
     state = v.send("GET", "/api/scene");
     ASSERT_EQ(state->status, 200);
-    EXPECT_EQ(json::parse(state->body),
-              (json{{"dataset", "mr2"}, {"scene", scene}, {"epoch", 8}}));
+    EXPECT_EQ(json::parse(state->body), (json{{"dataset", "mr2"}, {"scene", scene}, {"epoch", 8}}));
     auto viewer = v.send("GET", "/api/preview/viewer.jpg");
     EXPECT_EQ(viewer->get_header_value("X-Lightbox-Epoch"), "8");
 }
