@@ -4,6 +4,7 @@
 #include "app/IngestJobs.h"
 #include "app/SceneDriver.h"
 #include "app/ServerControl.h"
+#include "app/SpaceMouseSteering.h"
 
 #include "lightbox/bricks/BrickLibrary.h"
 #include "lightbox/compose/FrameComposer.h"
@@ -229,6 +230,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
     std::unique_ptr<IngestJobs> jobs;
     std::unique_ptr<ServerControl> control;
     std::unique_ptr<web::WebServer> webServer;
+    std::unique_ptr<SpaceMouseSteering> steering;
     std::thread initialSceneThread;
     if (o.webPort) {
         driver = std::make_unique<SceneDriver>(coord, displayText, composer.displayModel());
@@ -262,6 +264,13 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         if (const auto pw = webServer->accounts().ensureAdmin()) {
             std::printf("lightbox-server: admin password: %s\n", pw->c_str());
             if (!o.adminPasswordFile.empty()) writeSecret(o.adminPasswordFile, *pw);
+        }
+        if (o.spaceMouse || !o.spaceMouseReplay.empty()) {
+            fs::path config = o.spaceMouseConfig;
+            if (config.empty()) config = fs::path(LIGHTBOX_SOURCE_CONFIG_DIR) / "input" / "spacemouse.json";
+            auto mouse = std::make_unique<input::SpaceMouseController>(
+                input::SpaceMouseController::makeSource(o.spaceMouseReplay), input::loadMotionConfig(config));
+            steering = std::make_unique<SpaceMouseSteering>(std::move(mouse), *driver, *control);
         }
         webServer->start();
         std::printf("lightbox-server: control page at https://localhost:%d/\n", webServer->port());
@@ -321,10 +330,12 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
             {"nodes_died", cs.nodesDied},
             {"nodes", nodes}};
         report["failures"] = presented.failures;
+        if (steering) report["spacemouse_epochs"] = steering->epochsSubmitted();
         writeAtomically(o.statsFile, report.dump(2) + "\n");
     };
     const auto finish = [&] {
         if (webServer) webServer->stop();
+        steering.reset();
         if (initialSceneThread.joinable()) initialSceneThread.join();
         grpc->shutdown();
         grpc.reset();

@@ -37,6 +37,9 @@ struct ServerRunOptions {
     std::filesystem::path initialScene;         ///< shown once the nodes are there (with dataset)
     std::filesystem::path presetsDir;           ///< config/presets (default: the source's)
     std::filesystem::path ingestBinary;         ///< default: lightbox-ingest next to the server
+    bool spaceMouse = false;                    ///< steer the scene with a USB SpaceMouse
+    std::filesystem::path spaceMouseReplay;     ///< ... or with a recording of one
+    std::filesystem::path spaceMouseConfig;     ///< default: config/input/spacemouse.json
 };
 
 /// Serves until `stop` (or until the frames are rendered when a scene is given) and returns

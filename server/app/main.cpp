@@ -86,6 +86,12 @@ int main(int argc, char** argv) {
     app.add_option("--presets", o.presetsDir, "Transfer-function presets (default: config/presets)");
     app.add_option("--ingest-binary", o.ingestBinary, "lightbox-ingest (default: next to this program)");
 
+    app.add_flag("--spacemouse", o.spaceMouse, "Steer the scene with a USB 3Dconnexion SpaceMouse (hot-plug)");
+    app.add_option("--spacemouse-replay", o.spaceMouseReplay, "... or with a recording of one (lightbox-spacemouse record)")
+        ->check(CLI::ExistingFile);
+    app.add_option("--spacemouse-config", o.spaceMouseConfig, "Dead zone and sensitivity (default: config/input/spacemouse.json)")
+        ->check(CLI::ExistingFile);
+
     transport::GrpcClientOptions health;
     auto* healthCmd = app.add_subcommand(
         "health", "Ask a running server's gRPC health service (Kubernetes probes); exit 0 if serving");
@@ -118,6 +124,8 @@ int main(int argc, char** argv) {
         if (expected > 0) o.expectedNodes = expected;
         if (webPort >= 0) o.webPort = webPort;
         if (!pacs.empty()) o.pacs = pacs;
+        if ((o.spaceMouse || !o.spaceMouseReplay.empty()) && !o.webPort)
+            throw std::invalid_argument("--spacemouse needs --web-port (the page shows what it steers)");
         if (!o.initialScene.empty() && !o.webPort)
             throw std::invalid_argument("--initial-scene needs --web-port");
         return server::runServer(o, stopRequested);

@@ -68,13 +68,14 @@ cv::Mat decodeJpeg(const std::string& bytes) {
 class ServerWeb : public Cluster {
 protected:
     /// The server with the control page, and two nodes; returns the web port.
-    int startServing() {
+    int startServing(std::vector<std::string> extra = {}) {
         fs::create_directories(dir_ / "incoming");
         const fs::path webPortFile = dir_ / "web-port";
-        const int port = startServer({"--web-port", "0", "--web-port-file", webPortFile.string(),
+        std::vector<std::string> args{"--web-port", "0", "--web-port-file", webPortFile.string(),
                                       "--admin-password-file", (dir_ / "admin-password").string(),
-                                      "--ingest-root", (dir_ / "incoming").string()},
-                                     2);
+                                      "--ingest-root", (dir_ / "incoming").string()};
+        args.insert(args.end(), extra.begin(), extra.end());
+        const int port = startServer(args, 2);
         startNode("a", port);
         startNode("b", port);
         for (int i = 0; i < 200 && !fs::exists(webPortFile); ++i)
@@ -284,4 +285,32 @@ TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
     const json remaining = api.getJson("/api/datasets");
     for (const auto& d : remaining["datasets"]) EXPECT_NE(d["id"], id);
     EXPECT_EQ(api.get("/api/datasets/" + id)->status, 404);
+}
+
+// A recorded SpaceMouse push to the right moves the shown volume right, and only right: the
+// recording's crosstalk (a few counts on y and rz) is inside the dead zone. At full deflection
+// the mapping moves 150 mm/s (config/input/spacemouse.json); the cap is fully deflected for
+// 16 ms and at 200 of 350 counts for 16 ms before that, so the push is 2.4 mm to 4 mm.
+TEST_F(ServerWeb, ReplayedSpaceMousePushMovesTheVolumeRight) {
+    const fs::path recording = sourceDir() / "tests" / "unit" / "input" / "data" / "navigator-push-x.rec";
+    const int port = startServing({"--spacemouse-replay", recording.string(), "--initial-scene",
+                                   dvrScene_.string(), "--dataset", "blobs"});
+    ApiClient api(port, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(api.login("admin", adminPassword_), 200);
+    const std::vector<double> before = readJson(dvrScene_)["model"]["matrix"];
+    json state;
+    const auto deadline = Clock::now() + std::chrono::seconds(120);
+    while (Clock::now() < deadline) {
+        state = api.getJson("/api/scene");
+        if (state["scene"].is_object() && state["scene"]["model"]["matrix"][3].get<double>() != before[3]) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    ASSERT_TRUE(state["scene"].is_object()) << state.dump();
+    const std::vector<double> after = state["scene"]["model"]["matrix"];
+    const double dx = after[3] - before[3];
+    EXPECT_GT(dx, 2.4);
+    EXPECT_LT(dx, 4.0);
+    for (int i : {0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15})
+        EXPECT_NEAR(after[std::size_t(i)], before[std::size_t(i)], 1e-9) << "matrix entry " << i;
+    EXPECT_EQ(state["dataset"], "blobs");
 }
