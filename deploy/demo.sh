@@ -38,6 +38,22 @@ if [ $standalone = 1 ]; then
 fi
 
 "$root/deploy/make-dev-ca.sh" "$out/dev-ca" >/dev/null
+out=$(cd "$out" && pwd)
+cluster=$root/config/clusters/localhost.json
+if [ "$out" != "$root/out" ]; then
+  # The shipped cluster file names out/; another output folder gets its own copy.
+  cluster=$out/cluster.json
+  python3 - "$cluster" "$out" "$root" <<'PY'
+import json, sys
+path, out, root = sys.argv[1:]
+c = json.load(open(root + "/config/clusters/localhost.json"))
+c["server"]["data_dir"] = out + "/data"
+c["display"] = root + "/config/displays/holovizio-96.json"
+c["tls"].update(cert=out + "/dev-ca/server.pem", key=out + "/dev-ca/server.key", ca=out + "/dev-ca/ca.pem")
+c["token_file"] = out + "/dev-ca/token"
+json.dump(c, open(path, "w"), indent=2)
+PY
+fi
 pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
@@ -48,7 +64,7 @@ if [ $serve = 1 ]; then
   mkdir -p "$out/incoming"
   roots=(--ingest-root "$out/incoming")
   [ -d "$root/../shared/data" ] && roots+=(--ingest-root "$root/../shared/data")
-  "$build/bin/lightbox-server" --cluster "$root/config/clusters/localhost.json" \
+  "$build/bin/lightbox-server" --cluster "$cluster" \
     --data-dir "$out/data" --port 0 --port-file "$portfile" --expect-nodes 2 \
     --web-port "${LIGHTBOX_WEB_PORT:-8443}" --initial-scene "$scene" --dataset ct-abdomen \
     "${roots[@]}" &
@@ -67,7 +83,7 @@ if [ $serve = 1 ]; then
   exit 0
 fi
 # A free port (--port 0), written to a file the nodes read.
-"$build/bin/lightbox-server" --cluster "$root/config/clusters/localhost.json" \
+"$build/bin/lightbox-server" --cluster "$cluster" \
   --data-dir "$out/data" --port 0 --port-file "$portfile" --scene "$scene" --frames 1 \
   --out "$out" --stats "$out/cluster-stats.json" &
 server=$!

@@ -217,7 +217,7 @@ protected:
         const fs::path dvi = dir_ / "dvi";
         const int port = startServer({"--scene", scene.string(), "--frames", "1", "--out",
                                       dvi.string(), "--stats", (dir_ / "stats.json").string()},
-                                     2);
+                                     2, 0, 3000);  // no failover here: a loaded CI machine must not trigger one
         auto& a = startNode("a", port, {"--exit-after", "1"});
         auto& b = startNode("b", port, {"--exit-after", "1"});
         const auto s = server_->wait();

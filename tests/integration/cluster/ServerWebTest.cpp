@@ -75,7 +75,7 @@ protected:
                                       "--admin-password-file", (dir_ / "admin-password").string(),
                                       "--ingest-root", (dir_ / "incoming").string()};
         args.insert(args.end(), extra.begin(), extra.end());
-        const int port = startServer(args, 2);
+        const int port = startServer(args, 2, 0, 3000);  // failover is the cluster tests' job
         startNode("a", port);
         startNode("b", port);
         for (int i = 0; i < 200 && !fs::exists(webPortFile); ++i)
