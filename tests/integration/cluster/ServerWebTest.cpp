@@ -234,6 +234,21 @@ TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
     EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore);
     EXPECT_EQ(api.getJson("/api/epoch")["epoch"], 0);
 
+    // A folder without images: the job fails with lightbox-ingest's one-line reason.
+    fs::create_directories(dir_ / "incoming" / "empty");
+    std::ofstream(dir_ / "incoming" / "empty" / "notes.txt") << "not DICOM\n";
+    r = api.post("/api/ingest/folder", {{"path", "empty"}});
+    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "");
+    const std::string failedJob = json::parse(r->body)["job"];
+    auto failed = waitFor(api, "/api/ingest/" + failedJob, [](const httplib::Response& a) {
+        return a.status == 200 && json::parse(a.body).value("done", false);
+    });
+    ASSERT_TRUE(failed && failed->status == 200);
+    const json failure = json::parse(failed->body);
+    EXPECT_FALSE(failure.value("error", "").empty()) << failure.dump();
+    EXPECT_FALSE(failure.contains("dataset"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore);
+
     r = api.post("/api/ingest/folder", {{"path", "mr"}});
     ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "");
     const std::string job = json::parse(r->body)["job"];
