@@ -48,6 +48,7 @@ const summary = (v) => ({ p50: round1(percentile(v, 0.5)), p95: round1(percentil
 const loadAtStart = os.loadavg()[0];
 const stack = new Stack();
 let browser;
+let sampling = false;
 try {
   await stack.start({ withCt: datasetKind === 'ct', withPacs: false });
   const dataset = datasetKind === 'ct' ? stack.ctId : stack.phantomId;
@@ -98,13 +99,17 @@ try {
 
   // The DVI output's epoch, sampled every 20 ms for the whole run: the first time each is seen.
   const dviSeen = [];
-  let sampling = true;
+  sampling = true;
   const sampler = (async () => {
     let last = -1;
     while (sampling) {
-      const r = await stack.admin.call('GET', '/api/outputs');
-      const o = r.status === 200 && r.json.outputs.find((x) => x.name === 'dvi-0-0');
-      if (o && o.epoch !== last) { dviSeen.push({ t: Date.now(), epoch: o.epoch }); last = o.epoch; }
+      try {
+        const r = await stack.admin.call('GET', '/api/outputs');
+        const o = r.status === 200 && r.json.outputs.find((x) => x.name === 'dvi-0-0');
+        if (o && o.epoch !== last) { dviSeen.push({ t: Date.now(), epoch: o.epoch }); last = o.epoch; }
+      } catch (e) {
+        if (sampling) process.stderr.write(`[bench] GET /api/outputs: ${e.message}\n`);
+      }
       await sleep(20);
     }
   })();
@@ -195,6 +200,7 @@ try {
   process.stderr.write(`${e.stack}\n${stack.tails()}\n`);
   process.exitCode = 1;
 } finally {
+  sampling = false;
   if (browser) await browser.close().catch(() => {});
   await stack.stop();
 }

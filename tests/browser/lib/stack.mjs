@@ -215,9 +215,11 @@ export class Stack {
       display: this.displayFile,
       tls: { cert: 'ca/server.pem', key: 'ca/server.key', ca: 'ca/ca.pem', require_client_cert: false },
       token_file: 'ca/token',
-      // Generous deadlines: two nodes and Chromium share two cores with llvmpipe.
+      // Generous deadlines: two nodes, Chromium and Orthanc share two cores with llvmpipe, and
+      // these tests are not about failover (tests/integration/cluster is): a loaded machine that
+      // stalls for a few seconds must not cost the nodes.
       heartbeat_interval_ms: 250,
-      dead_after_ms: 3000,
+      dead_after_ms: 15000,
       expected_nodes: 1,
     }, null, 2));
     this.webDataDir = path.join(this.dir, 'web');
