@@ -50,8 +50,8 @@ SceneDriver::~SceneDriver() {
 std::uint64_t SceneDriver::submit(const std::string& datasetId, const nlohmann::json& scene) {
     std::lock_guard lock(m_);
     // Under the lock: epochs and the driver's record of them stay in the same order.
-    const std::uint64_t epoch =
-        coord_.submit(datasetId, previewJson_ ? *previewJson_ : displayJson_, scene.dump());
+    const std::uint64_t epoch = coord_.submit(datasetId, previewJson_ ? *previewJson_ : displayJson_,
+                                              scene.dump(), /*measured=*/!previewJson_);
     latest_ = epoch;
     dataset_ = datasetId;
     scene_ = scene;

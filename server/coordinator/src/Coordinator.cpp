@@ -404,7 +404,7 @@ void Coordinator::tileReceived(cluster::RenderedTile tile) {
             return drop(stats_.droppedBadSize);
         if (p.have[tile.image]) return drop(stats_.droppedDuplicate);
         if (Node* n = sender) {
-            if (tile.renderMs > 0) {
+            if (tile.renderMs > 0 && p.measured) {
                 n->epochSumMs += tile.renderMs;
                 ++n->epochTiles;
             }
@@ -422,12 +422,12 @@ void Coordinator::tileReceived(cluster::RenderedTile tile) {
 // ---------------------------------------------------------------- server side
 
 std::uint64_t Coordinator::submit(std::string datasetId, std::string displayJson,
-                                  std::string sceneJson) {
+                                  std::string sceneJson, bool measured) {
     std::shared_ptr<const display::DisplayModel> model;
     {
         std::lock_guard lk(mu_);
         if (stopping_) throw std::logic_error("coordinator is shut down");
-        if (lastDisplay_ && displayJson == lastDisplayJson_) model = lastDisplay_;
+        if (const auto it = displays_.find(displayJson); it != displays_.end()) model = it->second;
     }
     if (!model) {
         // Parsed outside the lock: a 96-projector description takes a moment.
@@ -439,14 +439,15 @@ std::uint64_t Coordinator::submit(std::string datasetId, std::string displayJson
     std::uint64_t epoch;
     {
         std::lock_guard lk(mu_);
-        lastDisplay_ = model;
-        lastDisplayJson_ = displayJson;
+        if (displays_.size() >= 4 && !displays_.count(displayJson)) displays_.clear();
+        displays_[displayJson] = model;
         epoch = nextEpoch_++;
         const auto images = static_cast<std::size_t>(model->imageCount());
         Pending p;
         p.scene = cluster::SceneEpoch{epoch, std::move(datasetId), std::move(displayJson),
                                       std::move(sceneJson)};
         p.display = model;
+        p.measured = measured;
         p.submittedAt = Clock::now();
         p.owner.assign(images, std::string());
         p.tiles.resize(images);

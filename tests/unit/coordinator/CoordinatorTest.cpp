@@ -140,6 +140,29 @@ TEST(Coordinator, RebalancesTowardsAThreeTimesFasterNodeWithoutFlapping) {
     EXPECT_NEAR(table[1].meanTileMs, 0.5, 0.05);
 }
 
+// The control page's preview epochs are submitted unmeasured: their tile times must not move
+// the light field's ranges, however different the nodes report.
+TEST(Coordinator, UnmeasuredEpochsDoNotSteerTheRebalancing) {
+    auto opts = fastOptions(2);
+    opts.rebalance.minSamples = 4;
+    Coordinator c(opts);
+    FakeNode slow(c, "slow", 1.5), fast(c, "fast", 0.5);
+    slow.start();
+    fast.start();
+    for (int k = 0; k < 6; ++k) {
+        const auto e = c.submit("ct", smallLightFieldJson(), R"({"mode": "dvr"})", /*measured=*/false);
+        ASSERT_NE(c.waitForFrame(e, 10s), nullptr) << "epoch " << e;
+        EXPECT_EQ(slow.sink().imagesFor(e).size(), 48u) << "epoch " << e;
+    }
+    // Measured epochs then move the ranges towards the fast node.
+    std::uint64_t e = 0;
+    for (int k = 0; k < 4; ++k) {
+        e = submitSmall(c);
+        ASSERT_NE(c.waitForFrame(e, 10s), nullptr);
+    }
+    EXPECT_LT(slow.sink().imagesFor(e).size(), 40u);
+}
+
 TEST(Coordinator, StaticPolicyKeepsEqualRanges) {
     auto opts = fastOptions(2);
     opts.rebalance.policy = RebalancePolicy::Static;

@@ -107,7 +107,10 @@ public:
 
     /// A new epoch (strictly increasing, from 1), sent to the active nodes at once (or once
     /// expectedNodes are active). Throws display::ConfigError for a display it cannot parse.
-    std::uint64_t submit(std::string datasetId, std::string displayJson, std::string sceneJson);
+    /// measured = false: its tile times do not steer the rebalancing (a one-image preview's
+    /// tile, with its working-set change, says little about a node's share of the display).
+    std::uint64_t submit(std::string datasetId, std::string displayJson, std::string sceneJson,
+                         bool measured = true);
 
     /// Sends work out now, with the nodes there are, instead of waiting for expectedNodes.
     void startNow();
@@ -163,6 +166,7 @@ private:
         std::chrono::steady_clock::time_point submittedAt;
         int received = 0;
         bool dispatched = false;
+        bool measured = true;
     };
 
     struct Outgoing {
@@ -211,8 +215,8 @@ private:
     std::uint64_t nextEpoch_ = 1;
     std::uint64_t lastComplete_ = 0;
     std::shared_ptr<const Frame> lastFrame_;
-    std::string lastDisplayJson_;
-    std::shared_ptr<const display::DisplayModel> lastDisplay_;
+    /// Parsed displays by their JSON (a few: the control page alternates preview and display).
+    std::map<std::string, std::shared_ptr<const display::DisplayModel>> displays_;
     Plan plan_;
     bool started_ = false;
     bool stopping_ = false;
