@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 
 namespace lightbox::server {
@@ -28,6 +29,15 @@ std::optional<std::string> centralViewerPreviewDisplay(const display::DisplayMod
     return j.dump();
 }
 
+nlohmann::json previewScene(nlohmann::json scene) {
+    double step = 0.5;  // SCENE.md's default
+    if (scene.contains("quality") && scene["quality"].contains("step_voxels") &&
+        scene["quality"]["step_voxels"].is_number())
+        step = scene["quality"]["step_voxels"].get<double>();
+    scene["quality"]["step_voxels"] = std::max(step, kPreviewStepVoxels);
+    return scene;
+}
+
 SceneDriver::SceneDriver(coordinator::Coordinator& coordinator, std::string displayJson,
                          const display::DisplayModel& display)
     : coord_(coordinator), displayJson_(std::move(displayJson)) {
@@ -50,8 +60,9 @@ SceneDriver::~SceneDriver() {
 std::uint64_t SceneDriver::submit(const std::string& datasetId, const nlohmann::json& scene) {
     std::lock_guard lock(m_);
     // Under the lock: epochs and the driver's record of them stay in the same order.
-    const std::uint64_t epoch = coord_.submit(datasetId, previewJson_ ? *previewJson_ : displayJson_,
-                                              scene.dump(), /*measured=*/!previewJson_);
+    const std::uint64_t epoch =
+        previewJson_ ? coord_.submit(datasetId, *previewJson_, previewScene(scene).dump(), /*measured=*/false)
+                     : coord_.submit(datasetId, displayJson_, scene.dump());
     latest_ = epoch;
     dataset_ = datasetId;
     scene_ = scene;

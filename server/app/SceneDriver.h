@@ -25,6 +25,12 @@ namespace lightbox::server {
 /// screen's aspect. nullopt for displays that are not light fields.
 std::optional<std::string> centralViewerPreviewDisplay(const display::DisplayModel& d, int height = 240);
 
+/// The preview's step: one voxel of the level sampled, at least. Half the samples of the
+/// default 0.5 at 43.7 dB against the full-quality image (docs/benchmarks/render), for a
+/// 320x240 JPEG that is gone by the next change; the light field keeps the scene's own step.
+inline constexpr double kPreviewStepVoxels = 1.0;
+nlohmann::json previewScene(nlohmann::json scene);
+
 class SceneDriver {
 public:
     SceneDriver(coordinator::Coordinator& coordinator, std::string displayJson,

@@ -155,8 +155,13 @@ TEST_F(ServerWeb, ScenePreviewIsTheCentralViewersImageAndTheLightFieldFollows) {
                                                       {"look_at", {0, 0, 0}}, {"up", {0, 1, 0}},
                                                       {"fov_y_deg", fov}}}})
                                         .dump();
+    // The preview samples one voxel per step (SceneDriver.h); so does the reference.
+    json previewScene = scene;
+    previewScene["quality"]["step_voxels"] = 1.0;
+    const fs::path previewSceneFile = dir_ / "preview-scene.json";
+    std::ofstream(previewSceneFile) << previewScene.dump();
     const auto ref = runProcess({bin("lightbox-node"), "render", "--store", store_.string(), "--display",
-                                 viewerDisplay.string(), "--scene", dvrScene_.string(), "--out",
+                                 viewerDisplay.string(), "--scene", previewSceneFile.string(), "--out",
                                  (dir_ / "viewer").string(), "--threads", "1"},
                                 dir_);
     ASSERT_EQ(ref.exitCode, 0) << ref.err;

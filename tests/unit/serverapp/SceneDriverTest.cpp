@@ -70,6 +70,9 @@ TEST(SceneDriver, PreviewFirstThenTheFullFrameUnlessSomethingNewerCame) {
     EXPECT_FALSE(driver.isPreview(e2));
     EXPECT_EQ(driver.state()["scene"], kScene);
 
+    EXPECT_EQ(server::previewScene(kScene)["quality"]["step_voxels"], 1.0);
+    EXPECT_EQ(server::previewScene({{"quality", {{"step_voxels", 2.0}}}})["quality"]["step_voxels"], 2.0);
+
     // Two changes before the first preview is shown: the older preview brings nothing.
     const auto e3 = driver.submit("ct", kScene);
     const auto e4 = driver.submit("ct", {{"mode", "mip"}});
