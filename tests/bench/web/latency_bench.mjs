@@ -20,7 +20,7 @@ import { fileURLToPath } from 'node:url';
 
 import { fetchPreview, launchBrowser, login, newContext, trackScenePosts } from '../../browser/lib/page.mjs';
 import { sleep, waitFor } from '../../browser/lib/processes.mjs';
-import { Stack, sourceDir } from '../../browser/lib/stack.mjs';
+import { Stack, binDir, sourceDir } from '../../browser/lib/stack.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
@@ -46,6 +46,17 @@ const summary = (v) => ({ p50: round1(percentile(v, 0.5)), p95: round1(percentil
                           min: round1(Math.min(...v)), max: round1(Math.max(...v)), n: v.length });
 
 const loadAtStart = os.loadavg()[0];
+// Which build ran: HEAD when the run starts and the executables' modification times (a build
+// that is newer than the commit, or relinked during the run, shows here).
+const gitAtStart = (() => {
+  try {
+    const g = (a) => execFileSync('git', ['-C', sourceDir, ...a], { encoding: 'utf8' }).trim();
+    return g(['rev-parse', '--short', 'HEAD']) + (g(['status', '--porcelain', '--untracked-files=no']) ? '+changes' : '');
+  } catch { return ''; }
+})();
+const binaryTimes = Object.fromEntries(['lightbox-server', 'lightbox-node', 'lightbox-ingest'].map((b) => {
+  try { return [b, fs.statSync(path.join(binDir, b)).mtime.toISOString()]; } catch { return [b, null]; }
+}));
 const stack = new Stack();
 let browser;
 let sampling = false;
@@ -166,11 +177,11 @@ try {
   const outputs = (await stack.admin.call('GET', '/api/outputs')).json.outputs;
   const viewer = outputs.find((o) => o.name === 'viewer') || {};
   const nodes = (await stack.admin.call('GET', '/api/nodes')).json.nodes;
-  const git = (a) => { try { return execFileSync('git', ['-C', sourceDir, ...a], { encoding: 'utf8' }).trim(); } catch { return ''; } };
   const result = {
     what: 'control change in the page -> first preview frame showing it (issue 5)',
     date: new Date().toISOString(),
-    commit: git(['rev-parse', '--short', 'HEAD']) + (git(['status', '--porcelain', '--untracked-files=no']) ? '+changes' : ''),
+    commit: gitAtStart,
+    binaries_modified: binaryTimes,
     dataset,
     display: `holovizio-16 (every 6th projector of holovizio-96, ${stack.projectors} x 320x240, one DVI output)`,
     viewer_preview: `${viewer.width}x${viewer.height}`,
