@@ -189,16 +189,21 @@ describe('control page in Chromium', { timeout: 540000 }, () => {
     const scene = (await stack.admin.call('GET', '/api/scene')).json;
     await waitFor('#epoch to advance', async () => (await shownEpoch(page)) >= epoch, { timeoutMs: 10000 });
     assert.ok((await shownEpoch(page)) > beforeEpoch);
-    // The model matrix is still a rotation (orthonormal 3x3), and a different one.
+    // The model matrix is still a rotation times the page's uniform scale (orthogonal rows of
+    // one length, unchanged by the drag), and a different rotation.
     const m = scene.scene.model.matrix, m0 = beforeScene.scene.model.matrix;
-    const r = [0, 1, 2].map((i) => [m[4 * i], m[4 * i + 1], m[4 * i + 2]]);
+    const rows = (x) => [0, 1, 2].map((i) => [x[4 * i], x[4 * i + 1], x[4 * i + 2]]);
+    const dot = (a, b) => a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    const r = rows(m);
+    const scale2 = dot(r[0], r[0]);
+    assert.ok(Math.abs(scale2 - dot(rows(m0)[0], rows(m0)[0])) < 1e-6 * scale2, 'a drag keeps the scale');
     for (let i = 0; i < 3; i++) {
       for (let j = 0; j < 3; j++) {
-        const dot = r[i][0] * r[j][0] + r[i][1] * r[j][1] + r[i][2] * r[j][2];
-        assert.ok(Math.abs(dot - (i === j ? 1 : 0)) < 1e-6, `row ${i}.${j} = ${dot}: a rotation`);
+        const d = dot(r[i], r[j]) / scale2;
+        assert.ok(Math.abs(d - (i === j ? 1 : 0)) < 1e-6, `rows ${i}.${j} = ${d}: a scaled rotation`);
       }
     }
-    const delta = [0, 1, 2, 4, 5, 6, 8, 9, 10].reduce((s, k) => s + Math.abs(m[k] - m0[k]), 0);
+    const delta = [0, 1, 2, 4, 5, 6, 8, 9, 10].reduce((s, k) => s + Math.abs(m[k] - m0[k]), 0) / Math.sqrt(scale2);
     assert.ok(delta > 0.05, `the rotation changed (${delta})`);
     const { p } = await waitForNewPreview(epoch, beforeShown);
     assert.ok(changedFraction(p.image, ctFrame.image) > 0.02, 'the rotated CT looks different');
