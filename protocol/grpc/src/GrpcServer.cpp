@@ -259,8 +259,9 @@ struct GrpcServer::Impl {
             cv.notify_one();
             return true;
         }
-        void close() override {
+        void close(bool rejoinAfter = false) override {
             std::lock_guard lock(m);
+            if (!closed) rejoin = rejoinAfter;
             closed = true;
             cv.notify_one();
         }
@@ -268,6 +269,7 @@ struct GrpcServer::Impl {
         std::condition_variable cv;
         std::deque<cluster::WorkOrder> orders;
         bool closed = false;
+        bool rejoin = false;
     };
 
     class CoordinatorImpl final : public pb_coord::Coordinator::Service {
@@ -332,6 +334,13 @@ struct GrpcServer::Impl {
             }
             if (s_.stopping) return Status(StatusCode::UNAVAILABLE, "server shutting down");
             if (cancelled) return Status(StatusCode::CANCELLED, "work stream cancelled");
+            bool rejoin = false;
+            {
+                std::lock_guard lock(sink->m);
+                rejoin = sink->rejoin;
+            }
+            // Not OK: the client then takes it as a failure and registers again.
+            if (rejoin) return Status(StatusCode::ABORTED, "declared dead (silent past the deadline): register again");
             return Status::OK;
         }
 

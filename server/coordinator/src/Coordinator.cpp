@@ -112,9 +112,9 @@ int Coordinator::outstanding(const std::string& id) const {
     return count;
 }
 
-void Coordinator::queueClose(Node& n) {
+void Coordinator::queueClose(Node& n, bool rejoin) {
     if (!n.sink || n.closeQueued) return;
-    outbox_.push_back(Outgoing{n.id, n.sink, {}, true});
+    outbox_.push_back(Outgoing{n.id, n.sink, {}, true, rejoin});
     n.closeQueued = true;
 }
 
@@ -298,7 +298,8 @@ void Coordinator::markDead(Node& n, const std::string& reason) {
     ++stats_.nodesDied;
     spdlog::log(reason == "drained" ? spdlog::level::info : spdlog::level::warn,
                 "coordinator: node {} ({}) is dead: {}", n.id, n.caps.name, reason);
-    queueClose(n);
+    // Silent past a deadline is not leaving: a node that was only stalled registers again.
+    queueClose(n, reason != "drained" && reason != "removed");
     for (auto& [epoch, p] : pending_)
         for (std::size_t i = 0; i < p.owner.size(); ++i)
             if (!p.have[i] && p.owner[i] == n.id) p.owner[i].clear();
@@ -581,7 +582,7 @@ void Coordinator::flushOrders() {
             bool ok = true;
             try {
                 if (o.close)
-                    o.sink->close();
+                    o.sink->close(o.rejoin);
                 else
                     ok = o.sink->push(o.order);
             } catch (const std::exception& e) {

@@ -250,6 +250,44 @@ TEST_F(Cluster, FramesStayCoherentWhenANodeIsBehindASlowLossyLink) {
     EXPECT_EQ(epoch, 6u);
 }
 
+// A node stalled past the deadline (SIGSTOP: a load spike, a swapping host) is declared dead
+// and its images go to the other; once it runs again it registers anew and gets work, instead
+// of taking the closed stream for a drain and leaving.
+TEST_F(Cluster, StalledNodeDeclaredDeadRegistersAgainAndGetsWork) {
+    const fs::path stats = dir_ / "stats.json";
+    const int port = startServer({"--scene", dvrScene_.string(), "--frames", "40", "--stats",
+                                  stats.string()},
+                                 2);
+    startNode("a", port);
+    auto& b = startNode("b", port);
+    bool stalled = false;
+    for (int i = 0; i < 1200 && !stalled; ++i) {
+        const json j = readJson(stats);
+        if (j.is_object() && j["frames"].size() >= 3) {
+            b.kill(SIGSTOP);
+            std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // dead after 400 ms
+            b.kill(SIGCONT);
+            stalled = true;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_TRUE(stalled) << "no frames before the stall";
+    const auto s = server_->wait();
+    ASSERT_EQ(s.exitCode, 0) << s.err;
+    EXPECT_FALSE(b.exited()) << "the stalled node left: " << b.wait().err;
+    const json j = readJson(stats);
+    ASSERT_TRUE(j.is_object());
+    EXPECT_GE(j["nodes_died"].get<int>(), 1);
+    int deadB = 0, activeB = 0;
+    for (const auto& n : j["nodes"]) {
+        if (n["name"] != "b") continue;
+        if (n["state"] == 3) ++deadB;
+        if (n["state"] == 1 && n["tiles"].get<int>() > 0) ++activeB;
+    }
+    EXPECT_GE(deadB, 1) << j["nodes"].dump();
+    EXPECT_EQ(activeB, 1) << "b registered again and rendered: " << j["nodes"].dump();
+}
+
 TEST_F(Cluster, NodesReconnectToARestartedServer) {
     const int port = startServer({}, 2);
     auto& first = *server_;

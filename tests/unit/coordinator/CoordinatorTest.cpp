@@ -289,7 +289,7 @@ TEST(Coordinator, SilentNodesImagesAreReassignedWithinASecondOfItsDeadline) {
     ASSERT_NE(c.waitForFrame(e3, 10s), nullptr);
     EXPECT_TRUE(b.sink().ordersFor(e3).empty()) << "a dead node got new work";
     EXPECT_EQ(a.sink().imagesFor(e3).size() + d.sink().imagesFor(e3).size(), size_t(kImages));
-    EXPECT_TRUE(b.sink().closed());
+    EXPECT_TRUE(b.sink().closedForRejoin()) << "a silent node is asked to register again";
 
     const auto table = c.nodeTable();
     ASSERT_EQ(table.size(), 3u);
@@ -370,6 +370,7 @@ TEST(Coordinator, DrainStopsNewWorkAndClosesTheStreamWhenDone) {
     EXPECT_EQ(f1->epoch, e1);
     EXPECT_EQ(f1->tiles[95].nodeId, b.id());
     ASSERT_TRUE(b.sink().waitClosed(5s));
+    EXPECT_FALSE(b.sink().closedForRejoin()) << "a drained node leaves";
     const auto e2 = submitSmall(c);
     ASSERT_NE(c.waitForFrame(e2, 10s), nullptr);
     EXPECT_TRUE(b.sink().ordersFor(e2).empty());

@@ -71,9 +71,10 @@ public:
         if (forward) forward(order);
         return true;
     }
-    void close() override {
+    void close(bool rejoin = false) override {
         {
             std::lock_guard lk(mu_);
+            if (!closed_) rejoin_ = rejoin;
             closed_ = true;
         }
         cv_.notify_all();
@@ -81,6 +82,11 @@ public:
     bool closed() const {
         std::lock_guard lk(mu_);
         return closed_;
+    }
+    /// Closed with the request to register again (declared dead, not drained or removed).
+    bool closedForRejoin() const {
+        std::lock_guard lk(mu_);
+        return closed_ && rejoin_;
     }
     std::vector<RecordedOrder> orders() const {
         std::lock_guard lk(mu_);
@@ -114,6 +120,7 @@ private:
     mutable std::condition_variable cv_;
     std::vector<RecordedOrder> orders_;
     bool closed_ = false;
+    bool rejoin_ = false;
 };
 
 /// A render node: renders each ordered image in tileMs (sleeping), reports that time, heartbeats

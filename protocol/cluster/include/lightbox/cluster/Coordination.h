@@ -90,8 +90,10 @@ public:
     virtual ~WorkOrderSink() = default;
     /// Queues the order for the node; false once the stream is closed.
     virtual bool push(const WorkOrder& order) = 0;
-    /// Ends the stream (drain or remove a node).
-    virtual void close() = 0;
+    /// Ends the stream: on purpose (drain, remove: the node leaves), or with `rejoin` when the
+    /// node was declared dead (silent past a deadline): it should register again, since a
+    /// stalled but living node would otherwise be lost for good.
+    virtual void close(bool rejoin = false) = 0;
 };
 
 /// The server's side: the transport calls these (credentials already checked), from its own

@@ -174,6 +174,7 @@ private:
         std::shared_ptr<cluster::WorkOrderSink> sink;
         cluster::WorkOrder order;
         bool close = false;
+        bool rejoin = false;  ///< the node was declared dead: it should register again
     };
 
     struct Plan {
@@ -196,7 +197,7 @@ private:
     void abandon(std::map<std::uint64_t, Pending>::iterator it);
     int outstanding(const std::string& id) const;
     void closeDrained();
-    void queueClose(Node& n);
+    void queueClose(Node& n, bool rejoin = false);
     void markDead(Node& n, const std::string& reason);
 
     void flushOrders();
