@@ -59,8 +59,10 @@ protected:
     }
 
     /// A synthetic int16 raw volume with its JSON sidecar.
+    /// noisy: values that barely compress (a hash of the voxel), so the store is about as large
+    /// as the source and written out all through the ingest, not in one go at the end.
     fs::path writeRaw(const std::string& name, brick::Index3 d, brick::Vec3d spacing = {1, 1, 1},
-                      const std::string& extraJson = "") {
+                      const std::string& extraJson = "", bool noisy = false) {
         const auto raw = dir_ / (name + ".raw");
         std::ofstream f(raw, std::ios::binary);
         std::vector<std::int16_t> slice(std::size_t(d[0] * d[1]));
@@ -71,6 +73,12 @@ protected:
                         ((x - d[0] / 2) * (x - d[0] / 2) + (y - d[1] / 2) * (y - d[1] / 2) < (d[0] * d[0]) / 9)
                             ? 300 + (x * 7 + y * 3 + z) % 50
                             : -1000 + (x + 2 * y + 3 * z) % 17);
+            if (noisy)
+                for (std::size_t i = 0; i < slice.size(); ++i) {
+                    std::uint64_t h = (std::uint64_t(z) << 32 | i) * 0x9E3779B97F4A7C15ull;
+                    h ^= h >> 29;
+                    slice[i] = static_cast<std::int16_t>(slice[i] + int(h % 2048));
+                }
             f.write(reinterpret_cast<const char*>(slice.data()), std::streamsize(slice.size() * 2));
         }
         std::ofstream(dir_ / (name + ".json"))
@@ -146,23 +154,23 @@ TEST_F(IngestCli, RawSidecarGeometryAndVoxelsRoundTrip) {
 }
 
 TEST_F(IngestCli, KilledIngestLeavesNoValidStoreAndARerunSucceeds) {
-    const auto raw = writeRaw("big", {256, 256, 400});
+    const auto raw = writeRaw("big", {256, 256, 400}, {1, 1, 1}, "", /*noisy=*/true);
     const auto store = dir_ / "big.lbx";
     fs::path tmp;
     {
         test::Subprocess p({ingest(), raw.string(), "-o", store.string(), "--threads", "1"}, dir_);
-        // Kill it once blobs are being written. No deadline but the process's own end: on a
-        // loaded CI machine reading and building the first slab can take over a minute.
+        // Kill it once blobs are being written (two 8 MiB write buffers out, of some 60 MiB). No
+        // deadline but the process's own end: on a loaded CI machine that can take a minute.
         bool ended = false;
         while (tmp.empty() && !(ended = p.exited())) {
             std::error_code ec;
             for (const auto& e : fs::directory_iterator(dir_, ec))
                 if (e.path().filename().string().starts_with("big.lbx.tmp-") &&
-                    fs::file_size(e.path(), ec) > (2u << 20) && !ec)
+                    fs::file_size(e.path(), ec) > (16u << 20) && !ec)
                     tmp = e.path();
             std::this_thread::sleep_for(std::chrono::milliseconds(20));
         }
-        ASSERT_FALSE(ended) << "the ingest ended before it had written 2 MiB of blobs: "
+        ASSERT_FALSE(ended) << "the ingest ended before it had written 16 MiB of blobs: "
                             << p.wait().err;
         p.kill(SIGKILL);
         EXPECT_EQ(p.wait().exitCode, -SIGKILL);
