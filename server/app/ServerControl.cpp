@@ -238,4 +238,10 @@ std::string ServerControl::startPacsIngest(const std::string& studyUid, const st
 
 nlohmann::json ServerControl::ingestProgress(const std::string& job) { return ingest_.progress(job); }
 
+nlohmann::json ServerControl::inputStatus() {
+    std::lock_guard lock(inputMutex_);
+    if (!inputStatus_) return {{"spacemouse", nullptr}};
+    return {{"spacemouse", inputStatus_()}};
+}
+
 }  // namespace lightbox::server

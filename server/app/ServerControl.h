@@ -11,6 +11,8 @@
 #include "lightbox/web/ControlBackend.h"
 
 #include <filesystem>
+#include <functional>
+#include <mutex>
 
 namespace lightbox::server {
 
@@ -43,6 +45,13 @@ public:
     nlohmann::json pacsQuery(const nlohmann::json& query) override;
     std::string startPacsIngest(const std::string& studyUid, const std::string& seriesUid) override;
     nlohmann::json ingestProgress(const std::string& job) override;
+    nlohmann::json inputStatus() override;
+
+    /// Set once the 3D mouse runs (it steers through this backend, so it comes later).
+    void setInputStatus(std::function<nlohmann::json()> status) {
+        std::lock_guard lock(inputMutex_);
+        inputStatus_ = std::move(status);
+    }
 
 private:
     /// The dataset's store metadata; web::NotFoundError unless it is listed with status ok.
@@ -54,6 +63,8 @@ private:
     SceneDriver& scenes_;
     sinks::LatestFrameSink& latest_;
     IngestJobs& ingest_;
+    std::mutex inputMutex_;
+    std::function<nlohmann::json()> inputStatus_;
 };
 
 }  // namespace lightbox::server

@@ -271,6 +271,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
             auto mouse = std::make_unique<input::SpaceMouseController>(
                 input::SpaceMouseController::makeSource(o.spaceMouseReplay), input::loadMotionConfig(config));
             steering = std::make_unique<SpaceMouseSteering>(std::move(mouse), *driver, *control);
+            control->setInputStatus([s = steering.get()] { return s->status(); });
         }
         webServer->start();
         std::printf("lightbox-server: control page at https://localhost:%d/\n", webServer->port());
@@ -335,6 +336,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
     };
     const auto finish = [&] {
         if (webServer) webServer->stop();
+        if (control) control->setInputStatus({});
         steering.reset();
         if (initialSceneThread.joinable()) initialSceneThread.join();
         grpc->shutdown();

@@ -38,6 +38,15 @@ SpaceMouseSteering::~SpaceMouseSteering() {
     mouse_->stop();  // also when never started
 }
 
+nlohmann::json SpaceMouseSteering::status() const {
+    const auto s = mouse_->status();
+    return {{"connected", s.connected},
+            {"device", s.deviceName},
+            {"detail", s.running || s.connected || !s.detail.empty() ? s.detail : "waiting for a scene"},
+            {"reports", s.accepted},
+            {"epochs", epochs_.load()}};
+}
+
 void SpaceMouseSteering::loop() {
     // ~30 Hz: motion integrates between polls, so a slower tick only coarsens the epochs.
     // The mouse starts with the first scene: motion with nothing shown would steer nothing.

@@ -28,6 +28,8 @@ public:
     SpaceMouseSteering& operator=(const SpaceMouseSteering&) = delete;
 
     std::uint64_t epochsSubmitted() const { return epochs_; }
+    /// {"connected", "device", "detail", "reports", "epochs"} for the page.
+    nlohmann::json status() const;
 
 private:
     void loop();

@@ -854,6 +854,18 @@ function wire() {
     await followJob(job, 'Folder');
   }));
   setInterval(previewTick, PREVIEW_EVERY_MS);
+  // The 3D mouse, when the server has one: whether it is plugged in, so nobody pushes a dead cap.
+  setInterval(() => {
+    if (!visible() || !state.me) return;
+    api('GET', '/api/input').then(({ spacemouse }) => {
+      const el = $('input-status');
+      el.hidden = !spacemouse;
+      if (!spacemouse) return;
+      el.textContent = spacemouse.connected
+        ? `3D mouse: ${spacemouse.device} (${spacemouse.epochs} changes)`
+        : `3D mouse: not connected (${spacemouse.detail})`;
+    }).catch(() => {});
+  }, 2000);
   setInterval(() => {
     if (visible() && state.me && state.me.role === 'admin')
       api('GET', '/api/nodes').then(({ nodes }) => showNodes(nodes)).catch(() => {});

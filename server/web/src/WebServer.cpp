@@ -340,6 +340,9 @@ struct WebServer::Impl {
         route("GET", "/api/epoch", Access::User, "", [this](Call& c) {
             sendJson(c.res, 200, {{"epoch", backend.currentEpoch()}});
         });
+        route("GET", "/api/input", Access::User, "", [this](Call& c) {
+            sendJson(c.res, 200, backend.inputStatus());
+        });
         route(
             "GET", std::string("/api/preview/") + kId + "\\.jpg", Access::User, "",
             [this](Call& c) {

@@ -132,6 +132,7 @@ TEST_F(ServerWeb, ScenePreviewIsTheCentralViewersImageAndTheLightFieldFollows) {
     const auto bins = hist["bins"].get<std::vector<std::uint64_t>>();
     EXPECT_EQ(std::accumulate(bins.begin(), bins.end(), std::uint64_t(0)), 96u * 80u * 64u);
     EXPECT_EQ(api.getJson("/api/presets")["presets"].size(), 4u);
+    EXPECT_TRUE(api.getJson("/api/input")["spacemouse"].is_null()) << "no 3D mouse configured";
 
     const json scene = readJson(dvrScene_);
     r = api.post("/api/scene", {{"dataset", "blobs"}, {"scene", scene}});
@@ -333,4 +334,9 @@ TEST_F(ServerWeb, ReplayedSpaceMousePushMovesTheVolumeRight) {
     for (int i : {0, 1, 2, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15})
         EXPECT_NEAR(after[std::size_t(i)], before[std::size_t(i)], 1e-9) << "matrix entry " << i;
     EXPECT_EQ(state["dataset"], "blobs");
+    const json input = api.getJson("/api/input")["spacemouse"];
+    ASSERT_TRUE(input.is_object());
+    EXPECT_NE(input["device"].get<std::string>().find("navigator-push-x.rec"), std::string::npos) << input.dump();
+    EXPECT_GE(input["epochs"].get<int>(), 1);
+    EXPECT_GT(input["reports"].get<int>(), 0);
 }

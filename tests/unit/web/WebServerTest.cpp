@@ -107,6 +107,7 @@ std::vector<Route> userRoutes() {
         {"GET", "/api/presets", ""},
         {"POST", "/api/scene", R"({"dataset": "ct1", "scene": {"mode": "mip"}})"},
         {"GET", "/api/epoch", ""},
+        {"GET", "/api/input", ""},
         {"GET", "/api/preview/viewer.jpg", ""},
         {"GET", "/api/preview/dvi-0-0.jpg", ""},
         {"GET", "/api/outputs", ""},

@@ -71,6 +71,9 @@ public:
     /// Starts retrieving and ingesting one series from the PACS; returns a job id.
     virtual std::string startPacsIngest(const std::string& studyUid,
                                         const std::string& seriesUid) = 0;
+    /// {"spacemouse": null} without a 3D mouse, else {"spacemouse": {"connected", "device",
+    /// "detail", "epochs"}}: what the page shows next to the preview.
+    virtual nlohmann::json inputStatus() { return {{"spacemouse", nullptr}}; }
     /// The job's latest `lightbox-ingest --progress json` state plus {"done": bool,
     /// "dataset": id once done, "error": once failed}.
     virtual nlohmann::json ingestProgress(const std::string& job) = 0;
