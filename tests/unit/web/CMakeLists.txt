@@ -21,13 +21,13 @@ endif()
 
 # The page itself in Debian's Chromium (playwright-core from tests/browser, which
 # deploy/install-deps.sh installs with npm ci) against a WebServer with the recording backend:
-# what the page sends and fetches. Skipped (77) where Chromium or playwright-core is missing.
+# what the page sends and fetches. Fails where Chromium or playwright-core is missing.
 add_executable(web_page_test_server PageTestServer.cpp)
 target_link_libraries(web_page_test_server PRIVATE lightbox_web)
 target_compile_definitions(web_page_test_server PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 if(LIGHTBOX_NODE_EXECUTABLE)
   add_test(NAME web_page_browser_test
     COMMAND ${LIGHTBOX_NODE_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/page/page.browser.test.mjs)
-  set_tests_properties(web_page_browser_test PROPERTIES LABELS "web" TIMEOUT 240 SKIP_RETURN_CODE 77
+  set_tests_properties(web_page_browser_test PROPERTIES LABELS "web" TIMEOUT 240
     ENVIRONMENT "LIGHTBOX_PAGE_SERVER=$<TARGET_FILE:web_page_test_server>;LIGHTBOX_SOURCE_DIR=${CMAKE_SOURCE_DIR};PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1")
 endif()

@@ -2,7 +2,8 @@
 // the recording backend (web_page_test_server): what the page sends (scenes built from the
 // controls, coalesced drags, one POST in flight), what it fetches (the viewer image only when
 // its epoch changed), and what it shows a viewer account. Rendering is tests/browser's job.
-// Run directly (node FILE): exits 77 (skipped) without Chromium or playwright-core.
+// Without Chromium or playwright-core it fails: deploy/install-deps.sh installs both, so a
+// missing one is a broken installation, not a reason to pass.
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
 import { spawn, spawnSync } from 'node:child_process';
@@ -21,12 +22,12 @@ try {
   const require = createRequire(path.join(sourceDir, 'tests/browser/package.json'));
   ({ chromium } = require('playwright-core'));
 } catch {
-  console.log('skipped: playwright-core is not installed (npm ci --prefix tests/browser)');
-  process.exit(77);
+  console.error('playwright-core is not installed (deploy/install-deps.sh runs npm ci --prefix tests/browser)');
+  process.exit(1);
 }
 if (!fs.existsSync(chromiumPath)) {
-  console.log(`skipped: no Chromium at ${chromiumPath}`);
-  process.exit(77);
+  console.error(`no Chromium at ${chromiumPath} (deploy/install-deps.sh installs it)`);
+  process.exit(1);
 }
 if (!serverBin || !fs.existsSync(serverBin)) throw new Error('LIGHTBOX_PAGE_SERVER must name web_page_test_server');
 
