@@ -1,5 +1,6 @@
 /// @brief The render subcommand: validation order, timing, output and render-stats.json.
 #include "app/RenderCommand.h"
+#include "lightbox/display/PresetDirectory.h"
 
 #include "app/FrameWriter.h"
 #include "app/ImageSelection.h"
@@ -32,12 +33,6 @@ double processCpuMs() {
     timespec ts{};
     ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
     return double(ts.tv_sec) * 1e3 + double(ts.tv_nsec) * 1e-6;
-}
-
-fs::path executableDir() {
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    return ec ? fs::path() : exe.parent_path();
 }
 
 void requireCamera(const display::DisplayModel& d, const display::Scene& scene,
@@ -78,25 +73,16 @@ bool prepareOutputDir(const fs::path& dir) {
 }  // namespace
 
 fs::path presetDirectory(const std::optional<fs::path>& flag) {
-    std::error_code ec;
-    if (flag) {
-        if (!fs::is_directory(*flag, ec))
-            throw CommandError("--presets " + flag->string() + ": no such folder");
-        return *flag;
-    }
-    if (const char* env = std::getenv("LIGHTBOX_CONFIG_DIR"); env && *env) {
-        const fs::path p = fs::path(env) / "presets";
-        if (!fs::is_directory(p, ec))
-            throw CommandError("LIGHTBOX_CONFIG_DIR=" + std::string(env) + ": no presets folder " +
-                               p.string());
-        return p;
-    }
 #ifdef LIGHTBOX_SOURCE_PRESET_DIR
-    if (fs::is_directory(LIGHTBOX_SOURCE_PRESET_DIR, ec)) return LIGHTBOX_SOURCE_PRESET_DIR;
+    const fs::path source = LIGHTBOX_SOURCE_PRESET_DIR;
+#else
+    const fs::path source;
 #endif
-    const fs::path installed = executableDir() / ".." / "share" / "lightbox" / "presets";
-    if (fs::is_directory(installed, ec)) return installed.lexically_normal();
-    return {};
+    try {
+        return display::findPresetDirectory(flag, source);
+    } catch (const display::ConfigError& e) {
+        throw CommandError(e.what());
+    }
 }
 
 nlohmann::json runRender(const RenderOptions& o) {

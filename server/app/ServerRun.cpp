@@ -11,6 +11,7 @@
 #include "lightbox/coordinator/ClusterConfig.h"
 #include "lightbox/coordinator/Coordinator.h"
 #include "lightbox/display/DisplayModel.h"
+#include "lightbox/display/PresetDirectory.h"
 #include "lightbox/sinks/GlfwWindowSink.h"
 #include "lightbox/sinks/LatestFrameSink.h"
 #include "lightbox/sinks/PngDirectorySink.h"
@@ -54,48 +55,18 @@ void requireFile(const fs::path& p, const char* what) {
                                  " is missing (deploy/make-dev-ca.sh makes a development set)");
 }
 
-void writeAtomically(const fs::path& path, const std::string& text) {
+/// Temp file + rename; `mode` 0600 for secrets (the generated admin password).
+void writeAtomically(const fs::path& path, const std::string& text, mode_t mode = 0644) {
     const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-    {
-        std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-        out << text;
-        if (!out.flush()) throw std::runtime_error("cannot write " + path.string());
-    }
-    fs::rename(tmp, path);
-}
-
-fs::path executableDir() {
-    std::error_code ec;
-    const fs::path self = fs::read_symlink("/proc/self/exe", ec);
-    return ec ? fs::path(".") : self.parent_path();
-}
-
-/// --presets, else $LIGHTBOX_CONFIG_DIR/presets, else the source tree's, else the installed.
-fs::path presetsFolder(const fs::path& flag) {
-    std::error_code ec;
-    if (!flag.empty()) {
-        if (!fs::is_directory(flag, ec)) throw std::runtime_error("--presets " + flag.string() + ": no such folder");
-        return flag;
-    }
-    if (const char* env = std::getenv("LIGHTBOX_CONFIG_DIR"); env && *env)
-        if (fs::is_directory(fs::path(env) / "presets", ec)) return fs::path(env) / "presets";
-#ifdef LIGHTBOX_SOURCE_PRESET_DIR
-    if (fs::is_directory(LIGHTBOX_SOURCE_PRESET_DIR, ec)) return LIGHTBOX_SOURCE_PRESET_DIR;
-#endif
-    const fs::path installed = executableDir() / ".." / "share" / "lightbox" / "presets";
-    if (fs::is_directory(installed, ec)) return installed.lexically_normal();
-    return {};
-}
-
-/// The generated admin password for scripts and tests: mode 600, temp file + rename.
-void writeSecret(const fs::path& path, const std::string& text) {
-    const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
     if (fd < 0) throw std::runtime_error("cannot write " + path.string());
-    const std::string line = text + "\n";
-    const bool ok = ::write(fd, line.data(), line.size()) == ssize_t(line.size());
+    const bool ok = ::write(fd, text.data(), text.size()) == ssize_t(text.size());
     ::close(fd);
-    if (!ok) throw std::runtime_error("cannot write " + path.string());
+    if (!ok) {
+        std::error_code ec;
+        fs::remove(tmp, ec);
+        throw std::runtime_error("cannot write " + path.string());
+    }
     fs::rename(tmp, path);
 }
 
@@ -237,7 +208,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         if (driver->previewDisplay())
             previewComposer = std::make_unique<compose::FrameComposer>(*driver->previewDisplay());
         scenes.store(driver.get());
-        const fs::path exeDir = executableDir();
+        const fs::path exeDir = display::executableDir();
         IngestJobsOptions jo;
         jo.ingestBinary = o.ingestBinary.empty() ? exeDir / "lightbox-ingest" : o.ingestBinary;
         if (!fs::is_regular_file(jo.ingestBinary, ec))
@@ -247,7 +218,9 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         jo.onDatasetAdded = [&library](const std::string&) { library.rescan(); };
         jobs = std::make_unique<IngestJobs>(jo);
         ServerControlOptions co;
-        co.presetsDir = presetsFolder(o.presetsDir);
+        co.presetsDir = display::findPresetDirectory(
+            o.presetsDir.empty() ? std::nullopt : std::optional<fs::path>(o.presetsDir),
+            LIGHTBOX_SOURCE_PRESET_DIR);
         co.ingestBinary = jo.ingestBinary;
         control = std::make_unique<ServerControl>(co, library, coord, *driver, *latest, *jobs);
         web::WebConfig wc;
@@ -263,7 +236,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         webServer = std::make_unique<web::WebServer>(wc, *control);
         if (const auto pw = webServer->accounts().ensureAdmin()) {
             std::printf("lightbox-server: admin password: %s\n", pw->c_str());
-            if (!o.adminPasswordFile.empty()) writeSecret(o.adminPasswordFile, *pw);
+            if (!o.adminPasswordFile.empty()) writeAtomically(o.adminPasswordFile, *pw + "\n", 0600);
         }
         if (o.spaceMouse || !o.spaceMouseReplay.empty()) {
             fs::path config = o.spaceMouseConfig;

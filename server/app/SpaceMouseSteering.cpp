@@ -73,8 +73,12 @@ void SpaceMouseSteering::apply(const input::SpaceMouseController::Tick& tick) {
     if (!state["dataset"].is_string()) return;  // nothing shown yet
     const std::string dataset = state["dataset"];
     nlohmann::json scene = state["scene"];
-    const auto info = control_.datasetInfo(dataset, false);
-    const std::array<double, 3> centre = info["center"].get<std::array<double, 3>>();
+    // The centre is the dataset's, not the tick's: read it once per dataset, not 30 times a second.
+    if (dataset != centreOf_) {
+        centre_ = control_.datasetInfo(dataset, false)["center"].get<std::array<double, 3>>();
+        centreOf_ = dataset;
+    }
+    const std::array<double, 3> centre = centre_;
     std::array<double, 16> model{1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1};
     if (scene.contains("model") && scene["model"].contains("matrix"))
         model = scene["model"]["matrix"].get<std::array<double, 16>>();

@@ -9,6 +9,7 @@
 #include <array>
 #include <atomic>
 #include <memory>
+#include <string>
 #include <thread>
 
 namespace lightbox::server {
@@ -38,6 +39,8 @@ private:
     std::unique_ptr<input::SpaceMouseController> mouse_;
     SceneDriver& scenes_;
     ServerControl& control_;
+    std::string centreOf_;  ///< the dataset centre_ belongs to (the steering thread's only)
+    std::array<double, 3> centre_{};
     std::atomic<bool> stop_{false};
     std::atomic<std::uint64_t> epochs_{0};
     std::thread thread_;

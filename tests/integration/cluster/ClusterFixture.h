@@ -174,12 +174,18 @@ protected:
                                       std::to_string(port), "--port-file", portFile.string()};
         args.insert(args.end(), extra.begin(), extra.end());
         server_ = &start(args);
+        const int p = waitForPortFile(portFile);
+        EXPECT_GT(p, 0) << "the server did not start";
+        return p;
+    }
+
+    /// The port a --port-file names, once it is written (up to 10 s); 0 if it never is.
+    static int waitForPortFile(const fs::path& portFile) {
         for (int i = 0; i < 200 && !fs::exists(portFile); ++i)
             std::this_thread::sleep_for(std::chrono::milliseconds(50));
         std::ifstream in(portFile);
         int p = 0;
         in >> p;
-        EXPECT_GT(p, 0) << "the server did not start";
         return p;
     }
 

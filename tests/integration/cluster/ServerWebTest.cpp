@@ -78,11 +78,7 @@ protected:
         const int port = startServer(args, 2, 0, 3000);  // failover is the cluster tests' job
         startNode("a", port);
         startNode("b", port);
-        for (int i = 0; i < 200 && !fs::exists(webPortFile); ++i)
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        std::ifstream in(webPortFile);
-        int web = 0;
-        in >> web;
+        const int web = waitForPortFile(webPortFile);
         EXPECT_GT(web, 0) << "the control page did not start";
         std::ifstream pw(dir_ / "admin-password");
         std::getline(pw, adminPassword_);
@@ -99,6 +95,23 @@ protected:
             if ((r && pred(*r)) || Clock::now() > deadline) return r;
             std::this_thread::sleep_for(std::chrono::milliseconds(100));
         }
+    }
+
+    /// Starts a folder ingest through the API and returns the job's final state ({} with
+    /// a test failure when it was refused or never finished).
+    json ingestFolder(ApiClient& api, const std::string& folder) {
+        auto r = api.post("/api/ingest/folder", {{"path", folder}});
+        EXPECT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+        if (!r || r->status != 202) return json::object();
+        const std::string job = json::parse(r->body)["job"];
+        auto done = waitFor(api, "/api/ingest/" + job, [](const httplib::Response& a) {
+            return a.status == 200 && json::parse(a.body).value("done", false);
+        });
+        EXPECT_TRUE(done && done->status == 200);
+        if (!done || done->status != 200) return json::object();
+        const json state = json::parse(done->body);
+        EXPECT_TRUE(state.value("done", false)) << "job " << job << " never finished: " << state.dump();
+        return state;
     }
 
     std::string adminPassword_;
@@ -243,26 +256,13 @@ TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
     // A folder without images: the job fails with lightbox-ingest's one-line reason.
     fs::create_directories(dir_ / "incoming" / "empty");
     std::ofstream(dir_ / "incoming" / "empty" / "notes.txt") << "not DICOM\n";
-    r = api.post("/api/ingest/folder", {{"path", "empty"}});
-    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "");
-    const std::string failedJob = json::parse(r->body)["job"];
-    auto failed = waitFor(api, "/api/ingest/" + failedJob, [](const httplib::Response& a) {
-        return a.status == 200 && json::parse(a.body).value("done", false);
-    });
-    ASSERT_TRUE(failed && failed->status == 200);
-    const json failure = json::parse(failed->body);
+    const json failure = ingestFolder(api, "empty");
     EXPECT_FALSE(failure.value("error", "").empty()) << failure.dump();
     EXPECT_FALSE(failure.contains("dataset"));
     EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore);
 
-    r = api.post("/api/ingest/folder", {{"path", "mr"}});
-    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "");
-    const std::string job = json::parse(r->body)["job"];
-    auto done = waitFor(api, "/api/ingest/" + job, [](const httplib::Response& a) {
-        return a.status == 200 && json::parse(a.body).value("done", false);
-    });
-    ASSERT_TRUE(done && done->status == 200);
-    const json progress = json::parse(done->body);
+    const json progress = ingestFolder(api, "mr");
+    ASSERT_TRUE(progress.value("done", false)) << progress.dump();
     ASSERT_FALSE(progress.contains("error")) << progress.dump();
     const std::string id = progress["dataset"];
     EXPECT_EQ(progress["progress"]["event"], "done") << "the last --progress json line";
