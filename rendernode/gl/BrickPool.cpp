@@ -36,7 +36,8 @@ std::uint64_t bytesPerSlot(const brick::StoreMetadata& m, bool gradient, bool la
 
 std::array<int, 3> slotGridForBudget(const brick::StoreMetadata& m, bool gradient, bool labels,
                                      std::uint64_t budgetBytes, int max3DTextureSize) {
-    const std::uint64_t perSlot = bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo);
+    const std::uint64_t perSlot =
+        bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo) + sizeof(std::int32_t);
     const std::uint64_t fixed = sizeof(layout::PoolHeader);
     const std::uint64_t n = budgetBytes > fixed ? (budgetBytes - fixed) / perSlot : 0;
     const int perAxis = max3DTextureSize / (m.brickSize + 2 * static_cast<int>(brick::kApron));
@@ -82,6 +83,8 @@ BrickPool::BrickPool(const brick::StoreMetadata& m, const BrickPoolOptions& o)
                           std::to_string(maxSize));
     }
     const int count = o.slotGrid[0] * o.slotGrid[1] * o.slotGrid[2];
+    cells_ = loader::cellLayout(int(m.brickSize));
+    header_.cells = {cells_.cellEdge, cells_.cellsPerEdge, 0, 0};
     header_.atlasSize = {size[0], size[1], size[2], edge_};
     header_.slotGrid = {o.slotGrid[0], o.slotGrid[1], o.slotGrid[2], count};
     header_.scalarDecode = {scalarFormat_.decodeScale, scalarFormat_.decodeOffset,
@@ -108,6 +111,9 @@ BrickPool::BrickPool(const brick::StoreMetadata& m, const BrickPoolOptions& o)
     std::memcpy(init.data() + sizeof header_, infos_.data(),
                 infos_.size() * sizeof(layout::BrickInfo));
     infoBuffer_ = Buffer(init.size(), init.data());
+    const int last = cells_.cellsPerEdge - 1;  // until told otherwise, every cell may be visible
+    cellBoxes_.assign(std::size_t(count), last << 12 | last << 16 | last << 20);
+    cellBoxBuffer_ = Buffer(cellBoxes_.size() * sizeof(std::int32_t), cellBoxes_.data());
     // Hand out low slots first: they are contiguous in the atlas, which keeps small working
     // sets cache-friendly.
     for (int s = count - 1; s >= 0; --s) free_.push_back(s);
@@ -203,6 +209,12 @@ void BrickPool::uploadChannel(int slot, Channel channel, std::span<const std::by
         }
         pixels = uploadScratch_.data();
     }
+    if (channel == Channel::Scalar) {  // the slot's previous brick's box no longer holds
+        loader::CellBox all;
+        all.empty = false;
+        all.hi.fill(cells_.cellsPerEdge - 1);
+        setVisibleCellBox(slot, all);
+    }
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);  // rows of 34 one-byte samples are not 4-aligned
     glTextureSubImage3D(tex->id(), 0, org[0], org[1], org[2], edge_, edge_, edge_, format, type,
                         pixels);
@@ -237,11 +249,32 @@ void BrickPool::setBrickInfo(int slot, const brick::NodeRecord& rec, std::uint32
                 0.f}});
 }
 
+void BrickPool::setVisibleCellBox(int slot, const loader::CellBox& box) {
+    const int C = cells_.cellsPerEdge;
+    for (int a = 0; a < 3; ++a)
+        if (!box.empty && (box.lo[std::size_t(a)] < 0 || box.lo[std::size_t(a)] > box.hi[std::size_t(a)] ||
+                           box.hi[std::size_t(a)] >= C))
+            throw GlError("brick pool: a cell box outside the brick's " + std::to_string(C) +
+                          " cells per edge");
+    cellBoxes_[checked(slot)] =
+        box.empty ? LB_NO_VISIBLE_CELL
+                  : box.lo[0] | box.lo[1] << 4 | box.lo[2] << 8 | box.hi[0] << 12 |
+                        box.hi[1] << 16 | box.hi[2] << 20;
+    cellBoxesDirty_ = true;
+}
+
+void BrickPool::flushCellBoxes() {
+    if (!cellBoxesDirty_) return;
+    cellBoxBuffer_.write(0, std::as_bytes(std::span(cellBoxes_)));
+    cellBoxesDirty_ = false;
+}
+
 void BrickPool::bind() const {
     glBindTextureUnit(LB_SCALAR_ATLAS_UNIT, scalar_.id());
     if (gradient_.id()) glBindTextureUnit(LB_GRADIENT_ATLAS_UNIT, gradient_.id());
     if (labels_.id()) glBindTextureUnit(LB_LABEL_ATLAS_UNIT, labels_.id());
     infoBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_BRICK_POOL_BINDING);
+    cellBoxBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_CELL_BOX_BINDING);
     checkGlError("binding the brick pool");
 }
 
@@ -250,7 +283,7 @@ std::uint64_t BrickPool::gpuBytes() const {
         static_cast<std::uint64_t>(header_.atlasSize.x) * header_.atlasSize.y * header_.atlasSize.z;
     const std::uint64_t perSample =
         brick::bytesPerVoxel(scalarType_) + (gradient_.id() ? 4u : 0u) + (labels_.id() ? 2u : 0u);
-    return texels * perSample + infoBuffer_.size();
+    return texels * perSample + infoBuffer_.size() + cellBoxBuffer_.size();
 }
 
 }  // namespace lightbox::gl

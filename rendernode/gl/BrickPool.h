@@ -3,6 +3,7 @@
 
 #include "gl/GlObjects.h"
 #include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/loader/EmptySpaceCells.h"
 #include "shaders/BrickPoolLayout.h"
 
 #include <array>
@@ -70,6 +71,14 @@ public:
     /// The same from the store's record of `node`: brick, level, min/max, gradient scale.
     void setBrickInfo(int slot, const brick::NodeRecord& record, std::uint32_t node);
 
+    /// The box of cells of the brick in `slot` that may be visible (EmptySpaceCells); kept on
+    /// the CPU until flushCellBoxes(). Uploading a slot's scalar channel resets its box to
+    /// every cell until this is called for it.
+    void setVisibleCellBox(int slot, const loader::CellBox& box);
+    /// Uploads the boxes when one changed since the last flush.
+    void flushCellBoxes();
+    const loader::CellLayout& cellLayout() const { return cells_; }
+
     /// Binds the atlases to their LB_*_ATLAS_UNIT units and the buffer to LB_BRICK_POOL_BINDING.
     void bind() const;
 
@@ -94,7 +103,10 @@ private:
     std::vector<layout::BrickInfo> infos_;
     std::vector<int> free_;
     Texture scalar_, gradient_, labels_;
-    Buffer infoBuffer_;
+    Buffer infoBuffer_, cellBoxBuffer_;
+    loader::CellLayout cells_;
+    std::vector<std::int32_t> cellBoxes_;  ///< per slot, packed as LB_CELL_BOX_BINDING says
+    bool cellBoxesDirty_ = false;
     std::vector<std::byte> decodeScratch_, uploadScratch_;
 };
 

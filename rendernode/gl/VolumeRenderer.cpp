@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <stdexcept>
 
 namespace lightbox::gl {
@@ -94,13 +95,16 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
     po.gradient = needs.gradient;
     po.labels = needs.label;
     const std::uint64_t perSlot = bytesPerSlot(meta, po.gradient, po.labels) +
-                                  sizeof(layout::BrickInfo);
+                                  sizeof(layout::BrickInfo) + sizeof(std::int32_t);
     const std::uint64_t want = std::uint64_t(slots) * perSlot + sizeof(layout::PoolHeader);
     po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels,
                                     std::min(want, options_.poolBudgetBytes), max3DTextureSize());
     pool_.reset();  // free the old atlases before allocating the new ones
     pool_ = std::make_unique<BrickPool>(meta, po);
     residency_ = std::make_unique<loader::ResidencyTable>(pool_->capacity());
+    slotCellRanges_.assign(std::size_t(pool_->capacity()), {});
+    slotsWithoutCellBox_.clear();
+    cellBoxRange_.reset();
     // Pin the coarse levels into at most an eighth of the pool: always a stand-in to sample.
     for (std::uint32_t n : loader::pinnedNodes(store_, std::max(1, pool_->capacity() / 8)))
         residency_->pin(n);
@@ -150,6 +154,12 @@ void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
                 if (!bytes.empty()) pool_->uploadChannel(a->slot, c, bytes);
             }
             pool_->setBrickInfo(a->slot, store_.nodes()[b.node], b.node);
+            slotCellRanges_[std::size_t(a->slot)] = std::move(b.cellRanges);
+            slotsWithoutCellBox_.push_back(a->slot);
+            if (slotsWithoutCellBox_.size() > slotCellRanges_.size()) {  // frames of other modes
+                slotsWithoutCellBox_.clear();
+                cellBoxRange_.reset();  // the next DVR or iso frame redoes every slot
+            }
             ++stats_.uploadedBricks;
         }
     }
@@ -166,6 +176,25 @@ void VolumeRenderer::uploadIndex(const loader::OctreeIndex& index) {
         checkGlError("creating the octree index texture");
     }
     indexBuffer_.write(0, bytesOf(entries));
+}
+
+void VolumeRenderer::updateCellBoxes(const loader::VisibleRange& visible) {
+    std::vector<int> slots;
+    if (cellBoxRange_ == visible) {
+        slots.swap(slotsWithoutCellBox_);
+    } else {  // a new transfer function or iso value: every slot's box changes
+        for (int s = 0; s < pool_->capacity(); ++s)
+            if (!slotCellRanges_[std::size_t(s)].empty()) slots.push_back(s);
+        cellBoxRange_ = visible;
+        slotsWithoutCellBox_.clear();
+    }
+    for (int s : slots) {
+        const auto& ranges = slotCellRanges_[std::size_t(s)];
+        // Without ranges the slot keeps the box of every cell its upload gave it.
+        if (!ranges.empty())
+            pool_->setVisibleCellBox(s, loader::visibleCellBox(ranges, pool_->cellLayout(), visible));
+    }
+    pool_->flushCellBoxes();
 }
 
 std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::DisplayModel& d,
@@ -330,6 +359,19 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
             if (corrected) flags |= LB_FLAG_TF_CORRECTED;
             flags |= LB_FLAG_TF_TABLE;
         }
+    }
+    if (options_.skipEmptyCells &&
+        (scene.mode == display::RenderMode::Dvr || scene.mode == display::RenderMode::Iso)) {
+        // What the working-set selector culls whole leaves by, here per cell.
+        loader::VisibleRange visible{lo, hi, meta.rescaleSlope, meta.rescaleIntercept};
+        if (scene.mode == display::RenderMode::Iso) {
+            visible.lo = setup.iso.value;
+            visible.hi = std::numeric_limits<double>::infinity();
+        }
+        t = Clock::now();
+        updateCellBoxes(visible);
+        stats_.indexMs += msSince(t);
+        flags |= LB_FLAG_SKIP_CELLS;
     }
     p.modeInfo.w = flags;
     for (std::size_t i = 0; i < setup.clipPlanes.size(); ++i)

@@ -18,6 +18,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <vector>
 
 namespace lightbox::gl {
@@ -40,6 +41,9 @@ struct VolumeRendererOptions {
     bool corruptBrickIsError = true;
     /// Images per dispatch are capped so that one dispatch's results stay within this.
     std::size_t resultBudgetBytes = 64ull << 20;
+    /// DVR and iso rays take no sample outside the box of a brick's cells that may be
+    /// visible. The image is the same either way (a test turns it off to show that).
+    bool skipEmptyCells = true;
 };
 
 /// What the last render() did, for logs, the cluster's node table and benchmarks.
@@ -86,6 +90,9 @@ private:
     void ensurePool(const loader::ChannelNeeds& needs, int minSlots, int slots);
     void loadWorkingSet(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
+    /// The pool's visible-cell boxes for `visible`: every slot's when it changed, else those
+    /// of the slots uploaded since the last call.
+    void updateCellBoxes(const loader::VisibleRange& visible);
     /// The caster specialised for a mode and its feature flags (compiled once, then cached).
     const ComputeProgram& program(int mode, int flags);
 
@@ -97,6 +104,9 @@ private:
     std::unique_ptr<loader::ResidencyTable> residency_;
     std::unique_ptr<loader::BrickStreamer> streamer_;
     loader::ChannelNeeds poolChannels_;
+    std::vector<std::vector<float>> slotCellRanges_;  ///< per slot; empty: every cell visible
+    std::vector<int> slotsWithoutCellBox_;
+    std::optional<loader::VisibleRange> cellBoxRange_;  ///< what the boxes were made for
     Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
     GLuint indexTexture_ = 0;
     Buffer tfTableBuffer_;

@@ -7,6 +7,7 @@ add_library(lightbox_loader
   src/OctreeIndex.cpp
   src/BrickStreamer.cpp
   src/ResidencyTable.cpp
+  src/EmptySpaceCells.cpp
 )
 # "shaders/OctreeIndexLayout.h": the index layout is one text shared with the GLSL caster.
 target_include_directories(lightbox_loader PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include

@@ -25,6 +25,11 @@ LB_CONST(int, LB_BRICK_POOL_BINDING, 0)
 LB_CONST(int, LB_SCALAR_ATLAS_UNIT, 0)
 LB_CONST(int, LB_GRADIENT_ATLAS_UNIT, 1)
 LB_CONST(int, LB_LABEL_ATLAS_UNIT, 2)
+LB_CONST(int, LB_CELL_BOX_BINDING, 5)  // storage buffer: one int per slot, packed as below
+// The cells of a slot's brick that may be visible lie in the box lo..hi (inclusive, cell
+// indices of loader/EmptySpaceCells.h): lo.x | lo.y << 4 | lo.z << 8 | hi.x << 12 | hi.y << 16
+// | hi.z << 20; LB_NO_VISIBLE_CELL when none may be.
+LB_CONST(int, LB_NO_VISIBLE_CELL, -1)
 LB_CONST(int, LB_FREE_SLOT, -1)
 
 /// Pool-wide facts, at the head of the pool's storage buffer.
@@ -34,6 +39,7 @@ struct PoolHeader {
     // Stored scalar = texel * x + y (undoes the normalised format, see BrickPool.h);
     // real value = stored * z + w (the store's rescale slope and intercept).
     vec4 scalarDecode;
+    ivec4 cells;  // x: cell edge in voxels; y: cells per brick edge (EmptySpaceCells.h)
 };
 
 /// One slot of the pool: which brick it holds and where that brick's samples are.
@@ -45,10 +51,11 @@ struct BrickInfo {
 
 #ifdef __cplusplus
 static_assert(sizeof(ivec4) == 16 && alignof(ivec4) == 16);
-static_assert(sizeof(PoolHeader) == 48);
+static_assert(sizeof(PoolHeader) == 64);
 static_assert(offsetof(PoolHeader, atlasSize) == 0);
 static_assert(offsetof(PoolHeader, slotGrid) == 16);
 static_assert(offsetof(PoolHeader, scalarDecode) == 32);
+static_assert(offsetof(PoolHeader, cells) == 48);
 static_assert(sizeof(BrickInfo) == 48);
 static_assert(offsetof(BrickInfo, atlasOrigin) == 0);
 static_assert(offsetof(BrickInfo, brick) == 16);

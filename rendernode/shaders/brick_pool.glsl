@@ -12,6 +12,7 @@ layout(std430, binding = LB_BRICK_POOL_BINDING) readonly buffer BrickPoolBlock {
 layout(binding = LB_SCALAR_ATLAS_UNIT) uniform sampler3D lbScalarAtlas;
 layout(binding = LB_GRADIENT_ATLAS_UNIT) uniform sampler3D lbGradientAtlas;
 layout(binding = LB_LABEL_ATLAS_UNIT) uniform usampler3D lbLabelAtlas;
+layout(std430, binding = LB_CELL_BOX_BINDING) readonly buffer CellBoxBlock { int lbCellBoxes[]; };
 
 int lbSlotEdge() { return lbPool.atlasSize.w; }
 

@@ -104,6 +104,9 @@ struct BrickRef {
     float scale;  // 2^-level
     vec3 tScale, tOffset;
     vec3 tLo, tHi;  // the slot's first and last sample centres, apron included
+    // Level-0 voxel p0 -> cell coordinate p0 * cScale + cOffset of the brick's cells
+    // (EmptySpaceCells.h): cell c spans [c, c + 1), the cell of the sample's nearest voxel.
+    vec3 cScale, cOffset;
 };
 
 BrickRef brickRef(int slot) {
@@ -119,6 +122,10 @@ BrickRef brickRef(int slot) {
     b.tOffset = (origin + 0.5 * b.scale + 1.0 - vec3(info.xyz * P.volume.w)) / atlas;
     b.tLo = (origin + 0.5) / atlas;
     b.tHi = (origin + float(P.volume.w) + 1.5) / atlas;
+    // Cell = (level voxel - brick * B + 0.5) / cell edge, level voxel = (p0 + 0.5) 2^-l - 0.5.
+    float cellEdge = float(lbPool.cells.x);
+    b.cScale = vec3(b.scale / cellEdge);
+    b.cOffset = (vec3(0.5 * b.scale) - vec3(info.xyz * P.volume.w)) / cellEdge;
     return b;
 }
 
@@ -247,7 +254,58 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             int kEnd = tb >= t1 ? (corrected ? int(floor((t1 - tBase) / h))
                                              : int(ceil((t1 - tBase) / h)))
                                 : int(ceil((tb - tBase) / h - 0.5));
+            // Outside the box of its visible cells a leaf has no sample with any opacity (DVR)
+            // or at the iso value: the loop covers the box only, and the walk resumes after
+            // the leaf as if it had taken every sample.
+            int kLeafEnd = kEnd;
+            if ((kFlags & LB_FLAG_SKIP_CELLS) != 0 && (mode == LB_MODE_DVR || mode == LB_MODE_ISO)) {
+                int box = lbCellBoxes[slot];
+                float tIn = tCur, tOut = tb;
+                if (box == LB_NO_VISIBLE_CELL) {
+                    tOut = tIn;
+                } else {
+                    vec3 cLo = vec3(ivec3(box, box >> 4, box >> 8) & 15);
+                    vec3 cHi = vec3(ivec3(box >> 12, box >> 16, box >> 20) & 15) + 1.0;
+                    vec3 c0 = ov * b.cScale + b.cOffset, cd = dv * b.cScale;
+                    for (int a = 0; a < 3; ++a) {
+                        if (cd[a] == 0.0) {
+                            if (c0[a] < cLo[a] || c0[a] > cHi[a]) tOut = tIn;
+                        } else {
+                            float ta = (cLo[a] - c0[a]) / cd[a], tz = (cHi[a] - c0[a]) / cd[a];
+                            tIn = max(tIn, min(ta, tz));
+                            tOut = min(tOut, max(ta, tz));
+                        }
+                    }
+                }
+                if (tOut > tIn) {
+                    k = min(kEnd, max(k, int(ceil((tIn - tBase) / h - 0.5))));
+                    kEnd = min(kEnd, int(ceil((tOut - tBase) / h - 0.5)));
+                } else {
+                    k = kEnd;
+                }
+            }
             int kFirst = k;
+            // Unshaded, unmodulated DVR: two samples per iteration (half the loop's overhead
+            // on SIMD CPUs); the second adds nothing once the first reached the termination.
+            const bool pairs = mode == LB_MODE_DVR && corrected &&
+                               (kFlags & (LB_FLAG_SHADED | LB_FLAG_BOUNDARY_ENHANCEMENT |
+                                          LB_FLAG_VIEW_DEPENDENT)) == 0;
+            if (pairs) {
+                float et = P.step.z;
+                for (; k + 1 < kEnd && !done; k += 2) {
+                    float tmA = tBase + float(k) * h + 0.5 * h;
+                    float tmB = tBase + float(k + 1) * h + 0.5 * h;
+                    vec4 cA = sampleTf(realAt(clamp(tRay0 + tRayD * tmA, b.tLo, b.tHi)), b.level);
+                    vec4 cB = sampleTf(realAt(clamp(tRay0 + tRayD * tmB, b.tLo, b.tHi)), b.level);
+                    float wtA = (1.0 - alpha) * cA.a;
+                    rgb += wtA * cA.rgb;
+                    alpha += wtA;
+                    float wtB = alpha >= et ? 0.0 : (1.0 - alpha) * cB.a;
+                    rgb += wtB * cB.rgb;
+                    alpha += wtB;
+                    done = alpha >= et;
+                }
+            }
             for (; k < kEnd && !done; ) {
                 float ts = tBase + float(k) * h;
                 // Corrected DVR takes full steps only; other modes also the cut last one.
@@ -318,6 +376,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 }
             }
             r.samples += k - kFirst;
+            if (!done) k = max(k, kLeafEnd);
             lastSlot = slot;
         }
         finalSlot = slot;

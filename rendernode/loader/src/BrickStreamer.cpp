@@ -216,6 +216,16 @@ DecodedBrick BrickStreamer::decode(std::uint32_t node, const ChannelNeeds& needs
             break;
         }
     }
+    const auto& scalar = b.channels[std::size_t(Channel::Scalar)];
+    if (!scalar.empty()) {
+        const auto& m = store_.metadata();
+        try {  // off the GL thread: the caster's empty-space cells come from these
+            b.cellRanges = cellValueRanges(scalar, m.scalarType, cellLayout(int(m.brickSize)));
+        } catch (const std::exception& e) {
+            b.error = "node " + std::to_string(node) + " scalar: " + e.what();
+            for (auto& v : b.channels) std::vector<std::byte>().swap(v);
+        }
+    }
     return b;
 }
 

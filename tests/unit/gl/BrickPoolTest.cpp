@@ -417,7 +417,8 @@ TEST_F(BrickPoolTest, SlotsAreAllocatedReleasedAndBounded) {
     } catch (const gl::GlError& e) {
         EXPECT_NE(std::string(e.what()).find("GL_MAX_3D_TEXTURE_SIZE"), std::string::npos);
     }
-    EXPECT_EQ(pool.gpuBytes(), 3u * 34 * 2 * 34 * 34 + 48 + 6 * 48);
+    // Atlas texels, the 64-byte header, then per slot a 48-byte info record and a cell box.
+    EXPECT_EQ(pool.gpuBytes(), 3u * 34 * 2 * 34 * 34 + 64 + 6 * 48 + 6 * 4);
 }
 
 TEST_F(BrickPoolTest, BudgetSizedPoolsFitTheirBudgetWithTheMostSlots) {
@@ -425,13 +426,14 @@ TEST_F(BrickPoolTest, BudgetSizedPoolsFitTheirBudgetWithTheMostSlots) {
                            [](int x, int y, int z) { return x - y + z; });
     brick::BrickStoreReader reader(build(vol, nullptr, true, "budget.lbx"));
     const auto& m = reader.metadata();
-    // int16 + gradient: 34^3 * (2 + 4) bytes per slot, plus its 48-byte info record.
+    // int16 + gradient: 34^3 * (2 + 4) bytes per slot, plus its 48-byte info record and its
+    // 4-byte visible-cell box.
     const std::uint64_t perSlot = 34ull * 34 * 34 * 6;
     EXPECT_EQ(gl::bytesPerSlot(m, true, false), perSlot);
     const int maxSize = platform_.capabilities().max3DTextureSize;
     const int perAxis = maxSize / 34;
     for (std::uint64_t slots : {1ull, 7ull, 61ull, 119ull, 1000ull}) {
-        const std::uint64_t budget = slots * (perSlot + 48) + 48 + 1000;
+        const std::uint64_t budget = slots * (perSlot + 48 + 4) + 64 + 1000;
         const auto grid = gl::slotGridForBudget(m, true, false, budget, maxSize);
         const std::uint64_t count = static_cast<std::uint64_t>(grid[0]) * grid[1] * grid[2];
         // The best count any grid within the texture limit reaches, by brute force over all.

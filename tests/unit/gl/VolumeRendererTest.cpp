@@ -403,6 +403,60 @@ TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
     }
 }
 
+TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
+    // Small blobs in a large empty volume: most of each visible brick is empty cells, as the
+    // air around a patient is.
+    View v = pinholeView(112, 96);
+    v.camera->fovYDeg = 10;
+    const Vec3 c = v.centre + Vec3{6, -4, 3};
+    const std::vector<Gaussian> blobs{Gaussian(c, {8, 6, 9}, rotation({1, 2, 3}, 35), 1200.0),
+                                      Gaussian(c + Vec3{-16, 12, 6}, {6, 7, 6},
+                                               rotation({-2, 1, 0.5}, 70), 900.0)};
+    const auto pv = placed({90, 84, 76}, v.centre, blobField(blobs));
+    const Store s = makeStore("skip-cells", pv, 32);
+    for (RenderMode mode : {RenderMode::Dvr, RenderMode::Iso}) {
+        for (double et : {1.0, 0.95}) {
+            display::Scene scene = sceneFor(mode, s.model);
+            scene.camera = v.camera;
+            scene.quality.earlyTermination = et;
+            gl::RenderStats with, without;
+            auto render = [&](bool skip, gl::RenderStats& stats) {
+                gl::VolumeRendererOptions o;
+                o.fullQuality = true;
+                o.presetDir = kConfig / "presets";
+                o.skipEmptyCells = skip;
+                gl::VolumeRenderer r(*platform_, *s.reader, o);
+                auto images = r.render(v.d, scene, v.images);
+                stats = r.stats();
+                return images;
+            };
+            const auto a = render(true, with), b = render(false, without);
+            std::size_t shown = 0;
+            double worstColour = 0, worstDepth = 0;
+            for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
+                const RayResult& p = a[0].pixels[k];
+                const RayResult& q = b[0].pixels[k];
+                ASSERT_EQ(p.hit, q.hit) << display::renderModeName(mode) << " pixel " << k;
+                worstColour = std::max({worstColour, std::abs(p.color.r - q.color.r),
+                                        std::abs(p.color.g - q.color.g),
+                                        std::abs(p.color.b - q.color.b),
+                                        std::abs(p.color.a - q.color.a)});
+                if (mode == RenderMode::Iso && p.hit)
+                    worstDepth = std::max(worstDepth, std::abs(p.depth - q.depth));
+                shown += (mode == RenderMode::Iso ? p.hit : p.color.a > 0.01) ? 1 : 0;
+            }
+            EXPECT_GT(shown, a[0].pixels.size() / 50) << display::renderModeName(mode);
+            // Only samples of alpha 0 (or below the iso value) are left out: the transfer-
+            // function table's nearest texel may give such a sample 1e-5 at an edge.
+            EXPECT_LT(worstColour, 1e-4) << display::renderModeName(mode) << " et " << et;
+            EXPECT_LT(worstDepth, 1e-3) << display::renderModeName(mode) << " et " << et;
+            EXPECT_LT(double(with.samples), 0.7 * double(without.samples))
+                << display::renderModeName(mode) << " et " << et << ": " << with.samples
+                << " samples with skipping, " << without.samples << " without";
+        }
+    }
+}
+
 TEST_F(GpuRenderer, StaysFiniteAndAccurateWhereCastersBreak) {
     const View base = pinholeView(64, 48);
     const auto pv = placed({60, 52, 44}, base.centre, blobField(blobsAt(base.centre)));

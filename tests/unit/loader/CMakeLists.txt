@@ -23,3 +23,7 @@ target_compile_definitions(loader_stream_ct_test PRIVATE
 if(TARGET lightbox-ingest)
   add_dependencies(loader_stream_ct_test lightbox-ingest)
 endif()
+# Empty-space cells: ranges against trilinear reads and a brute-force scan.
+lightbox_add_gtest(loader_cells_test
+  SOURCES EmptySpaceCellsTest.cpp
+  LIBS lightbox_loader LABELS loader unit TIMEOUT 60)

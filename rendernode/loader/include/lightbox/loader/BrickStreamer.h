@@ -3,6 +3,7 @@
 #pragma once
 
 #include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/loader/EmptySpaceCells.h"
 #include "lightbox/loader/WorkingSetSelector.h"
 
 #include <array>
@@ -25,6 +26,8 @@ struct DecodedBrick {
     /// Decoded (B+2)^3 samples per channel (x fastest, the channel's element size), indexed
     /// by brick::Channel; empty for channels not requested or not stored.
     std::array<std::vector<std::byte>, brick::kChannelCount> channels;
+    /// EmptySpaceCells' cellValueRanges of the scalar channel, when it was decoded.
+    std::vector<float> cellRanges;
     /// The channels it was decoded for (the streamer's channels when it was requested).
     ChannelNeeds requested;
     /// Non-empty when a decode or checksum failed: one line naming the node and channel. The

@@ -1,0 +1,52 @@
+/// @brief Empty-space skipping inside a brick: value ranges of small cells and, for what the
+/// transfer function (or iso value) makes visible, the box of cells a ray must sample. Plain
+/// C++: the GPU caster clips each leaf's samples to that box.
+#pragma once
+
+#include "lightbox/brick/VolumeGeometry.h"
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace lightbox::loader {
+
+/// A brick of B voxels per edge splits into cellsPerEdge^3 cells of cellEdge voxels (the last
+/// ones may be shorter); at most 8 per edge, so a box packs into 4 bits per bound.
+struct CellLayout {
+    int brickSize = 0, cellEdge = 1, cellsPerEdge = 0;
+    int cellCount() const { return cellsPerEdge * cellsPerEdge * cellsPerEdge; }
+};
+/// cellEdge = ceil(B / 8); throws std::invalid_argument for B < 1.
+CellLayout cellLayout(int brickSize);
+
+/// Per cell (x fastest): the smallest and largest stored scalar that trilinear interpolation
+/// can read for a sample whose nearest voxel lies in the cell: the cell's voxels and one more
+/// on every side, apron included. `samples` is one decoded scalar channel, (B+2)^3 samples of
+/// `type`, x fastest. Returns 2 * cellCount floats (min, max). Throws std::invalid_argument
+/// when the size does not match.
+std::vector<float> cellValueRanges(std::span<const std::byte> samples, brick::ScalarType type,
+                                   const CellLayout& layout);
+
+/// Real values in [lo, hi] may be visible (the transfer function's opaque range, or [iso, inf)
+/// for first-hit surfaces); real = stored * slope + intercept.
+struct VisibleRange {
+    double lo = 0, hi = -1, slope = 1, intercept = 0;
+    /// The working-set selector's leaf test, on a cell's stored range.
+    bool cellVisible(float storedMin, float storedMax) const;
+    bool operator==(const VisibleRange&) const = default;
+};
+
+/// The smallest box of cells (inclusive, per axis) holding every cell that may be visible;
+/// empty when none is. A ray needs no sample of the brick outside it.
+struct CellBox {
+    bool empty = true;
+    std::array<int, 3> lo{}, hi{};
+};
+/// Throws std::invalid_argument when `ranges` does not fit the layout.
+CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& layout,
+                       const VisibleRange& visible);
+
+}  // namespace lightbox::loader

@@ -1,0 +1,152 @@
+/// @brief Empty-space cells: every trilinear read of a sample lies in its cell's range, and
+/// the visible box holds exactly the cells a brute-force scan finds visible.
+#include "lightbox/loader/EmptySpaceCells.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <random>
+
+using namespace lightbox;
+using namespace lightbox::loader;
+
+namespace {
+
+// (B+2)^3 int16 samples, x fastest, from f(x, y, z) on sample coordinates.
+template <typename F>
+std::vector<std::byte> brickSamples(int B, F f) {
+    const int side = B + 2;
+    std::vector<std::byte> raw(std::size_t(side) * side * side * 2);
+    for (int z = 0; z < side; ++z)
+        for (int y = 0; y < side; ++y)
+            for (int x = 0; x < side; ++x) {
+                const std::int16_t v = f(x, y, z);
+                std::memcpy(raw.data() + ((std::size_t(z) * side + y) * side + x) * 2, &v, 2);
+            }
+    return raw;
+}
+
+double sampleAt(const std::vector<std::byte>& raw, int B, int x, int y, int z) {
+    const int side = B + 2;
+    std::int16_t v;
+    std::memcpy(&v, raw.data() + ((std::size_t(z) * side + y) * side + x) * 2, 2);
+    return v;
+}
+
+// Trilinear at brick voxel coordinate u (voxel v is sample v + 1), as a GPU filter reads it.
+double trilinear(const std::vector<std::byte>& raw, int B, const double u[3]) {
+    int i[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+        const double s = u[a] + 1;
+        i[a] = int(std::floor(s));
+        f[a] = s - i[a];
+    }
+    double out = 0;
+    for (int c = 0; c < 8; ++c) {
+        double w = 1;
+        int p[3];
+        for (int a = 0; a < 3; ++a) {
+            const int bit = c >> a & 1;
+            p[a] = i[a] + bit;
+            w *= bit ? f[a] : 1 - f[a];
+        }
+        out += w * sampleAt(raw, B, p[0], p[1], p[2]);
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST(EmptySpaceCells, LayoutHasAtMostEightCellsPerEdgeCoveringTheBrick) {
+    for (int B : {1, 5, 8, 16, 20, 32, 33, 64, 100}) {
+        const CellLayout l = cellLayout(B);
+        EXPECT_LE(l.cellsPerEdge, 8) << B;
+        EXPECT_GE(l.cellsPerEdge * l.cellEdge, B) << B;
+        EXPECT_LT((l.cellsPerEdge - 1) * l.cellEdge, B) << B;
+    }
+    EXPECT_EQ(cellLayout(32).cellEdge, 4);
+    EXPECT_THROW(cellLayout(0), std::invalid_argument);
+}
+
+TEST(EmptySpaceCells, EveryTrilinearReadOfASampleLiesInItsCellsRange) {
+    std::mt19937 rng(7);
+    // Sparse spikes in air: a footprint one voxel short shows as a read above its range.
+    std::uniform_int_distribution<int> value(-1000, 3000), spike(0, 60);
+    for (int B : {20, 32}) {
+        const auto raw = brickSamples(B, [&](int, int, int) {
+            return std::int16_t(spike(rng) == 0 ? value(rng) : -1000);
+        });
+        const CellLayout l = cellLayout(B);
+        const auto ranges = cellValueRanges(raw, brick::ScalarType::Int16, l);
+        ASSERT_EQ(ranges.size(), std::size_t(l.cellCount()) * 2);
+        // Samples of a ray lie in their leaf: brick voxel coordinates in [-0.5, B - 0.5].
+        std::uniform_real_distribution<double> pos(-0.5, B - 0.5 - 1e-9);
+        for (int n = 0; n < 20000; ++n) {
+            const double u[3] = {pos(rng), pos(rng), pos(rng)};
+            int c[3];
+            for (int a = 0; a < 3; ++a)
+                c[a] = std::min(l.cellsPerEdge - 1, int(std::floor((u[a] + 0.5) / l.cellEdge)));
+            const std::size_t i =
+                (std::size_t(c[2]) * l.cellsPerEdge + c[1]) * l.cellsPerEdge + c[0];
+            const double v = trilinear(raw, B, u);
+            ASSERT_GE(v, ranges[2 * i] - 1e-9) << B << " cell " << i;
+            ASSERT_LE(v, ranges[2 * i + 1] + 1e-9) << B << " cell " << i;
+        }
+    }
+}
+
+TEST(EmptySpaceCells, RangesAreTheMinimumAndMaximumOfEachCellsFootprint) {
+    const int B = 20;  // cells of 3 voxels, the last one 2
+    std::mt19937 rng(3);
+    std::uniform_int_distribution<int> value(-500, 500);
+    const auto raw = brickSamples(B, [&](int, int, int) { return std::int16_t(value(rng)); });
+    const CellLayout l = cellLayout(B);
+    const auto ranges = cellValueRanges(raw, brick::ScalarType::Int16, l);
+    const int C = l.cellsPerEdge, E = l.cellEdge;
+    for (int cz = 0; cz < C; ++cz)
+        for (int cy = 0; cy < C; ++cy)
+            for (int cx = 0; cx < C; ++cx) {
+                double lo = 1e9, hi = -1e9;
+                // Voxels cE - 1 .. min(cE + E, B), i.e. samples cE .. min(cE + E, B) + 1.
+                for (int z = cz * E; z <= std::min(cz * E + E, B) + 1; ++z)
+                    for (int y = cy * E; y <= std::min(cy * E + E, B) + 1; ++y)
+                        for (int x = cx * E; x <= std::min(cx * E + E, B) + 1; ++x) {
+                            lo = std::min(lo, sampleAt(raw, B, x, y, z));
+                            hi = std::max(hi, sampleAt(raw, B, x, y, z));
+                        }
+                const std::size_t i = (std::size_t(cz) * C + cy) * C + cx;
+                EXPECT_EQ(ranges[2 * i], lo);
+                EXPECT_EQ(ranges[2 * i + 1], hi);
+            }
+    EXPECT_THROW(cellValueRanges(std::span(raw).first(raw.size() - 2), brick::ScalarType::Int16, l),
+                 std::invalid_argument);
+}
+
+TEST(EmptySpaceCells, VisibleBoxBoundsExactlyTheVisibleCells) {
+    const int B = 32;
+    // A ball of soft tissue (40 HU) in air (-1000 HU) around voxel (20, 9, 14), radius 4.
+    const auto raw = brickSamples(B, [](int x, int y, int z) {
+        const double d = std::hypot(x - 1 - 20.0, y - 1 - 9.0, z - 1 - 14.0);
+        return std::int16_t(d <= 4 ? 40 : -1000);
+    });
+    const CellLayout l = cellLayout(B);
+    const auto ranges = cellValueRanges(raw, brick::ScalarType::Int16, l);
+    const VisibleRange tissue{-200, 3000, 1, 0};
+    const CellBox box = visibleCellBox(ranges, l, tissue);
+    ASSERT_FALSE(box.empty);
+    // Voxels 16..24, 5..13, 10..18 plus one on each side, in cells of 4 (voxel v in cell
+    // floor((v + 1) / 4) at the low side, floor(v / 4) at the high side).
+    EXPECT_EQ(box.lo, (std::array<int, 3>{3, 1, 2}));
+    EXPECT_EQ(box.hi, (std::array<int, 3>{6, 3, 4}));
+    // A rescale flips which side is visible: stored * -1 + 0 puts the ball at -40 HU.
+    const VisibleRange flipped{-200, 3000, -1, 0};
+    const CellBox all = visibleCellBox(ranges, l, flipped);
+    EXPECT_EQ(all.lo, (std::array<int, 3>{0, 0, 0}));
+    EXPECT_EQ(all.hi, (std::array<int, 3>{7, 7, 7}));
+    EXPECT_TRUE(visibleCellBox(ranges, l, VisibleRange{5000, 6000, 1, 0}).empty);
+    // Iso: [value, inf).
+    EXPECT_FALSE(visibleCellBox(ranges, l, VisibleRange{0, INFINITY, 1, 0}).empty);
+    EXPECT_TRUE(visibleCellBox(ranges, l, VisibleRange{41, INFINITY, 1, 0}).empty);
+}
