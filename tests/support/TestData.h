@@ -4,10 +4,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <unistd.h>
+#include <vector>
 
 namespace lightbox::test {
 
@@ -35,12 +38,33 @@ inline std::filesystem::path binDir() {
     return d ? d : LIGHTBOX_DEFAULT_BIN_DIR;
 }
 
-/// A fresh folder under the build tree's tmp, removed by the caller when done.
+/// Removes `dir` when this test process exits (not in forked children, which _exit), so CI
+/// runs leave no stores behind; LIGHTBOX_KEEP_SCRATCH=1 keeps them for a post-mortem.
+inline void removeAtExit(const std::filesystem::path& dir) {
+    struct Registry {
+        pid_t owner = ::getpid();
+        std::mutex mutex;
+        std::vector<std::filesystem::path> dirs;
+        ~Registry() {
+            if (::getpid() != owner || std::getenv("LIGHTBOX_KEEP_SCRATCH")) return;
+            for (const auto& d : dirs) {
+                std::error_code ec;
+                std::filesystem::remove_all(d, ec);
+            }
+        }
+    };
+    static Registry registry;
+    std::lock_guard lock(registry.mutex);
+    registry.dirs.push_back(dir);
+}
+
+/// A fresh folder in the system's temporary folder, removed when the test process exits.
 inline std::filesystem::path scratchDir(const std::string& name) {
     auto p = std::filesystem::temp_directory_path() / ("lightbox-test-" + name + "-" +
                                                        std::to_string(::getpid()));
     std::filesystem::remove_all(p);
     std::filesystem::create_directories(p);
+    removeAtExit(p);
     return p;
 }
 

@@ -327,7 +327,7 @@ TEST_F(IngestCli, NoPatientIdentityInOutputOrStore) {
     std::istringstream out(r.out);
     std::string last;
     for (std::string line; std::getline(out, line);) {
-        EXPECT_NO_THROW((void)nlohmann::json::parse(line)) << line;
+        EXPECT_NO_THROW(static_cast<void>(nlohmann::json::parse(line).is_object())) << line;
         last = line;
     }
     EXPECT_EQ(nlohmann::json::parse(last)["event"], "done");

@@ -595,7 +595,9 @@ TEST_F(NodeCli, ColourModesWriteRgbPfmAndPresetsFollowTheSearchOrder) {
                 const cv::Vec4b c = png.at<cv::Vec4b>(y, x);
                 for (int k = 0; k < 3; ++k) {
                     ASSERT_EQ(bgr[2 - k], pfm.at(x, y, k));
-                    if (k != channel) ASSERT_EQ(pfm.at(x, y, k), 0.0f);
+                    if (k != channel) {
+                        ASSERT_EQ(pfm.at(x, y, k), 0.0f);
+                    }
                     const double expect = 255 * std::clamp(double(pfm.at(x, y, k)), 0.0, 1.0);
                     worst = std::max(worst, int(std::ceil(std::abs(c[2 - k] - expect) - 0.5)));
                 }
@@ -677,7 +679,7 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
     struct Case {
         std::string name;
         fs::path store, display, scene, out;
-        std::vector<std::string> extra;
+        std::vector<std::string> extra = {};
     };
     const std::vector<Case> cases = {
         {"missing store", dir_ / "nope.lbx", mono, good, dir_ / "o1"},

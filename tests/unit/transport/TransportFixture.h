@@ -36,6 +36,7 @@ inline DevCredentials makeCredentials(const std::string& name) {
     const fs::path dir =
         fs::temp_directory_path() / ("lightbox-test-ca-" + name + "-" + std::to_string(::getpid()));
     if (!fs::exists(dir / "token")) {
+        lightbox::test::removeAtExit(dir);
         const auto r =
             runProcess({"/bin/bash", std::string(LIGHTBOX_SOURCE_DIR) + "/deploy/make-dev-ca.sh",
                         dir.string()});
