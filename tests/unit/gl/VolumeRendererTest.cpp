@@ -457,6 +457,51 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
     }
 }
 
+TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToFrame) {
+    // One renderer, frames whose visible range moves: first one that shows only the blobs'
+    // cores, then one that shows their tails (cells invisible before become visible), then
+    // iso values down and up. Each frame must match a fresh renderer's.
+    View v = pinholeView(96, 80);
+    const auto pv = placed({70, 64, 58}, v.centre, blobField(blobsAt(v.centre)));
+    const Store s = makeStore("cell-box-frames", pv, 32);
+    auto options = [] {
+        gl::VolumeRendererOptions o;
+        o.fullQuality = true;
+        o.presetDir = kConfig / "presets";
+        return o;
+    };
+    gl::VolumeRenderer kept(*platform_, *s.reader, options());
+    std::vector<display::Scene> frames;
+    display::Scene cores = sceneFor(RenderMode::Dvr, s.model);
+    cores.transferFunction.points = {{900, {1, 0.8, 0.6, 0}}, {1400, {1, 1, 1, 0.6}}};
+    display::Scene tails = sceneFor(RenderMode::Dvr, s.model);
+    tails.transferFunction.points = {{5, {1, 0.8, 0.6, 0}}, {400, {1, 0.6, 0.4, 0.05}}};
+    display::Scene isoHigh = sceneFor(RenderMode::Iso, s.model), isoLow = isoHigh;
+    isoHigh.iso.value = 900;
+    isoLow.iso.value = 60;
+    for (const auto& f : {cores, tails, cores, isoHigh, isoLow, isoHigh}) {
+        display::Scene scene = f;
+        scene.camera = v.camera;
+        const auto a = kept.render(v.d, scene, v.images);
+        gl::VolumeRenderer fresh(*platform_, *s.reader, options());
+        const auto b = fresh.render(v.d, scene, v.images);
+        std::size_t shown = 0;
+        for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
+            const RayResult& p = a[0].pixels[k];
+            const RayResult& q = b[0].pixels[k];
+            ASSERT_EQ(p.hit, q.hit) << display::renderModeName(scene.mode) << " pixel " << k;
+            // Bricks sit in other slots of the kept pool, which moves texture coordinates by
+            // float rounding; a stale box would cut off whole tails (alpha 0.05 per voxel).
+            ASSERT_NEAR(p.color.r, q.color.r, 1e-5) << display::renderModeName(scene.mode) << " " << k;
+            ASSERT_NEAR(p.color.a, q.color.a, 1e-5) << display::renderModeName(scene.mode) << " " << k;
+            if (p.hit && scene.mode == RenderMode::Iso)
+                ASSERT_NEAR(p.depth, q.depth, 1e-3) << "iso " << k;
+            shown += (scene.mode == RenderMode::Iso ? p.hit : p.color.a > 0.01) ? 1 : 0;
+        }
+        EXPECT_GT(shown, a[0].pixels.size() / 50) << display::renderModeName(scene.mode);
+    }
+}
+
 TEST_F(GpuRenderer, StaysFiniteAndAccurateWhereCastersBreak) {
     const View base = pinholeView(64, 48);
     const auto pv = placed({60, 52, 44}, base.centre, blobField(blobsAt(base.centre)));
