@@ -486,18 +486,22 @@ TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToF
         gl::VolumeRenderer fresh(*platform_, *s.reader, options());
         const auto b = fresh.render(v.d, scene, v.images);
         std::size_t shown = 0;
+        double worstColour = 0, worstDepth = 0;
         for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
             const RayResult& p = a[0].pixels[k];
             const RayResult& q = b[0].pixels[k];
             ASSERT_EQ(p.hit, q.hit) << display::renderModeName(scene.mode) << " pixel " << k;
-            // Bricks sit in other slots of the kept pool, which moves texture coordinates by
-            // float rounding; a stale box would cut off whole tails (alpha 0.05 per voxel).
-            ASSERT_NEAR(p.color.r, q.color.r, 1e-5) << display::renderModeName(scene.mode) << " " << k;
-            ASSERT_NEAR(p.color.a, q.color.a, 1e-5) << display::renderModeName(scene.mode) << " " << k;
+            worstColour = std::max({worstColour, std::abs(p.color.r - q.color.r),
+                                    std::abs(p.color.a - q.color.a)});
             if (p.hit && scene.mode == RenderMode::Iso)
-                ASSERT_NEAR(p.depth, q.depth, 1e-3) << "iso " << k;
+                worstDepth = std::max(worstDepth, std::abs(p.depth - q.depth));
             shown += (scene.mode == RenderMode::Iso ? p.hit : p.color.a > 0.01) ? 1 : 0;
         }
+        // Bricks sit in other slots of the kept pool (the decode order decides which), which
+        // moves texture coordinates by float rounding: 1.3e-5 seen. Stale boxes cut off whole
+        // tails (alpha 0.05 per voxel).
+        EXPECT_LT(worstColour, 1e-4) << display::renderModeName(scene.mode);
+        EXPECT_LT(worstDepth, 1e-3) << display::renderModeName(scene.mode);
         EXPECT_GT(shown, a[0].pixels.size() / 50) << display::renderModeName(scene.mode);
     }
 }
