@@ -27,6 +27,34 @@ int lastSample(const CellLayout& l, int c) {
     return std::min(c * l.cellEdge + l.cellEdge, l.brickSize) + 1;
 }
 
+// Merges the (min, max) pairs of `in` (extents n, x fastest) along `axis`: the samples of each
+// cell's footprint become one pair of `out`, whose extent on that axis is cellsPerEdge.
+void reduceAlong(const std::vector<float>& in, std::array<int, 3> n, int axis,
+                 const CellLayout& l, std::vector<float>& out) {
+    std::array<int, 3> m = n;
+    m[std::size_t(axis)] = l.cellsPerEdge;
+    const auto index = [](const std::array<int, 3>& e, int x, int y, int z) {
+        return ((std::size_t(z) * std::size_t(e[1]) + std::size_t(y)) * std::size_t(e[0]) +
+                std::size_t(x)) * 2;
+    };
+    for (int z = 0; z < m[2]; ++z)
+        for (int y = 0; y < m[1]; ++y)
+            for (int x = 0; x < m[0]; ++x) {
+                std::array<int, 3> p{x, y, z};
+                const int c = p[std::size_t(axis)];
+                float lo = 0, hi = 0;
+                for (int v = firstSample(l, c); v <= lastSample(l, c); ++v) {
+                    p[std::size_t(axis)] = v;
+                    const float* s = &in[index(n, p[0], p[1], p[2])];
+                    lo = v == firstSample(l, c) ? s[0] : std::min(lo, s[0]);
+                    hi = v == firstSample(l, c) ? s[1] : std::max(hi, s[1]);
+                }
+                float* d = &out[index(m, x, y, z)];
+                d[0] = lo;
+                d[1] = hi;
+            }
+}
+
 template <typename T>
 void rangesOf(const std::byte* raw, const CellLayout& l, std::vector<float>& out) {
     const int side = l.brickSize + 2, C = l.cellsPerEdge;
@@ -35,7 +63,7 @@ void rangesOf(const std::byte* raw, const CellLayout& l, std::vector<float>& out
         std::memcpy(&v, raw + ((std::size_t(z) * side + y) * side + x) * sizeof(T), sizeof(T));
         return float(v);
     };
-    // Separable: rows along x, then y, then z; each pass keeps (min, max) pairs.
+    // Separable: rows along x from the samples, then pairs merged along y and along z.
     std::vector<float> rx(std::size_t(side) * side * C * 2), ry(std::size_t(side) * C * C * 2);
     for (int z = 0; z < side; ++z)
         for (int y = 0; y < side; ++y)
@@ -50,34 +78,8 @@ void rangesOf(const std::byte* raw, const CellLayout& l, std::vector<float>& out
                 d[0] = lo;
                 d[1] = hi;
             }
-    for (int z = 0; z < side; ++z)
-        for (int cy = 0; cy < C; ++cy)
-            for (int cx = 0; cx < C; ++cx) {
-                float lo = rx[((std::size_t(z) * side + firstSample(l, cy)) * C + cx) * 2];
-                float hi = lo;
-                for (int y = firstSample(l, cy); y <= lastSample(l, cy); ++y) {
-                    const float* s = &rx[((std::size_t(z) * side + y) * C + cx) * 2];
-                    lo = std::min(lo, s[0]);
-                    hi = std::max(hi, s[1]);
-                }
-                float* d = &ry[((std::size_t(z) * C + cy) * C + cx) * 2];
-                d[0] = lo;
-                d[1] = hi;
-            }
-    for (int cz = 0; cz < C; ++cz)
-        for (int cy = 0; cy < C; ++cy)
-            for (int cx = 0; cx < C; ++cx) {
-                float lo = ry[((std::size_t(firstSample(l, cz)) * C + cy) * C + cx) * 2];
-                float hi = lo;
-                for (int z = firstSample(l, cz); z <= lastSample(l, cz); ++z) {
-                    const float* s = &ry[((std::size_t(z) * C + cy) * C + cx) * 2];
-                    lo = std::min(lo, s[0]);
-                    hi = std::max(hi, s[1]);
-                }
-                float* d = &out[((std::size_t(cz) * C + cy) * C + cx) * 2];
-                d[0] = lo;
-                d[1] = hi;
-            }
+    reduceAlong(rx, {C, side, side}, 1, l, ry);
+    reduceAlong(ry, {C, C, side}, 2, l, out);
 }
 
 }  // namespace
