@@ -4,6 +4,7 @@
 #include "dicom/DicomPatientStudy.h"
 #include "dicom/DicomSeries.h"
 #include "labels/LabelFiles.h"
+#include "lightbox/brick/AtomicFile.h"
 #include "lightbox/brick/BrickStoreReader.h"
 #include "lightbox/brick/StoreVerifier.h"
 #include "octree/OctreeBuilder.h"
@@ -23,7 +24,6 @@
 #include <cstdio>
 #include <fstream>
 #include <thread>
-#include <fcntl.h>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -118,20 +118,11 @@ void writePatientInfo(const fs::path& dicomInput, const BuildArgs& a) {
                                   {"study_date", p.studyDate},      {"study_description", p.studyDescription},
                                   {"accession", p.accession},       {"study_uid", p.studyUid},
                                   {"series_description", s.description}};
-        const fs::path target = a.patientInfo;
-        const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid());
-        const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-        if (fd < 0) throw volume::InputError("cannot write " + target.string());
-        const std::string text = j.dump(2) + "\n";
-        const bool ok = ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) &&
-                        ::fsync(fd) == 0;
-        ::close(fd);
-        if (!ok) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            throw volume::InputError("cannot write " + target.string());
+        try {  // mode 600: it names the patient
+            brick::writeFileAtomically(a.patientInfo, j.dump(2) + "\n", 0600);
+        } catch (const std::runtime_error& e) {
+            throw volume::InputError(e.what());
         }
-        fs::rename(tmp, target);
         return;
     }
     throw volume::InputError("the ingested series was not found again for --patient-info");

@@ -7,6 +7,7 @@ add_library(lightbox_brick
   src/BrickStoreWriter.cpp
   src/BrickStoreReader.cpp
   src/StoreVerifier.cpp
+  src/AtomicFile.cpp
 )
 target_include_directories(lightbox_brick PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_brick

@@ -1,5 +1,6 @@
 /// @brief PNG and PFM output of lightbox-node, with a grey window shared by the frame.
 #include "app/FrameWriter.h"
+#include "lightbox/brick/AtomicFile.h"
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -24,12 +25,6 @@ using display::RenderMode;
 
 bool isGrey(RenderMode m) {
     return m == RenderMode::Mip || m == RenderMode::Xray;
-}
-
-fs::path temporaryName(const fs::path& path) {
-    // Hidden, unique per process, and keeping the extension (OpenCV picks the codec by it).
-    return path.parent_path() / ("." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                                 path.extension().string());
 }
 
 void renameInto(const fs::path& tmp, const fs::path& path) {
@@ -66,21 +61,6 @@ std::string outputStem(display::DisplayKind kind) {
             return "quilt";
     }
     return "image";
-}
-
-void writeFileAtomically(const fs::path& path, const std::string& bytes) {
-    const fs::path tmp = temporaryName(path);
-    {
-        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-        if (f) f.write(bytes.data(), std::streamsize(bytes.size()));
-        f.close();
-        if (!f) {
-            std::error_code ec;
-            fs::remove(tmp, ec);
-            throw std::runtime_error("cannot write " + path.string() + ": " + std::strerror(errno));
-        }
-    }
-    renameInto(tmp, path);
 }
 
 std::string encodePfm(int width, int height, int channels, const std::vector<float>& values) {
@@ -195,7 +175,7 @@ void FrameWriter::add(int image, const raycast::RenderedImage& r) {
 void FrameWriter::complete(Output& o) {
     if (writeFloat_) {
         const fs::path path = dir_ / (o.stem + ".pfm");
-        writeFileAtomically(path, encodePfm(o.width, o.height, channels_, o.linear));
+        brick::writeFileAtomically(path, encodePfm(o.width, o.height, channels_, o.linear));
         written_.push_back(path);
         o.linear = {};
     }
@@ -221,7 +201,7 @@ void FrameWriter::writePng(Output& o, const raycast::GreyWindow& w) {
         }
     }
     const fs::path path = dir_ / (o.stem + ".png");
-    const fs::path tmp = temporaryName(path);
+    const fs::path tmp = brick::atomicTemporaryName(path);
     bool ok = false;
     std::string why = "the PNG encoder failed";
     try {

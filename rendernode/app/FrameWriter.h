@@ -19,10 +19,6 @@ namespace lightbox::node {
 /// "view", "projector", "panel" or "quilt": the stem of a display's output files.
 std::string outputStem(display::DisplayKind kind);
 
-/// Writes `path` through a temporary file in the same folder and a rename, so a reader never
-/// sees half a file. Throws std::runtime_error naming the path.
-void writeFileAtomically(const std::filesystem::path& path, const std::string& bytes);
-
 /// Standard PFM bytes: "Pf" (channels 1) or "PF" (3), scale -1 (little-endian), rows bottom to
 /// top. `values` are top row first, `channels` per pixel.
 std::string encodePfm(int width, int height, int channels, const std::vector<float>& values);

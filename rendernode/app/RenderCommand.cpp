@@ -4,6 +4,7 @@
 
 #include "app/FrameWriter.h"
 #include "app/ImageSelection.h"
+#include "lightbox/brick/AtomicFile.h"
 
 #include <spdlog/spdlog.h>
 
@@ -199,7 +200,7 @@ nlohmann::json runRender(const RenderOptions& o) {
         }
         if (scene.mode == display::RenderMode::Mip || scene.mode == display::RenderMode::Xray)
             stats["grey_window"] = {w.lo, w.hi};
-        writeFileAtomically(o.out / "render-stats.json", stats.dump(2) + "\n");
+        brick::writeFileAtomically(o.out / "render-stats.json", stats.dump(2) + "\n");
         return stats;
     } catch (...) {
         writer.discard();

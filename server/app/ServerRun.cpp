@@ -6,6 +6,8 @@
 #include "app/ServerControl.h"
 #include "app/SpaceMouseSteering.h"
 
+#include "lightbox/brick/AtomicFile.h"
+
 #include "lightbox/bricks/BrickLibrary.h"
 #include "lightbox/compose/FrameComposer.h"
 #include "lightbox/coordinator/ClusterConfig.h"
@@ -29,7 +31,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
-#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -55,20 +56,6 @@ void requireFile(const fs::path& p, const char* what) {
                                  " is missing (deploy/make-dev-ca.sh makes a development set)");
 }
 
-/// Temp file + rename; `mode` 0600 for secrets (the generated admin password).
-void writeAtomically(const fs::path& path, const std::string& text, mode_t mode = 0644) {
-    const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
-    const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, mode);
-    if (fd < 0) throw std::runtime_error("cannot write " + path.string());
-    const bool ok = ::write(fd, text.data(), text.size()) == ssize_t(text.size());
-    ::close(fd);
-    if (!ok) {
-        std::error_code ec;
-        fs::remove(tmp, ec);
-        throw std::runtime_error("cannot write " + path.string());
-    }
-    fs::rename(tmp, path);
-}
 
 PacsSettings parsePacs(const ServerRunOptions& o) {
     PacsSettings p;
@@ -195,7 +182,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
     std::printf("lightbox-server: cluster %s listening on %s:%d (TLS), serving %s\n",
                 cfg.name.c_str(), cfg.listenAddress.c_str(), grpc->port(), cfg.dataDir.c_str());
     std::fflush(stdout);
-    if (!o.portFile.empty()) writeAtomically(o.portFile, std::to_string(grpc->port()) + "\n");
+    if (!o.portFile.empty()) brick::writeFileAtomically(o.portFile, std::to_string(grpc->port()) + "\n");
 
     std::unique_ptr<SceneDriver> driver;
     std::unique_ptr<IngestJobs> jobs;
@@ -236,7 +223,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         webServer = std::make_unique<web::WebServer>(wc, *control);
         if (const auto pw = webServer->accounts().ensureAdmin()) {
             std::printf("lightbox-server: admin password: %s\n", pw->c_str());
-            if (!o.adminPasswordFile.empty()) writeAtomically(o.adminPasswordFile, *pw + "\n", 0600);
+            if (!o.adminPasswordFile.empty()) brick::writeFileAtomically(o.adminPasswordFile, *pw + "\n", 0600);
         }
         if (o.spaceMouse || !o.spaceMouseReplay.empty()) {
             fs::path config = o.spaceMouseConfig;
@@ -250,7 +237,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         std::printf("lightbox-server: control page at https://localhost:%d/\n", webServer->port());
         std::fflush(stdout);
         if (!o.webPortFile.empty())
-            writeAtomically(o.webPortFile, std::to_string(webServer->port()) + "\n");
+            brick::writeFileAtomically(o.webPortFile, std::to_string(webServer->port()) + "\n");
         if (!o.initialScene.empty()) {
             const nlohmann::json scene = nlohmann::json::parse(readText(o.initialScene, "initial scene"), nullptr, false);
             if (scene.is_discarded()) throw std::runtime_error("the initial scene is not JSON");
@@ -305,7 +292,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
             {"nodes", nodes}};
         report["failures"] = presented.failures;
         if (steering) report["spacemouse_epochs"] = steering->epochsSubmitted();
-        writeAtomically(o.statsFile, report.dump(2) + "\n");
+        brick::writeFileAtomically(o.statsFile, report.dump(2) + "\n");
     };
     const auto finish = [&] {
         if (webServer) webServer->stop();

@@ -281,6 +281,9 @@ TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
     const json info = api.getJson("/api/datasets/" + id);
     EXPECT_EQ(info["patient"]["name"], name);
     EXPECT_EQ(info["modality"], "MR");
+    // The sidecar names the patient: readable by the server's user only.
+    EXPECT_EQ(fs::status(dir_ / "data" / (id + ".patient.json")).permissions() & fs::perms::all,
+              fs::perms::owner_read | fs::perms::owner_write);
 
     const json verified = json::parse(api.post("/api/datasets/" + id + "/verify", json::object())->body);
     EXPECT_EQ(verified["ok"], true) << verified.dump();
