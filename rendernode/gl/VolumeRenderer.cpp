@@ -241,6 +241,16 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     ensurePool(needs, std::min(maxSlots, wanted + 1),
                std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
     stats_.poolMs = msSince(t);
+    const bool wantRanges = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
+                                                        scene.mode == display::RenderMode::Iso);
+    if (wantRanges && !cellRangesOn_) {
+        // Bricks decoded for earlier frames of other modes have no ranges: load them again.
+        cellRangesOn_ = true;
+        streamer_->setCellRanges(true);
+        for (int s = 0; s < pool_->capacity(); ++s)
+            if (const auto node = residency_->nodeIn(s); node && slotCellRanges_[std::size_t(s)].empty())
+                residency_->release(*node);
+    }
     stats_.residentNodes = int(ws.resident.size());
     stats_.leaves = int(ws.leaves.size());
     stats_.residentBytes = ws.totalResident();

@@ -107,6 +107,9 @@ private:
     std::vector<std::vector<float>> slotCellRanges_;  ///< per slot; empty: every cell visible
     std::vector<int> slotsWithoutCellBox_;
     std::optional<loader::VisibleRange> cellBoxRange_;  ///< what the boxes were made for
+    /// Decodes compute cell ranges once a DVR or iso frame has asked for them (then for every
+    /// mode, so switching back and forth reloads nothing).
+    bool cellRangesOn_ = false;
     Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
     GLuint indexTexture_ = 0;
     Buffer tfTableBuffer_;

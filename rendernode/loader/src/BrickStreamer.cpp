@@ -180,9 +180,10 @@ void BrickStreamer::workerLoop() {
         inFlight_.push_back(job);
         peakHeld_ = std::max(peakHeld_, inFlight_.size() + ready_.size());
         const ChannelNeeds needs = channels_;
+        const bool cellRanges = cellRanges_;
 
         lock.unlock();
-        DecodedBrick brick = decode(job.node, needs);
+        DecodedBrick brick = decode(job.node, needs, cellRanges);
         lock.lock();
 
         inFlight_.erase(std::find_if(inFlight_.begin(), inFlight_.end(), [&](const Job& j) {
@@ -199,7 +200,13 @@ void BrickStreamer::workerLoop() {
     }
 }
 
-DecodedBrick BrickStreamer::decode(std::uint32_t node, const ChannelNeeds& needs) const {
+void BrickStreamer::setCellRanges(bool on) {
+    std::lock_guard lock(mutex_);
+    cellRanges_ = on;
+}
+
+DecodedBrick BrickStreamer::decode(std::uint32_t node, const ChannelNeeds& needs,
+                                   bool cellRanges) const {
     DecodedBrick b;
     b.node = node;
     b.requested = needs;
@@ -217,7 +224,7 @@ DecodedBrick BrickStreamer::decode(std::uint32_t node, const ChannelNeeds& needs
         }
     }
     const auto& scalar = b.channels[std::size_t(Channel::Scalar)];
-    if (!scalar.empty()) {
+    if (cellRanges && !scalar.empty()) {
         const auto& m = store_.metadata();
         try {  // off the GL thread: the caster's empty-space cells come from these
             b.cellRanges = cellValueRanges(scalar, m.scalarType, cellLayout(int(m.brickSize)));

@@ -32,24 +32,25 @@ int lastSample(const CellLayout& l, int c) {
 void reduceAlong(const std::vector<float>& in, std::array<int, 3> n, int axis,
                  const CellLayout& l, std::vector<float>& out) {
     std::array<int, 3> m = n;
-    m[std::size_t(axis)] = l.cellsPerEdge;
-    const auto index = [](const std::array<int, 3>& e, int x, int y, int z) {
-        return ((std::size_t(z) * std::size_t(e[1]) + std::size_t(y)) * std::size_t(e[0]) +
-                std::size_t(x)) * 2;
-    };
+    const auto a = std::size_t(axis);
+    m[a] = l.cellsPerEdge;
+    const std::array<std::size_t, 3> stride{2, 2 * std::size_t(n[0]),
+                                            2 * std::size_t(n[0]) * std::size_t(n[1])};
+    float* d = out.data();
     for (int z = 0; z < m[2]; ++z)
         for (int y = 0; y < m[1]; ++y)
-            for (int x = 0; x < m[0]; ++x) {
+            for (int x = 0; x < m[0]; ++x, d += 2) {
                 std::array<int, 3> p{x, y, z};
-                const int c = p[std::size_t(axis)];
-                float lo = 0, hi = 0;
-                for (int v = firstSample(l, c); v <= lastSample(l, c); ++v) {
-                    p[std::size_t(axis)] = v;
-                    const float* s = &in[index(n, p[0], p[1], p[2])];
-                    lo = v == firstSample(l, c) ? s[0] : std::min(lo, s[0]);
-                    hi = v == firstSample(l, c) ? s[1] : std::max(hi, s[1]);
+                const int c = p[a];
+                p[a] = firstSample(l, c);
+                const float* s = &in[std::size_t(p[0]) * stride[0] + std::size_t(p[1]) * stride[1] +
+                                     std::size_t(p[2]) * stride[2]];
+                float lo = s[0], hi = s[1];
+                for (int v = p[a] + 1; v <= lastSample(l, c); ++v) {
+                    s += stride[a];
+                    lo = std::min(lo, s[0]);
+                    hi = std::max(hi, s[1]);
                 }
-                float* d = &out[index(m, x, y, z)];
                 d[0] = lo;
                 d[1] = hi;
             }
@@ -58,26 +59,24 @@ void reduceAlong(const std::vector<float>& in, std::array<int, 3> n, int axis,
 template <typename T>
 void rangesOf(const std::byte* raw, const CellLayout& l, std::vector<float>& out) {
     const int side = l.brickSize + 2, C = l.cellsPerEdge;
-    const auto at = [&](int x, int y, int z) {
-        T v;
-        std::memcpy(&v, raw + ((std::size_t(z) * side + y) * side + x) * sizeof(T), sizeof(T));
-        return float(v);
-    };
     // Separable: rows along x from the samples, then pairs merged along y and along z.
     std::vector<float> rx(std::size_t(side) * side * C * 2), ry(std::size_t(side) * C * C * 2);
+    std::vector<T> row(static_cast<std::size_t>(side));
+    float* d = rx.data();
     for (int z = 0; z < side; ++z)
-        for (int y = 0; y < side; ++y)
-            for (int c = 0; c < C; ++c) {
-                float lo = at(firstSample(l, c), y, z), hi = lo;
+        for (int y = 0; y < side; ++y) {
+            std::memcpy(row.data(), raw + (std::size_t(z) * side + y) * side * sizeof(T),
+                        std::size_t(side) * sizeof(T));
+            for (int c = 0; c < C; ++c, d += 2) {
+                float lo = float(row[std::size_t(firstSample(l, c))]), hi = lo;
                 for (int x = firstSample(l, c) + 1; x <= lastSample(l, c); ++x) {
-                    const float v = at(x, y, z);
-                    lo = std::min(lo, v);
-                    hi = std::max(hi, v);
+                    lo = std::min(lo, float(row[std::size_t(x)]));
+                    hi = std::max(hi, float(row[std::size_t(x)]));
                 }
-                float* d = &rx[((std::size_t(z) * side + y) * C + c) * 2];
                 d[0] = lo;
                 d[1] = hi;
             }
+        }
     reduceAlong(rx, {C, side, side}, 1, l, ry);
     reduceAlong(ry, {C, C, side}, 2, l, out);
 }

@@ -458,9 +458,10 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
 }
 
 TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToFrame) {
-    // One renderer, frames whose visible range moves: first one that shows only the blobs'
-    // cores, then one that shows their tails (cells invisible before become visible), then
-    // iso values down and up. Each frame must match a fresh renderer's.
+    // One renderer, frames whose visible range moves: a MIP frame first (its bricks are
+    // decoded without cell ranges), then DVR that shows only the blobs' cores, then their
+    // tails (cells invisible before become visible), then iso values down and up. Each frame
+    // must match a fresh renderer's, and skip as much.
     View v = pinholeView(96, 80);
     const auto pv = placed({70, 64, 58}, v.centre, blobField(blobsAt(v.centre)));
     const Store s = makeStore("cell-box-frames", pv, 32);
@@ -476,26 +477,38 @@ TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToF
     cores.transferFunction.points = {{900, {1, 0.8, 0.6, 0}}, {1400, {1, 1, 1, 0.6}}};
     display::Scene tails = sceneFor(RenderMode::Dvr, s.model);
     tails.transferFunction.points = {{5, {1, 0.8, 0.6, 0}}, {400, {1, 0.6, 0.4, 0.05}}};
+    // Unlit: the same channel (scalars only) as MIP, so the pool and its bricks are kept.
+    cores.shading = tails.shading = display::Shading{1, 0, 0, 1};
     display::Scene isoHigh = sceneFor(RenderMode::Iso, s.model), isoLow = isoHigh;
     isoHigh.iso.value = 900;
     isoLow.iso.value = 60;
-    for (const auto& f : {cores, tails, cores, isoHigh, isoLow, isoHigh}) {
+    const display::Scene mip = sceneFor(RenderMode::Mip, s.model);
+    for (const auto& f : {mip, cores, tails, cores, isoHigh, isoLow, isoHigh}) {
         display::Scene scene = f;
         scene.camera = v.camera;
         const auto a = kept.render(v.d, scene, v.images);
         gl::VolumeRenderer fresh(*platform_, *s.reader, options());
         const auto b = fresh.render(v.d, scene, v.images);
+        // Within rounding of sample positions at leaf faces (the slots differ).
+        EXPECT_LE(double(kept.stats().samples), 1.001 * double(fresh.stats().samples))
+            << display::renderModeName(scene.mode) << ": a kept brick skips less";
         std::size_t shown = 0;
         double worstColour = 0, worstDepth = 0;
         for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
             const RayResult& p = a[0].pixels[k];
             const RayResult& q = b[0].pixels[k];
             ASSERT_EQ(p.hit, q.hit) << display::renderModeName(scene.mode) << " pixel " << k;
-            worstColour = std::max({worstColour, std::abs(p.color.r - q.color.r),
+            // Relative where MIP's colour is the value itself (up to ~1500).
+            worstColour = std::max({worstColour,
+                                    std::abs(p.color.r - q.color.r) / std::max(1.0, std::abs(q.color.r)),
                                     std::abs(p.color.a - q.color.a)});
             if (p.hit && scene.mode == RenderMode::Iso)
                 worstDepth = std::max(worstDepth, std::abs(p.depth - q.depth));
-            shown += (scene.mode == RenderMode::Iso ? p.hit : p.color.a > 0.01) ? 1 : 0;
+            shown += (scene.mode == RenderMode::Iso  ? p.hit
+                      : scene.mode == RenderMode::Mip ? p.value > 100
+                                                      : p.color.a > 0.01)
+                         ? 1
+                         : 0;
         }
         // Bricks sit in other slots of the kept pool (the decode order decides which), which
         // moves texture coordinates by float rounding: 1.3e-5 seen. Stale boxes cut off whole

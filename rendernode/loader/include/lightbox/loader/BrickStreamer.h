@@ -26,7 +26,8 @@ struct DecodedBrick {
     /// Decoded (B+2)^3 samples per channel (x fastest, the channel's element size), indexed
     /// by brick::Channel; empty for channels not requested or not stored.
     std::array<std::vector<std::byte>, brick::kChannelCount> channels;
-    /// EmptySpaceCells' cellValueRanges of the scalar channel, when it was decoded.
+    /// EmptySpaceCells' cellValueRanges of the scalar channel, when it was decoded while
+    /// setCellRanges(true) was on.
     std::vector<float> cellRanges;
     /// The channels it was decoded for (the streamer's channels when it was requested).
     ChannelNeeds requested;
@@ -95,6 +96,9 @@ public:
     /// GL side rebuilds its pool for the new channels and requests again.
     void setChannels(ChannelNeeds channels);
     ChannelNeeds channels() const;
+    /// Whether decodes from now on also compute the cell ranges (DVR and iso skip empty cells
+    /// with them; MIP, X-ray and labels need none, and they cost a third of a scalar decode).
+    void setCellRanges(bool on);
     BrickStreamerStats stats() const;
 
 private:
@@ -104,7 +108,7 @@ private:
     };
 
     void workerLoop();
-    DecodedBrick decode(std::uint32_t node, const ChannelNeeds& needs) const;
+    DecodedBrick decode(std::uint32_t node, const ChannelNeeds& needs, bool cellRanges) const;
     /// True when the latest request lists the node (under the lock).
     bool wanted(std::uint32_t node) const { return rank_.count(node) != 0; }
     bool idleLocked() const { return pending_.empty() && inFlight_.empty(); }
@@ -118,6 +122,7 @@ private:
     std::condition_variable readyCv_;  // takers: a brick decoded or the queue drained
     bool stopping_ = false;
     ChannelNeeds channels_;
+    bool cellRanges_ = false;
     std::uint64_t epoch_ = 0;  // bumped by setChannels: older decodes are never handed out
     std::deque<std::uint32_t> pending_;
     std::unordered_map<std::uint32_t, std::size_t> rank_;  // latest request: node -> position
