@@ -322,11 +322,23 @@ TEST_F(ServerWeb, ReplayedSpaceMousePushMovesTheVolumeRight) {
     ApiClient api(port, dir_ / "ca" / "ca.pem");
     ASSERT_EQ(api.login("admin", adminPassword_), 200);
     const std::vector<double> before = readJson(dvrScene_)["model"]["matrix"];
+    // The push is applied over several 30 Hz ticks: wait until the volume has moved and then
+    // stayed put for a second (the first change alone may be a partial push).
     json state;
+    double last = before[3];
+    auto settledSince = Clock::now();
     const auto deadline = Clock::now() + std::chrono::seconds(120);
     while (Clock::now() < deadline) {
         state = api.getJson("/api/scene");
-        if (state["scene"].is_object() && state["scene"]["model"]["matrix"][3].get<double>() != before[3]) break;
+        if (state["scene"].is_object()) {
+            const double x = state["scene"]["model"]["matrix"][3].get<double>();
+            if (x != last) {
+                last = x;
+                settledSince = Clock::now();
+            } else if (x != before[3] && Clock::now() - settledSince > std::chrono::seconds(1)) {
+                break;
+            }
+        }
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
     }
     ASSERT_TRUE(state["scene"].is_object()) << state.dump();
