@@ -278,8 +278,10 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     }
                 }
                 if (tOut > tIn) {
+                    // A cut last step's midpoint lies before its grid midpoint: without the
+                    // correction's full steps, a step is kept while it starts inside the box.
                     k = min(kEnd, max(k, int(ceil((tIn - tBase) / h - 0.5))));
-                    kEnd = min(kEnd, int(ceil((tOut - tBase) / h - 0.5)));
+                    kEnd = min(kEnd, int(ceil((tOut - tBase) / h - (corrected ? 0.5 : 0.0))));
                 } else {
                     k = kEnd;
                 }

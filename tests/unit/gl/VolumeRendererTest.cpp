@@ -10,6 +10,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <memory>
@@ -455,6 +456,45 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
                 << " samples with skipping, " << without.samples << " without";
         }
     }
+}
+
+TEST_F(GpuRenderer, SkippingCellsKeepsTheCutLastStepOfRaysWithoutCorrectedAlpha) {
+    // Matter up to the far faces: a ray's last leaf has visible cells up to its exit, where
+    // the last step is cut short. Boundary enhancement takes the per-sample pow path, whose
+    // loop samples that cut step itself (corrected DVR samples it after the walk).
+    View v = pinholeView(64, 56);
+    const Vec3 c = v.centre;
+    const auto pv = placed({64, 64, 64}, c, [c](Vec3 p) {
+        return 700.0 * std::clamp((p.z - c.z + 4.0) / 12.0, 0.0, 1.0);
+    });
+    const Store s = makeStore("skip-cut-step", pv, 32);
+    display::Scene scene = sceneFor(RenderMode::Dvr, s.model);
+    scene.camera = v.camera;
+    scene.boundaryEnhancement = {true, 0.3, 1.5, 1.0, 150};
+    gl::RenderStats with, without;
+    auto render = [&](bool skip, gl::RenderStats& stats) {
+        gl::VolumeRendererOptions o;
+        o.fullQuality = true;
+        o.presetDir = kConfig / "presets";
+        o.skipEmptyCells = skip;
+        gl::VolumeRenderer r(*platform_, *s.reader, o);
+        auto images = r.render(v.d, scene, v.images);
+        stats = r.stats();
+        return images;
+    };
+    const auto a = render(true, with), b = render(false, without);
+    double worst = 0;
+    std::size_t shown = 0;
+    for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
+        const auto& p = a[0].pixels[k].color;
+        const auto& q = b[0].pixels[k].color;
+        worst = std::max({worst, std::abs(p.r - q.r), std::abs(p.g - q.g), std::abs(p.b - q.b),
+                          std::abs(p.a - q.a)});
+        shown += p.a > 0.05 ? 1 : 0;
+    }
+    EXPECT_GT(shown, a[0].pixels.size() / 4);
+    EXPECT_LT(worst, 1e-4);
+    EXPECT_LT(with.samples, without.samples);  // the empty front half is skipped
 }
 
 TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToFrame) {
