@@ -190,6 +190,20 @@ protected:
         return out;
     }
 
+    /// A fresh full-quality render with or without empty-cell skipping (scene camera).
+    static std::vector<RenderedImage> skipping(const Store& s, const View& v,
+                                               const display::Scene& scene, bool skip,
+                                               gl::RenderStats& stats) {
+        gl::VolumeRendererOptions o;
+        o.fullQuality = true;
+        o.presetDir = kConfig / "presets";
+        o.skipEmptyCells = skip;
+        gl::VolumeRenderer r(*platform_, *s.reader, o);
+        auto images = r.render(v.d, scene, v.images);
+        stats = r.stats();
+        return images;
+    }
+
     static inline std::unique_ptr<gl::HeadlessEglPlatform> platform_;
 };
 
@@ -421,17 +435,8 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
             scene.camera = v.camera;
             scene.quality.earlyTermination = et;
             gl::RenderStats with, without;
-            auto render = [&](bool skip, gl::RenderStats& stats) {
-                gl::VolumeRendererOptions o;
-                o.fullQuality = true;
-                o.presetDir = kConfig / "presets";
-                o.skipEmptyCells = skip;
-                gl::VolumeRenderer r(*platform_, *s.reader, o);
-                auto images = r.render(v.d, scene, v.images);
-                stats = r.stats();
-                return images;
-            };
-            const auto a = render(true, with), b = render(false, without);
+            const auto a = skipping(s, v, scene, true, with);
+            const auto b = skipping(s, v, scene, false, without);
             std::size_t shown = 0;
             double worstColour = 0, worstDepth = 0;
             for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
@@ -472,17 +477,7 @@ TEST_F(GpuRenderer, SkippingCellsKeepsTheCutLastStepOfRaysWithoutCorrectedAlpha)
     scene.camera = v.camera;
     scene.boundaryEnhancement = {true, 0.3, 1.5, 1.0, 150};
     gl::RenderStats with, without;
-    auto render = [&](bool skip, gl::RenderStats& stats) {
-        gl::VolumeRendererOptions o;
-        o.fullQuality = true;
-        o.presetDir = kConfig / "presets";
-        o.skipEmptyCells = skip;
-        gl::VolumeRenderer r(*platform_, *s.reader, o);
-        auto images = r.render(v.d, scene, v.images);
-        stats = r.stats();
-        return images;
-    };
-    const auto a = render(true, with), b = render(false, without);
+    const auto a = skipping(s, v, scene, true, with), b = skipping(s, v, scene, false, without);
     double worst = 0;
     std::size_t shown = 0;
     for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
