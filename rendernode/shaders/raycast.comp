@@ -212,12 +212,13 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
 
     float h = 0.0, tBase = t0;
     int k = 0;
-    int at = lbIndexDescend(0, clamp(ov + dv * t0, volLo, volHi), dims, B);
+    ivec4 head;
+    int at = lbIndexDescend(0, clamp(ov + dv * t0, volLo, volHi), dims, B, head);
     float tCur = t0;
     bool done = false;
     for (int leafStep = 0; leafStep < 4096 && !done; ++leafStep) {
         vec3 lo, hi;
-        lbIndexBox(at, dims, B, lo, hi);
+        lbIndexBox(head, dims, B, lo, hi);
         float tExit = kInf;
         int exitAxis = -1;
         for (int a = 0; a < 3; ++a) {
@@ -226,7 +227,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             if (t < tExit) { tExit = t; exitAxis = a; }
         }
         float tb = min(tExit, t1);
-        int slot = lbIndexTexel(at, 0).y;
+        int slot = head.y;
         // MIP: a brick whose maximum (apron included) cannot beat the best so far is skipped.
         if (mode == LB_MODE_MIP && slot >= 0 &&
             lbBricks[slot].range.y * lbPool.scalarDecode.z + lbPool.scalarDecode.w <= best)
@@ -388,7 +389,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
         if (next < 0) break;
         vec3 p = clamp(ov + dv * tExit, volLo, volHi);
         p[exitAxis] = forward ? hi[exitAxis] : lo[exitAxis];
-        at = lbIndexDescend(next, p, dims, B);
+        at = lbIndexDescend(next, p, dims, B, head);
         tCur = max(tCur, tExit);
     }
 

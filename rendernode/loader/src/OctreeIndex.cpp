@@ -71,6 +71,15 @@ OctreeIndex OctreeIndex::build(const brick::BrickStoreReader& store, const Worki
         }
     }
 
+    for (auto& e : ix.entries_) {
+        for (int a = 0; a < 3; ++a)
+            if (e.brick[std::size_t(a)] < 0 || e.brick[std::size_t(a)] >= LB_INDEX_BRICKS_PER_AXIS)
+                throw std::invalid_argument(
+                    "octree index: more than " + std::to_string(LB_INDEX_BRICKS_PER_AXIS) +
+                    " bricks along an axis (use larger bricks)");
+        e.packedBrick = e.brick[0] | e.brick[1] << 10 | e.brick[2] << 20;
+    }
+
     // Ropes: descend by brick coordinates to the same level across each face, stopping early
     // at a leaf where the index is coarser.
     for (auto& e : ix.entries_) {

@@ -118,6 +118,10 @@ TEST_F(OctreeIndexTest, RopesPointAcrossTheFaceToTheSameLevelOrACoarserLeaf) {
     int ropes = 0;
     for (int e = 0; e < int(ix.entries().size()); ++e) {
         const auto& en = ix.entries()[std::size_t(e)];
+        // Texel 0's packed coordinates (what the caster's walk reads) are the brick's.
+        EXPECT_EQ(en.packedBrick & 1023, en.brick[0]);
+        EXPECT_EQ(en.packedBrick >> 10 & 1023, en.brick[1]);
+        EXPECT_EQ(en.packedBrick >> 20 & 1023, en.brick[2]);
         if (en.flags & index_layout::LB_INDEX_FLAG_OUTSIDE) continue;
         Vec3 lo, hi;
         ix.box(e, lo, hi);

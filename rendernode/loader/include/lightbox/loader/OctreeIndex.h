@@ -16,11 +16,13 @@ namespace lightbox::loader {
 
 /// One entry as the shader reads it (rendernode/shaders/OctreeIndexLayout.h): 4 ivec4 texels.
 struct IndexEntry {
-    std::int32_t firstChild = -1, slot = -1, level = 0, flags = 0;
+    /// Texel 0, everything a ray's walk reads of the entry: packedBrick is the brick
+    /// coordinates, x | y << 10 | z << 20 (one texel fetch per entry visited).
+    std::int32_t firstChild = -1, slot = -1, level = 0, packedBrick = 0;
     std::array<std::int32_t, 3> brick{0, 0, 0};
     std::int32_t node = -1;
     std::array<std::int32_t, 6> neighbours{-1, -1, -1, -1, -1, -1};  ///< -x +x -y +y -z +z
-    std::int32_t unused[2] = {0, 0};
+    std::int32_t flags = 0, unused = 0;
 };
 static_assert(sizeof(IndexEntry) == 16 * sizeof(std::int32_t));
 
