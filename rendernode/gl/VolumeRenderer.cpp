@@ -103,8 +103,9 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
     pool_ = std::make_unique<BrickPool>(meta, po);
     residency_ = std::make_unique<loader::ResidencyTable>(pool_->capacity());
     slotCellRanges_.assign(std::size_t(pool_->capacity()), {});
+    slotLabelMasks_.assign(std::size_t(pool_->capacity()), {});
     slotsWithoutCellBox_.clear();
-    cellBoxRange_.reset();
+    cellBoxKey_.reset();
     // Pin the coarse levels into at most an eighth of the pool: always a stand-in to sample.
     for (std::uint32_t n : loader::pinnedNodes(store_, std::max(1, pool_->capacity() / 8)))
         residency_->pin(n);
@@ -155,10 +156,11 @@ void VolumeRenderer::loadWorkingSet(const loader::WorkingSet& ws) {
             }
             pool_->setBrickInfo(a->slot, store_.nodes()[b.node], b.node);
             slotCellRanges_[std::size_t(a->slot)] = std::move(b.cellRanges);
+            slotLabelMasks_[std::size_t(a->slot)] = std::move(b.cellLabelMasks);
             slotsWithoutCellBox_.push_back(a->slot);
             if (slotsWithoutCellBox_.size() > slotCellRanges_.size()) {  // frames of other modes
                 slotsWithoutCellBox_.clear();
-                cellBoxRange_.reset();  // the next DVR or iso frame redoes every slot
+                cellBoxKey_.reset();  // the next DVR, iso or labels frame redoes every slot
             }
             ++stats_.uploadedBricks;
         }
@@ -178,21 +180,29 @@ void VolumeRenderer::uploadIndex(const loader::OctreeIndex& index) {
     indexBuffer_.write(0, bytesOf(entries));
 }
 
-void VolumeRenderer::updateCellBoxes(const loader::VisibleRange& visible) {
+void VolumeRenderer::updateCellBoxes(const CellBoxKey& key) {
+    const auto hasCells = [&](int s) {
+        return key.labels ? !slotLabelMasks_[std::size_t(s)].empty()
+                          : !slotCellRanges_[std::size_t(s)].empty();
+    };
     std::vector<int> slots;
-    if (cellBoxRange_ == visible) {
+    if (cellBoxKey_ == key) {
         slots.swap(slotsWithoutCellBox_);
-    } else {  // a new transfer function or iso value: every slot's box changes
+    } else {  // a new transfer function, iso value or label set: every slot's box changes
         for (int s = 0; s < pool_->capacity(); ++s)
-            if (!slotCellRanges_[std::size_t(s)].empty()) slots.push_back(s);
-        cellBoxRange_ = visible;
+            if (hasCells(s)) slots.push_back(s);
+        cellBoxKey_ = key;
         slotsWithoutCellBox_.clear();
     }
     for (int s : slots) {
-        const auto& ranges = slotCellRanges_[std::size_t(s)];
-        // Without ranges the slot keeps the box of every cell its upload gave it.
-        if (!ranges.empty())
-            pool_->setVisibleCellBox(s, loader::visibleCellBox(ranges, pool_->cellLayout(), visible));
+        // Without cell data the slot keeps the box of every cell its upload gave it.
+        if (!hasCells(s)) continue;
+        const auto& layout = pool_->cellLayout();
+        pool_->setVisibleCellBox(
+            s, key.labels
+                   ? loader::visibleLabelCellBox(slotLabelMasks_[std::size_t(s)], layout,
+                                                 key.labelBits)
+                   : loader::visibleCellBox(slotCellRanges_[std::size_t(s)], layout, key.range));
     }
     pool_->flushCellBoxes();
 }
@@ -242,13 +252,16 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
     stats_.poolMs = msSince(t);
     const bool wantRanges = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
-                                                        scene.mode == display::RenderMode::Iso);
+                                                        scene.mode == display::RenderMode::Iso ||
+                                                        scene.mode == display::RenderMode::Labels);
     if (wantRanges && !cellRangesOn_) {
         // Bricks decoded for earlier frames of other modes have no ranges: load them again.
         cellRangesOn_ = true;
         streamer_->setCellRanges(true);
         for (int s = 0; s < pool_->capacity(); ++s)
-            if (const auto node = residency_->nodeIn(s); node && slotCellRanges_[std::size_t(s)].empty())
+            if (const auto node = residency_->nodeIn(s);
+                node && slotCellRanges_[std::size_t(s)].empty() &&
+                slotLabelMasks_[std::size_t(s)].empty())
                 residency_->release(*node);
     }
     stats_.residentNodes = int(ws.resident.size());
@@ -379,7 +392,17 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
             visible.hi = std::numeric_limits<double>::infinity();
         }
         t = Clock::now();
-        updateCellBoxes(visible);
+        updateCellBoxes({false, visible, 0});
+        stats_.indexMs += msSince(t);
+        flags |= LB_FLAG_SKIP_CELLS;
+    } else if (options_.skipEmptyCells && scene.mode == display::RenderMode::Labels) {
+        // The shader's test: id != 0, id < the table's size, alpha > 0 (hidden ids have 0).
+        CellBoxKey key{true, {}, 0};
+        for (std::size_t id = 1; id < setup.labels.size(); ++id)
+            if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
+                key.labelBits |= loader::labelBit(std::uint32_t(id));
+        t = Clock::now();
+        updateCellBoxes(key);
         stats_.indexMs += msSince(t);
         flags |= LB_FLAG_SKIP_CELLS;
     }

@@ -82,6 +82,14 @@ public:
     const brick::BrickStoreReader& store() const { return store_; }
 
 private:
+    /// What the pool's cell boxes were made for: a visible value range (DVR, iso) or, for
+    /// labels, the labelBits of the visible ids.
+    struct CellBoxKey {
+        bool labels = false;
+        loader::VisibleRange range;
+        std::uint64_t labelBits = 0;
+        bool operator==(const CellBoxKey&) const = default;
+    };
     /// Slots the budget allows for these channels (no GL objects made).
     int budgetSlots(const loader::ChannelNeeds& needs) const;
     /// A pool for these channels with at least `minSlots` slots; a new one is made with about
@@ -90,9 +98,9 @@ private:
     void ensurePool(const loader::ChannelNeeds& needs, int minSlots, int slots);
     void loadWorkingSet(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
-    /// The pool's visible-cell boxes for `visible`: every slot's when it changed, else those
-    /// of the slots uploaded since the last call.
-    void updateCellBoxes(const loader::VisibleRange& visible);
+    /// The pool's visible-cell boxes for `key`: every slot's when it changed, else those of
+    /// the slots uploaded since the last call.
+    void updateCellBoxes(const CellBoxKey& key);
     /// The caster specialised for a mode and its feature flags (compiled once, then cached).
     const ComputeProgram& program(int mode, int flags);
 
@@ -105,8 +113,9 @@ private:
     std::unique_ptr<loader::BrickStreamer> streamer_;
     loader::ChannelNeeds poolChannels_;
     std::vector<std::vector<float>> slotCellRanges_;  ///< per slot; empty: every cell visible
+    std::vector<std::vector<std::uint64_t>> slotLabelMasks_;  ///< per slot, likewise
     std::vector<int> slotsWithoutCellBox_;
-    std::optional<loader::VisibleRange> cellBoxRange_;  ///< what the boxes were made for
+    std::optional<CellBoxKey> cellBoxKey_;
     /// Decodes compute cell ranges once a DVR or iso frame has asked for them (then for every
     /// mode, so switching back and forth reloads nothing).
     bool cellRangesOn_ = false;

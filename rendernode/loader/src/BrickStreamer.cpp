@@ -224,12 +224,15 @@ DecodedBrick BrickStreamer::decode(std::uint32_t node, const ChannelNeeds& needs
         }
     }
     const auto& scalar = b.channels[std::size_t(Channel::Scalar)];
-    if (cellRanges && !scalar.empty()) {
+    const auto& labels = b.channels[std::size_t(Channel::Label)];
+    if (cellRanges && (!scalar.empty() || !labels.empty())) {
         const auto& m = store_.metadata();
         try {  // off the GL thread: the caster's empty-space cells come from these
-            b.cellRanges = cellValueRanges(scalar, m.scalarType, cellLayout(int(m.brickSize)));
+            const CellLayout l = cellLayout(int(m.brickSize));
+            if (!scalar.empty()) b.cellRanges = cellValueRanges(scalar, m.scalarType, l);
+            if (!labels.empty()) b.cellLabelMasks = cellLabelMasks(labels, l);
         } catch (const std::exception& e) {
-            b.error = "node " + std::to_string(node) + " scalar: " + e.what();
+            b.error = "node " + std::to_string(node) + " empty-space cells: " + e.what();
             for (auto& v : b.channels) std::vector<std::byte>().swap(v);
         }
     }

@@ -132,4 +132,63 @@ CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
     return box;
 }
 
+std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
+                                          const CellLayout& l) {
+    const std::size_t side = std::size_t(l.brickSize) + 2;
+    if (l.cellsPerEdge < 1 || labels.size() != side * side * side * 2)
+        throw std::invalid_argument("cell label masks: " + std::to_string(labels.size()) +
+                                    " bytes of label samples, expected " +
+                                    std::to_string(side * side * side * 2));
+    const std::size_t C = std::size_t(l.cellsPerEdge);
+    // Separable OR over the ranges' footprint (the cell's voxels and one more on each side):
+    // rows along x, then merged along y and along z.
+    const auto first = [&](std::size_t c) { return std::size_t(firstSample(l, int(c))); };
+    const auto last = [&](std::size_t c) { return std::size_t(lastSample(l, int(c))); };
+    std::vector<std::uint64_t> rx(side * side * C, 0), ry(side * C * C, 0), out(C * C * C, 0);
+    for (std::size_t z = 0; z < side; ++z)
+        for (std::size_t y = 0; y < side; ++y) {
+            const std::byte* row = labels.data() + (z * side + y) * side * 2;
+            for (std::size_t c = 0; c < C; ++c) {
+                std::uint64_t bits = 0;
+                for (std::size_t x = first(c); x <= last(c); ++x) {
+                    std::uint16_t id;
+                    std::memcpy(&id, row + 2 * x, 2);
+                    if (id != 0) bits |= labelBit(id);
+                }
+                rx[(z * side + y) * C + c] = bits;
+            }
+        }
+    for (std::size_t z = 0; z < side; ++z)
+        for (std::size_t cy = 0; cy < C; ++cy)
+            for (std::size_t cx = 0; cx < C; ++cx) {
+                std::uint64_t bits = 0;
+                for (std::size_t y = first(cy); y <= last(cy); ++y)
+                    bits |= rx[(z * side + y) * C + cx];
+                ry[(z * C + cy) * C + cx] = bits;
+            }
+    for (std::size_t cz = 0; cz < C; ++cz)
+        for (std::size_t cy = 0; cy < C; ++cy)
+            for (std::size_t cx = 0; cx < C; ++cx) {
+                std::uint64_t bits = 0;
+                for (std::size_t z = first(cz); z <= last(cz); ++z)
+                    bits |= ry[(z * C + cy) * C + cx];
+                out[(cz * C + cy) * C + cx] = bits;
+            }
+    return out;
+}
+
+CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& l,
+                            std::uint64_t visibleBits) {
+    if (l.cellsPerEdge < 1 || masks.size() != std::size_t(l.cellCount()))
+        throw std::invalid_argument("visible label cell box: " + std::to_string(masks.size()) +
+                                    " masks for " + std::to_string(l.cellCount()) + " cells");
+    // A stored range of [1, 1] is visible exactly where the mask meets the visible bits.
+    std::vector<float> ranges(masks.size() * 2);
+    for (std::size_t i = 0; i < masks.size(); ++i) {
+        const float v = (masks[i] & visibleBits) != 0 ? 1.f : 0.f;
+        ranges[2 * i] = ranges[2 * i + 1] = v;
+    }
+    return visibleCellBox(ranges, l, VisibleRange{1, 1, 1, 0});
+}
+
 }  // namespace lightbox::loader

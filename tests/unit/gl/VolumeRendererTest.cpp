@@ -428,12 +428,21 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
                                       Gaussian(c + Vec3{-16, 12, 6}, {6, 7, 6},
                                                rotation({-2, 1, 0.5}, 70), 900.0)};
     const auto pv = placed({90, 84, 76}, v.centre, blobField(blobs));
-    const Store s = makeStore("skip-cells", pv, 32);
-    for (RenderMode mode : {RenderMode::Dvr, RenderMode::Iso}) {
+    const Store s = makeStore("skip-cells", pv, 32, [&](int i, int j, int k) {
+        const double f = pv.volume.values[std::size_t((k * 84 + j) * 90 + i)];
+        return std::uint16_t(f > 800 ? 2 : (f > 300 ? 1 : 0));
+    });
+    // Labels twice: both shown, then label 1 hidden (its cells drop out of the boxes).
+    const std::pair<RenderMode, bool> cases[] = {{RenderMode::Dvr, false},
+                                                 {RenderMode::Iso, false},
+                                                 {RenderMode::Labels, false},
+                                                 {RenderMode::Labels, true}};
+    for (const auto& [mode, hideOne] : cases) {
         for (double et : {1.0, 0.95}) {
             display::Scene scene = sceneFor(mode, s.model);
             scene.camera = v.camera;
             scene.quality.earlyTermination = et;
+            if (hideOne) scene.labels = {display::LabelStyle{1, {1, 0.4, 0.2, 1}, false}};
             gl::RenderStats with, without;
             const auto a = skipping(s, v, scene, true, with);
             const auto b = skipping(s, v, scene, false, without);

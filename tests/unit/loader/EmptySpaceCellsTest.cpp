@@ -1,5 +1,6 @@
-/// @brief Empty-space cells: every trilinear read of a sample lies in its cell's range, and
-/// the visible box holds exactly the cells a brute-force scan finds visible.
+/// @brief Empty-space cells: every trilinear read of a sample lies in its cell's range, the
+/// visible box holds exactly the cells a brute-force scan finds visible, and label masks hold
+/// every label of each cell's footprint.
 #include "lightbox/loader/EmptySpaceCells.h"
 
 #include <gtest/gtest.h>
@@ -149,4 +150,59 @@ TEST(EmptySpaceCells, VisibleBoxBoundsExactlyTheVisibleCells) {
     // Iso: [value, inf).
     EXPECT_FALSE(visibleCellBox(ranges, l, VisibleRange{0, INFINITY, 1, 0}).empty);
     EXPECT_TRUE(visibleCellBox(ranges, l, VisibleRange{41, INFINITY, 1, 0}).empty);
+}
+
+TEST(EmptySpaceCells, LabelMasksHoldEveryLabelOfEachCellsFootprint) {
+    const int B = 20;  // cells of 3 voxels, the last one 2
+    std::mt19937 rng(11);
+    std::uniform_int_distribution<int> id(0, 199), sparse(0, 19);
+    // Mostly background; ids up to 199, so that ids 64 apart share a bit.
+    const auto raw = brickSamples(
+        B, [&](int, int, int) { return std::int16_t(sparse(rng) == 0 ? id(rng) : 0); });
+    const CellLayout l = cellLayout(B);
+    const auto masks = cellLabelMasks(raw, l);
+    const int C = l.cellsPerEdge, E = l.cellEdge;
+    ASSERT_EQ(masks.size(), std::size_t(C * C * C));
+    for (int cz = 0; cz < C; ++cz)
+        for (int cy = 0; cy < C; ++cy)
+            for (int cx = 0; cx < C; ++cx) {
+                std::uint64_t want = 0;
+                for (int z = cz * E; z <= std::min(cz * E + E, B) + 1; ++z)
+                    for (int y = cy * E; y <= std::min(cy * E + E, B) + 1; ++y)
+                        for (int x = cx * E; x <= std::min(cx * E + E, B) + 1; ++x) {
+                            const auto v = std::uint32_t(sampleAt(raw, B, x, y, z));
+                            if (v != 0) want |= std::uint64_t(1) << (v % 64);
+                        }
+                const std::size_t i = (std::size_t(cz) * C + cy) * C + cx;
+                EXPECT_EQ(masks[i], want) << "cell " << i;
+            }
+    EXPECT_THROW(cellLabelMasks(std::span(raw).first(raw.size() - 2), l), std::invalid_argument);
+}
+
+TEST(EmptySpaceCells, VisibleLabelBoxBoundsTheCellsWithAVisibleLabel) {
+    const int B = 32;
+    // Label 3 in a block of voxels 8..11 x 20..23 x 0..5, label 70 (bit 6) at voxel (30, 30, 30).
+    const auto raw = brickSamples(B, [](int x, int y, int z) {
+        const int vx = x - 1, vy = y - 1, vz = z - 1;
+        if (vx >= 8 && vx <= 11 && vy >= 20 && vy <= 23 && vz >= 0 && vz <= 5)
+            return std::int16_t(3);
+        return std::int16_t(vx == 30 && vy == 30 && vz == 30 ? 70 : 0);
+    });
+    const CellLayout l = cellLayout(B);
+    const auto masks = cellLabelMasks(raw, l);
+    // Label 3 alone: voxels 7..12, 19..24, -1..6 with the footprint's margin, cells of 4.
+    const CellBox three = visibleLabelCellBox(masks, l, labelBit(3));
+    ASSERT_FALSE(three.empty);
+    EXPECT_EQ(three.lo, (std::array<int, 3>{1, 4, 0}));
+    EXPECT_EQ(three.hi, (std::array<int, 3>{3, 6, 1}));
+    // Label 70 alone: voxel 30 +- 1 lies in cell 7 on every axis.
+    const CellBox seventy = visibleLabelCellBox(masks, l, labelBit(70));
+    EXPECT_EQ(seventy.lo, (std::array<int, 3>{7, 7, 7}));
+    EXPECT_EQ(seventy.hi, (std::array<int, 3>{7, 7, 7}));
+    // Label 6 shares 70's bit: the box may only grow, never miss a visible cell.
+    EXPECT_EQ(visibleLabelCellBox(masks, l, labelBit(6)).lo, seventy.lo);
+    EXPECT_TRUE(visibleLabelCellBox(masks, l, labelBit(4)).empty);
+    const CellBox both = visibleLabelCellBox(masks, l, labelBit(3) | labelBit(70));
+    EXPECT_EQ(both.lo, three.lo);
+    EXPECT_EQ(both.hi, seventy.hi);
 }

@@ -29,6 +29,8 @@ struct DecodedBrick {
     /// EmptySpaceCells' cellValueRanges of the scalar channel, when it was decoded while
     /// setCellRanges(true) was on.
     std::vector<float> cellRanges;
+    /// EmptySpaceCells' cellLabelMasks of the label channel, under the same condition.
+    std::vector<std::uint64_t> cellLabelMasks;
     /// The channels it was decoded for (the streamer's channels when it was requested).
     ChannelNeeds requested;
     /// Non-empty when a decode or checksum failed: one line naming the node and channel. The

@@ -49,4 +49,17 @@ struct CellBox {
 CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& layout,
                        const VisibleRange& visible);
 
+/// Labels: bit (id % 64) of a label id.
+inline std::uint64_t labelBit(std::uint32_t id) { return std::uint64_t(1) << (id % 64); }
+/// Per cell (x fastest): the labelBit of every nonzero label id among the cell's voxels and
+/// one more on every side (so that a sample rounding puts just outside its cell is still
+/// covered), apron included. `labels` is one decoded label channel, (B+2)^3 uint16 samples. Throws
+/// std::invalid_argument when the size does not match.
+std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
+                                          const CellLayout& layout);
+/// The smallest box of cells holding every cell with a label of `visibleBits` (the labelBit of
+/// each visible id: ids 64 apart share a bit, which only keeps more cells).
+CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& layout,
+                            std::uint64_t visibleBits);
+
 }  // namespace lightbox::loader
