@@ -501,14 +501,17 @@ TEST_F(GpuRenderer, SkippingCellsKeepsTheCutLastStepOfRaysWithoutCorrectedAlpha)
     EXPECT_LT(with.samples, without.samples);  // the empty front half is skipped
 }
 
-TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToFrame) {
+TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionIsoValueAndLabelsFromFrameToFrame) {
     // One renderer, frames whose visible range moves: a MIP frame first (its bricks are
     // decoded without cell ranges), then DVR that shows only the blobs' cores, then their
-    // tails (cells invisible before become visible), then iso values down and up. Each frame
-    // must match a fresh renderer's, and skip as much.
+    // tails (cells invisible before become visible), then iso values down and up, then label
+    // sets. Each frame must match a fresh renderer's, and skip as much.
     View v = pinholeView(96, 80);
     const auto pv = placed({70, 64, 58}, v.centre, blobField(blobsAt(v.centre)));
-    const Store s = makeStore("cell-box-frames", pv, 32);
+    const Store s = makeStore("cell-box-frames", pv, 32, [&](int i, int j, int k) {
+        const double f = pv.volume.values[std::size_t((k * 64 + j) * 70 + i)];
+        return std::uint16_t(f > 800 ? 2 : (f > 300 ? 1 : 0));
+    });
     auto options = [] {
         gl::VolumeRendererOptions o;
         o.fullQuality = true;
@@ -527,7 +530,12 @@ TEST_F(GpuRenderer, CellBoxesFollowTheTransferFunctionAndTheIsoValueFromFrameToF
     isoHigh.iso.value = 900;
     isoLow.iso.value = 60;
     const display::Scene mip = sceneFor(RenderMode::Mip, s.model);
-    for (const auto& f : {mip, cores, tails, cores, isoHigh, isoLow, isoHigh}) {
+    // Labels: a new channel (a new pool), then the visible set shrinks and grows again.
+    const display::Scene labelsAll = sceneFor(RenderMode::Labels, s.model);
+    display::Scene labelsTwo = labelsAll;
+    labelsTwo.labels = {display::LabelStyle{1, {1, 0.4, 0.2, 1}, false}};
+    for (const auto& f : {mip, cores, tails, cores, isoHigh, isoLow, isoHigh, labelsTwo,
+                          labelsAll, labelsTwo, cores}) {
         display::Scene scene = f;
         scene.camera = v.camera;
         const auto a = kept.render(v.d, scene, v.images);
