@@ -56,6 +56,29 @@ void reduceAlong(const std::vector<float>& in, std::array<int, 3> n, int axis,
             }
 }
 
+// The OR of the masks of `in` (extents n, x fastest) over each cell's footprint along `axis`,
+// as reduceAlong merges ranges.
+void orAlong(const std::vector<std::uint64_t>& in, std::array<std::size_t, 3> n, int axis,
+             const CellLayout& l, std::vector<std::uint64_t>& out) {
+    std::array<std::size_t, 3> m = n;
+    const auto a = std::size_t(axis);
+    m[a] = std::size_t(l.cellsPerEdge);
+    const std::array<std::size_t, 3> stride{1, n[0], n[0] * n[1]};
+    std::uint64_t* d = out.data();
+    for (std::size_t z = 0; z < m[2]; ++z)
+        for (std::size_t y = 0; y < m[1]; ++y)
+            for (std::size_t x = 0; x < m[0]; ++x, ++d) {
+                std::array<std::size_t, 3> p{x, y, z};
+                const int c = int(p[a]);
+                std::uint64_t bits = 0;
+                for (int v = firstSample(l, c); v <= lastSample(l, c); ++v) {
+                    p[a] = std::size_t(v);
+                    bits |= in[p[0] * stride[0] + p[1] * stride[1] + p[2] * stride[2]];
+                }
+                *d = bits;
+            }
+}
+
 template <typename T>
 void rangesOf(const std::byte* raw, const CellLayout& l, std::vector<float>& out) {
     const int side = l.brickSize + 2, C = l.cellsPerEdge;
@@ -144,7 +167,7 @@ std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
     // rows along x, then merged along y and along z.
     const auto first = [&](std::size_t c) { return std::size_t(firstSample(l, int(c))); };
     const auto last = [&](std::size_t c) { return std::size_t(lastSample(l, int(c))); };
-    std::vector<std::uint64_t> rx(side * side * C, 0), ry(side * C * C, 0), out(C * C * C, 0);
+    std::vector<std::uint64_t> rx(side * side * C), ry(side * C * C), out(C * C * C);
     for (std::size_t z = 0; z < side; ++z)
         for (std::size_t y = 0; y < side; ++y) {
             const std::byte* row = labels.data() + (z * side + y) * side * 2;
@@ -158,22 +181,8 @@ std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
                 rx[(z * side + y) * C + c] = bits;
             }
         }
-    for (std::size_t z = 0; z < side; ++z)
-        for (std::size_t cy = 0; cy < C; ++cy)
-            for (std::size_t cx = 0; cx < C; ++cx) {
-                std::uint64_t bits = 0;
-                for (std::size_t y = first(cy); y <= last(cy); ++y)
-                    bits |= rx[(z * side + y) * C + cx];
-                ry[(z * C + cy) * C + cx] = bits;
-            }
-    for (std::size_t cz = 0; cz < C; ++cz)
-        for (std::size_t cy = 0; cy < C; ++cy)
-            for (std::size_t cx = 0; cx < C; ++cx) {
-                std::uint64_t bits = 0;
-                for (std::size_t z = first(cz); z <= last(cz); ++z)
-                    bits |= ry[(z * C + cy) * C + cx];
-                out[(cz * C + cy) * C + cx] = bits;
-            }
+    orAlong(rx, {C, side, side}, 1, l, ry);
+    orAlong(ry, {C, C, side}, 2, l, out);
     return out;
 }
 
