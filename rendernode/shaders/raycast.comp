@@ -256,8 +256,8 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                                              : int(ceil((t1 - tBase) / h)))
                                 : int(ceil((tb - tBase) / h - 0.5));
             // Outside the box of its visible cells a leaf has no sample with any opacity (DVR),
-            // at the iso value or of a visible label: the loop covers the box only, and the walk resumes after
-            // the leaf as if it had taken every sample.
+            // at the iso value or of a visible label: the loop covers the box only, and the
+            // walk resumes after the leaf as if it had taken every sample.
             int kLeafEnd = kEnd;
             if ((kFlags & LB_FLAG_SKIP_CELLS) != 0 &&
                 (mode == LB_MODE_DVR || mode == LB_MODE_ISO || mode == LB_MODE_LABELS)) {
