@@ -485,6 +485,11 @@ def build_comparison(rows, rounds, alignment, node):
                 if x[variant].get(key) and x[kind].get(vkey)])
             vtk_ms = med([x[kind]["ms"] for x in lb_rounds])
             ratio = paired("ms", "ms")
+            per_round = sorted(x[kind]["ms"] / x[variant]["ms"] for x in lb_rounds
+                               if x[variant].get("ms") and x[kind].get("ms"))
+            # Met only when three rounds in four reach the target: on this shared machine one
+            # lucky median of 5 rounds is not a result.
+            low_quartile = per_round[(len(per_round) - 1) // 4] if per_round else None
             equal_q = lb["psnr_db"] >= v["psnr_db"] and lb["ssim"] >= v["ssim"]
             # The fastest setting of this variant's sweeps at least as good as VTK at the
             # matched step (sweep times are single-pass: less robust than the paired ratio).
@@ -495,7 +500,9 @@ def build_comparison(rows, rounds, alignment, node):
                 "vtk_over_lightbox_caster_only": paired("caster_ms", "ms"),
                 "vtk_cpu_over_lightbox_cpu": paired("cpu_ms", "cpu_ms"),
                 "lightbox_quality_at_least_vtk": equal_q, "target": TARGETS[kind],
-                "target_met": bool(node.gpu and equal_q and ratio >= TARGETS[kind]),
+                "per_round": per_round, "low_quartile": low_quartile,
+                "target_met": bool(node.gpu and equal_q and low_quartile is not None and
+                                   low_quartile >= TARGETS[kind]),
                 "best_at_equal_quality": None if best is None else {
                     "config": f"{best['parameter']}={best['value']:g}", "ms": best["ms"],
                     "vtk_over_lightbox": vtk_ms / best["ms"], "psnr_db": best["psnr_db"],
@@ -698,20 +705,24 @@ def write_summary(path, result, rows, modes):
                      f"{opt(r.get('caster_ms'), '.1f')} | {r['psnr_db']:.2f} | "
                      f"{r['ssim']:.4f} |")
     if result["comparison"].get("ratios"):
-        lines += ["", "| comparison | VTK ms / Lightbox ms (paired) | caster only | CPU / CPU | "
-                  "target | quality >= VTK | met | fastest Lightbox at >= VTK quality |",
-                  "|---|---:|---:|---:|---:|---|---|---|"]
+        lines += ["", "| comparison | VTK ms / Lightbox ms (paired) | lowest quartile of rounds | "
+                  "caster only | CPU / CPU | target | quality >= VTK | met | "
+                  "fastest Lightbox at >= VTK quality |",
+                  "|---|---:|---:|---:|---:|---:|---|---|---|"]
         for k, r in result["comparison"]["ratios"].items():
             b = r["best_at_equal_quality"]
             best = "none" if b is None else (f"{b['config']}: {b['ms']:.1f} ms, "
                                              f"ratio {b['vtk_over_lightbox']:.2f}")
             lines.append(f"| {k} | {r['vtk_over_lightbox']:.2f} | "
+                         f"{opt(r['low_quartile'], '.2f')} | "
                          f"{opt(r['vtk_over_lightbox_caster_only'], '.2f')} | "
                          f"{opt(r['vtk_cpu_over_lightbox_cpu'], '.2f')} | {r['target']} | "
                          f"{r['lightbox_quality_at_least_vtk']} | {r['target_met']} | {best} |")
         lines += ["", "Ratios and `met` use the contract's `ms` (the whole render call, "
                   "including the first frame's brick loading and uploads); `caster only` uses "
-                  "GPU dispatch + read-back from `renderer_stats`."]
+                  "GPU dispatch + read-back from `renderer_stats`. `met` needs equal or better "
+                  "quality and the lowest quartile of the paired rounds (three rounds in four) "
+                  "at the target, not only their median."]
     else:
         lines += ["", "No Lightbox render in this run: no ratios."]
     lines += ["", "## Speed against accuracy (speed_accuracy.csv)", "",
