@@ -31,8 +31,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
-#include <sys/stat.h>
-#include <unistd.h>
 
 namespace lightbox::server {
 
@@ -55,7 +53,6 @@ void requireFile(const fs::path& p, const char* what) {
         throw std::runtime_error(std::string("the ") + what + " " + p.string() +
                                  " is missing (deploy/make-dev-ca.sh makes a development set)");
 }
-
 
 PacsSettings parsePacs(const ServerRunOptions& o) {
     PacsSettings p;
