@@ -251,10 +251,11 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     ensurePool(needs, std::min(maxSlots, wanted + 1),
                std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
     stats_.poolMs = msSince(t);
-    const bool wantRanges = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
-                                                        scene.mode == display::RenderMode::Iso ||
-                                                        scene.mode == display::RenderMode::Labels);
-    if (wantRanges && !cellRangesOn_) {
+    // The modes whose rays skip the cells with nothing to show (MIP and X-ray take them all).
+    const bool skipCells = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
+                                                       scene.mode == display::RenderMode::Iso ||
+                                                       scene.mode == display::RenderMode::Labels);
+    if (skipCells && !cellRangesOn_) {
         // Bricks decoded for earlier frames of other modes have no ranges: load them again.
         cellRangesOn_ = true;
         streamer_->setCellRanges(true);
@@ -383,24 +384,22 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
             flags |= LB_FLAG_TF_TABLE;
         }
     }
-    if (options_.skipEmptyCells &&
-        (scene.mode == display::RenderMode::Dvr || scene.mode == display::RenderMode::Iso)) {
-        // What the working-set selector culls whole leaves by, here per cell.
-        loader::VisibleRange visible{lo, hi, meta.rescaleSlope, meta.rescaleIntercept};
-        if (scene.mode == display::RenderMode::Iso) {
-            visible.lo = setup.iso.value;
-            visible.hi = std::numeric_limits<double>::infinity();
+    if (skipCells) {
+        CellBoxKey key;
+        if (scene.mode == display::RenderMode::Labels) {
+            // The shader's test: id != 0, id < the table's size, alpha > 0 (hidden ids have 0).
+            key.labels = true;
+            for (std::size_t id = 1; id < setup.labels.size(); ++id)
+                if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
+                    key.labelBits |= loader::labelBit(std::uint32_t(id));
+        } else {
+            // What the working-set selector culls whole leaves by, here per cell.
+            key.range = {lo, hi, meta.rescaleSlope, meta.rescaleIntercept};
+            if (scene.mode == display::RenderMode::Iso) {
+                key.range.lo = setup.iso.value;
+                key.range.hi = std::numeric_limits<double>::infinity();
+            }
         }
-        t = Clock::now();
-        updateCellBoxes({false, visible, 0});
-        stats_.indexMs += msSince(t);
-        flags |= LB_FLAG_SKIP_CELLS;
-    } else if (options_.skipEmptyCells && scene.mode == display::RenderMode::Labels) {
-        // The shader's test: id != 0, id < the table's size, alpha > 0 (hidden ids have 0).
-        CellBoxKey key{true, {}, 0};
-        for (std::size_t id = 1; id < setup.labels.size(); ++id)
-            if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
-                key.labelBits |= loader::labelBit(std::uint32_t(id));
         t = Clock::now();
         updateCellBoxes(key);
         stats_.indexMs += msSince(t);

@@ -41,7 +41,7 @@ struct VolumeRendererOptions {
     bool corruptBrickIsError = true;
     /// Images per dispatch are capped so that one dispatch's results stay within this.
     std::size_t resultBudgetBytes = 64ull << 20;
-    /// DVR and iso rays take no sample outside the box of a brick's cells that may be
+    /// DVR, iso and label rays take no sample outside the box of a brick's cells that may be
     /// visible. The image is the same either way (a test turns it off to show that).
     bool skipEmptyCells = true;
 };
@@ -116,8 +116,8 @@ private:
     std::vector<std::vector<std::uint64_t>> slotLabelMasks_;  ///< per slot, likewise
     std::vector<int> slotsWithoutCellBox_;
     std::optional<CellBoxKey> cellBoxKey_;
-    /// Decodes compute cell ranges once a DVR or iso frame has asked for them (then for every
-    /// mode, so switching back and forth reloads nothing).
+    /// Decodes compute cell ranges and label masks once a DVR, iso or labels frame has asked
+    /// for them (then for every mode, so switching back and forth reloads nothing).
     bool cellRangesOn_ = false;
     Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
     GLuint indexTexture_ = 0;

@@ -128,22 +128,21 @@ bool VisibleRange::cellVisible(float storedMin, float storedMax) const {
     return !(std::max(a, b) < lo || std::min(a, b) > hi);
 }
 
-CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
-                       const VisibleRange& visible) {
+namespace {
+
+// The smallest box holding every cell i (x fastest) with visible(i).
+template <typename Visible>
+CellBox boxOfCells(const CellLayout& l, Visible visible) {
     const int C = l.cellsPerEdge;
-    if (C < 1 || ranges.size() != std::size_t(l.cellCount()) * 2)
-        throw std::invalid_argument("visible cell box: " + std::to_string(ranges.size()) +
-                                    " range values for " + std::to_string(l.cellCount()) +
-                                    " cells");
     CellBox box;
     box.lo = {C, C, C};
     box.hi = {-1, -1, -1};
     for (int z = 0; z < C; ++z)
         for (int y = 0; y < C; ++y)
             for (int x = 0; x < C; ++x) {
-                const std::size_t i = (std::size_t(z) * C + std::size_t(y)) * std::size_t(C) +
-                                      std::size_t(x);
-                if (!visible.cellVisible(ranges[2 * i], ranges[2 * i + 1])) continue;
+                if (!visible((std::size_t(z) * C + std::size_t(y)) * std::size_t(C) +
+                             std::size_t(x)))
+                    continue;
                 const int c[3] = {x, y, z};
                 for (std::size_t a = 0; a < 3; ++a) {
                     box.lo[a] = std::min(box.lo[a], c[a]);
@@ -153,6 +152,19 @@ CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
             }
     if (box.empty) box.lo = box.hi = {0, 0, 0};
     return box;
+}
+
+}  // namespace
+
+CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
+                       const VisibleRange& visible) {
+    if (l.cellsPerEdge < 1 || ranges.size() != std::size_t(l.cellCount()) * 2)
+        throw std::invalid_argument("visible cell box: " + std::to_string(ranges.size()) +
+                                    " range values for " + std::to_string(l.cellCount()) +
+                                    " cells");
+    return boxOfCells(l, [&](std::size_t i) {
+        return visible.cellVisible(ranges[2 * i], ranges[2 * i + 1]);
+    });
 }
 
 std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
@@ -191,13 +203,7 @@ CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayo
     if (l.cellsPerEdge < 1 || masks.size() != std::size_t(l.cellCount()))
         throw std::invalid_argument("visible label cell box: " + std::to_string(masks.size()) +
                                     " masks for " + std::to_string(l.cellCount()) + " cells");
-    // A stored range of [1, 1] is visible exactly where the mask meets the visible bits.
-    std::vector<float> ranges(masks.size() * 2);
-    for (std::size_t i = 0; i < masks.size(); ++i) {
-        const float v = (masks[i] & visibleBits) != 0 ? 1.f : 0.f;
-        ranges[2 * i] = ranges[2 * i + 1] = v;
-    }
-    return visibleCellBox(ranges, l, VisibleRange{1, 1, 1, 0});
+    return boxOfCells(l, [&](std::size_t i) { return (masks[i] & visibleBits) != 0; });
 }
 
 }  // namespace lightbox::loader

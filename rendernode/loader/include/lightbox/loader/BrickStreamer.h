@@ -98,8 +98,9 @@ public:
     /// GL side rebuilds its pool for the new channels and requests again.
     void setChannels(ChannelNeeds channels);
     ChannelNeeds channels() const;
-    /// Whether decodes from now on also compute the cell ranges (DVR and iso skip empty cells
-    /// with them; MIP, X-ray and labels need none, and they cost a third of a scalar decode).
+    /// Whether decodes from now on also compute the cell ranges and label masks (DVR, iso and
+    /// labels skip empty cells with them; MIP and X-ray need none, and ranges cost a third of a
+    /// scalar decode).
     void setCellRanges(bool on);
     BrickStreamerStats stats() const;
 
