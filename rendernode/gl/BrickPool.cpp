@@ -209,7 +209,8 @@ void BrickPool::uploadChannel(int slot, Channel channel, std::span<const std::by
         }
         pixels = uploadScratch_.data();
     }
-    if (channel == Channel::Scalar) {  // the slot's previous brick's box no longer holds
+    // The slot's previous brick's box no longer holds (label-only pools upload no scalars).
+    if (channel == Channel::Scalar || channel == Channel::Label) {
         loader::CellBox all;
         all.empty = false;
         all.hi.fill(cells_.cellsPerEdge - 1);

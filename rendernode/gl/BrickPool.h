@@ -72,9 +72,11 @@ public:
     void setBrickInfo(int slot, const brick::NodeRecord& record, std::uint32_t node);
 
     /// The box of cells of the brick in `slot` that may be visible (EmptySpaceCells); kept on
-    /// the CPU until flushCellBoxes(). Uploading a slot's scalar channel resets its box to
-    /// every cell until this is called for it.
+    /// the CPU until flushCellBoxes(). Uploading a slot's scalar or label channel resets its
+    /// box to every cell until this is called for it.
     void setVisibleCellBox(int slot, const loader::CellBox& box);
+    /// The slot's box as the shader reads it (packed as LB_CELL_BOX_BINDING says).
+    std::int32_t packedCellBox(int slot) const { return cellBoxes_.at(checked(slot)); }
     /// Uploads the boxes when one changed since the last flush.
     void flushCellBoxes();
     const loader::CellLayout& cellLayout() const { return cells_; }

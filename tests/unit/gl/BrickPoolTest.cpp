@@ -322,6 +322,40 @@ TEST_F(BrickPoolTest, TrilinearSamplesAcrossASharedFaceMatchTheCpuReference) {
     }
 }
 
+TEST_F(BrickPoolTest, UploadingANewBrickResetsItsSlotsCellBoxToEveryCell) {
+    test::MemoryVolume vol(makeInfo({40, 36, 34}, ScalarType::Int16),
+                           [](int x, int y, int z) { return x + y - z; });
+    test::MemoryLabels labels(vol.info().geometry, [](int x, int, int) { return std::uint16_t(x % 3); },
+                              {{1, {"a", {1, 2, 3}}}});
+    brick::BrickStoreReader reader(build(vol, &labels, false, "cell-box-reset.lbx"));
+    // Every cell, 8 per edge at B = 32: lo 0, hi 7 on each axis.
+    const std::int32_t every = 7 << 12 | 7 << 16 | 7 << 20;
+    const auto node = reader.findNode(0, 0, 0, 0);
+    ASSERT_TRUE(node);
+    // Label mode uploads the label channel alone: it must reset the box as a scalar upload does.
+    for (const brick::Channel c : {brick::Channel::Scalar, brick::Channel::Label}) {
+        SCOPED_TRACE(c == brick::Channel::Label ? "label upload" : "scalar upload");
+        gl::BrickPoolOptions opt;
+        opt.labels = true;
+        gl::BrickPool pool(reader.metadata(), opt);
+        const int slot = *pool.allocate();
+        EXPECT_EQ(pool.packedCellBox(slot), every);
+        loader::CellBox one;
+        one.empty = false;
+        one.lo = one.hi = {2, 3, 4};
+        pool.setVisibleCellBox(slot, one);
+        EXPECT_EQ(pool.packedCellBox(slot), 2 | 3 << 4 | 4 << 8 | 2 << 12 | 3 << 16 | 4 << 20);
+        pool.setVisibleCellBox(slot, loader::CellBox{});  // empty
+        EXPECT_EQ(pool.packedCellBox(slot), gl::layout::LB_NO_VISIBLE_CELL);
+        pool.uploadChannel(slot, c, reader.decode(*node, c));  // a new brick in the slot
+        EXPECT_EQ(pool.packedCellBox(slot), every);
+        loader::CellBox outside;
+        outside.empty = false;
+        outside.hi = {8, 0, 0};
+        EXPECT_THROW(pool.setVisibleCellBox(slot, outside), gl::GlError);
+    }
+}
+
 TEST_F(BrickPoolTest, LabelsAreSampledNearestNeighbourAcrossBricks) {
     const auto lib = test::glTestLibrary();
     const gl::ComputeProgram probe(lib, "pool_label_probe.comp");
