@@ -14,6 +14,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <numeric>
 #include <stdexcept>
 
 namespace lightbox::gl {
@@ -68,7 +69,9 @@ const ComputeProgram& VolumeRenderer::program(int mode, int flags) {
         it = programs_
                  .emplace(key, ComputeProgram(library_, "raycast.comp",
                                               {"LB_MODE " + std::to_string(mode),
-                                               "LB_FLAGS " + std::to_string(flags)}))
+                                               "LB_FLAGS " + std::to_string(flags),
+                                               "LB_SIMD_LANES " +
+                                                   std::to_string(std::max(0, options_.simdLanes))}))
                  .first;
     return it->second;
 }
@@ -410,6 +413,15 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         p.clipPlanes[i] = v4(setup.clipPlanes[i].normal, setup.clipPlanes[i].offset);
     const int W = d.imageWidth(), H = d.imageHeight();
     p.image = {W, H, 0, int(setup.labels.size())};
+    {
+        // Workgroup w renders tile (w * stride) mod N of its image, the stride near N / phi and
+        // coprime with N: llvmpipe hands each thread one contiguous run of workgroups, which
+        // would otherwise be one band of the image, and bands differ in cost.
+        const int tx = (W + 15) / 16, ty = (H + 15) / 16, n = tx * ty;
+        int stride = std::max(1, int(std::lround(n * 0.6180339887)));
+        while (std::gcd(stride, n) != 1) ++stride;
+        p.tiles = {stride, tx, ty, 0};
+    }
     if (lenticular) {
         const auto& l = d.lenticular;
         p.lenticular[0] = {float(l.pixelPitchMm), float(l.lensPitchMm), float(l.gapMm),

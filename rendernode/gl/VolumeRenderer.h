@@ -44,6 +44,9 @@ struct VolumeRendererOptions {
     /// DVR, iso and label rays take no sample outside the box of a brick's cells that may be
     /// visible. The image is the same either way (a test turns it off to show that).
     bool skipEmptyCells = true;
+    /// Invocations per SIMD group that the shader packs into one compact pixel block; 0: the
+    /// driver's subgroup (GL_ARB_shader_ballot), 32 without it. The image is the same for any.
+    int simdLanes = 0;
 };
 
 /// What the last render() did, for logs, the cluster's node table and benchmarks.

@@ -58,6 +58,7 @@ struct RaycastParams {
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |
                               // height, 0, 0, 0
+    ivec4 tiles;              // x: tile stride (coprime with x y, the 16x16 tiles per image)
 };
 
 /// One image's affine ray model (raycast::RayFrame); o0.w is tMin (-1e30 for MCOP lines).
@@ -79,7 +80,7 @@ struct RayResultGpu {
 
 #ifdef __cplusplus
 static_assert(sizeof(RaycastParams) ==
-              16 * (3 + 3 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 8 + 1 + 3));
+              16 * (3 + 3 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1 + 8 + 1 + 3 + 1));
 static_assert(sizeof(RayFrameGpu) == 96 && sizeof(TfPointGpu) == 32 && sizeof(RayResultGpu) == 32);
 }  // namespace lightbox::gl::layout
 #endif

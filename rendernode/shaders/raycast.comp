@@ -1,11 +1,12 @@
 #version 450 core
+#extension GL_ARB_shader_ballot : enable
 /// @brief The stackless GPU ray caster: per-image ray set-up, octree-index walk with ropes,
 /// per-level steps with opacity correction, early termination. Mirrors ReferenceRenderer.cpp.
 // Samples sit on one grid along the ray: midpoints of steps h = (level-0 step) * 2^level, where
 // level is that of the brick sampled. While the level stays the same the grid is the CPU
 // reference's, so at full quality both take the same samples. Leaves with nothing to sample
 // (transparent, culled) are skipped whole.
-// 16 consecutive pixels per row: llvmpipe's SIMD lanes run along x (4x16 was 1.6x slower).
+// 16x16 invocations: llvmpipe vectorises consecutive invocation indices (4x16 was 1.6x slower).
 layout(local_size_x = 16, local_size_y = 16, local_size_z = 1) in;
 
 #include "brick_pool.glsl"
@@ -28,6 +29,10 @@ const float kInf = 1.0 / 0.0;
 #endif
 #ifndef LB_FLAGS
 #define LB_FLAGS 0
+#endif
+// Invocations per subgroup (they run in lockstep); 0: the driver's.
+#ifndef LB_SIMD_LANES
+#define LB_SIMD_LANES 0
 #endif
 const int kMode = LB_MODE;
 const int kFlags = LB_FLAGS;
@@ -476,8 +481,33 @@ Result traceLenticularSubpixel(int x, int y, int sub) {
     return trace(cam, normalize(p - cam), 0.0);
 }
 
+// Each subgroup of n consecutive invocations renders a block of w x n/w pixels of the
+// workgroup's 16x16 tile, w = 2^floor(log2(n) / 2) (2x4 for llvmpipe's 8), not a row: its rays
+// cross the same leaves and terminate together, so fewer lanes idle under the mask (about 10%
+// less time on llvmpipe). Tiles go in a strided order (RaycastParams.tiles): llvmpipe gives
+// each thread one contiguous run of workgroups, which would otherwise be one band of the image.
+ivec2 pixelOfInvocation() {
+#if LB_SIMD_LANES == 0 && defined(GL_ARB_shader_ballot)
+    int lanes = int(gl_SubGroupSizeARB);
+#elif LB_SIMD_LANES == 0
+    int lanes = 32;
+#else
+    int lanes = LB_SIMD_LANES;
+#endif
+    if (lanes < 1 || lanes > 256 || (lanes & (lanes - 1)) != 0) lanes = 1;  // rows
+    int width = 1 << (findMSB(lanes) / 2);
+    int height = lanes / width, blocksPerRow = 16 / width;
+    int i = int(gl_LocalInvocationIndex), lane = i % lanes, block = i / lanes;
+    uint n = uint(P.tiles.y * P.tiles.z);
+    uint w = gl_WorkGroupID.y * uint(P.tiles.y) + gl_WorkGroupID.x;
+    int tile = int((w * uint(P.tiles.x)) % n);
+    return ivec2(tile % P.tiles.y, tile / P.tiles.y) * 16 +
+           ivec2((block % blocksPerRow) * width + lane % width,
+                 (block / blocksPerRow) * height + lane / width);
+}
+
 void main() {
-    ivec3 g = ivec3(gl_GlobalInvocationID);
+    ivec3 g = ivec3(pixelOfInvocation(), gl_GlobalInvocationID.z);
     gRealScale = lbPool.scalarDecode.x * lbPool.scalarDecode.z;
     gRealOffset = lbPool.scalarDecode.y * lbPool.scalarDecode.z + lbPool.scalarDecode.w;
     if (g.x >= P.image.x || g.y >= P.image.y || g.z >= P.image.z) return;

@@ -8,7 +8,8 @@ lightbox_embed_shaders(gl_test FUNCTION lightbox::test::glTestShaders
   FILES ${CMAKE_CURRENT_SOURCE_DIR}/shaders/fill_image.comp
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_fetch.comp
         ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_probe.comp
-        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_label_probe.comp)
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/pool_label_probe.comp
+        ${CMAKE_CURRENT_SOURCE_DIR}/shaders/subgroup_layout.comp)
 # The GPU ray caster against the CPU reference and closed forms (llvmpipe here and in CI).
 lightbox_add_gtest(gpu_render_test
   SOURCES VolumeRendererTest.cpp

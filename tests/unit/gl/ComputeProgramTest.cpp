@@ -103,3 +103,24 @@ TEST_F(ComputeProgramTest, UnknownUniformsAreRefused) {
     EXPECT_NE(moved.id(), 0u);
     EXPECT_NO_THROW(moved.set("seed", 1u));
 }
+
+TEST_F(ComputeProgramTest, SubgroupsAreRunsOfConsecutiveInvocations) {
+    // The ray caster packs each subgroup's pixels into one compact block on this assumption.
+    const auto& caps = platform_.capabilities();
+    if (!caps.hasExtension("GL_ARB_shader_ballot"))
+        GTEST_SKIP() << "no GL_ARB_shader_ballot to ask the driver (" << caps.renderer << ")";
+    const auto lib = test::glTestLibrary();
+    gl::ComputeProgram program(lib, "subgroup_layout.comp");
+    gl::Buffer out(256 * 8);
+    out.bindBase(GL_SHADER_STORAGE_BUFFER, 0);
+    program.dispatchCovering({16, 16, 1});
+    std::vector<std::uint32_t> got(512);
+    out.read(0, std::as_writable_bytes(std::span(got)));
+    const std::uint32_t size = got[0];
+    ASSERT_GE(size, 1u);
+    ASSERT_EQ(256 % size, 0u) << size;
+    for (std::uint32_t i = 0; i < 256; ++i) {
+        ASSERT_EQ(got[2 * i], size) << "invocation " << i;
+        ASSERT_EQ(got[2 * i + 1], i % size) << "invocation " << i;
+    }
+}

@@ -418,6 +418,55 @@ TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
     }
 }
 
+TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
+    // The shader packs each SIMD group's lanes into a pixel block and visits tiles in a
+    // strided order: a wrong map would drop, repeat or move pixels. Image sizes that are not
+    // multiples of the 16x16 tile, 12 and 25 tiles per image, two images in one dispatch.
+    View pin = pinholeView(61, 45);
+    View lf = everyDisplay()[3];
+    lf.d.lightField.projectorWidth = 71;
+    lf.d.lightField.projectorHeight = 75;
+    lf.images = {0, 95};
+    for (View* v : {&pin, &lf}) {
+        const auto pv = placed({60, 52, 44}, v->centre, blobField(blobsAt(v->centre)));
+        const Store s = makeStore("simd-" + v->name, pv, 16);
+        display::Mat4 zoom;
+        for (int a = 0; a < 3; ++a) zoom.m[a * 5] = v->zoom;
+        const display::Mat4 model = display::multiply(
+            raycast::test::translation(v->centre),
+            display::multiply(zoom, display::multiply(raycast::test::translation(-v->centre),
+                                                      s.model)));
+        display::Scene scene = sceneFor(RenderMode::Xray, model);
+        if (v->camera) scene.camera = v->camera;
+        const auto reference = cpu(s, *v, scene);
+        std::vector<RenderedImage> first;
+        // 0: the driver's (llvmpipe: 8, 2x4 blocks); 1: rows; 32: 4x8 blocks (a GPU warp);
+        // 6: not a power of two (rows).
+        for (int lanes : {0, 1, 32, 6}) {
+            gl::VolumeRendererOptions o;
+            o.fullQuality = true;
+            o.presetDir = kConfig / "presets";
+            o.simdLanes = lanes;
+            gl::VolumeRenderer r(*platform_, *s.reader, o);
+            const auto images = r.render(v->d, scene, v->images);
+            double worst = 0;
+            EXPECT_EQ(outlierFraction(RenderMode::Xray, images, reference, &worst), 0.0)
+                << v->name << " lanes " << lanes << " worst " << worst;
+            if (first.empty()) {
+                first = images;
+                continue;
+            }
+            for (std::size_t i = 0; i < images.size(); ++i)
+                for (std::size_t k = 0; k < images[i].pixels.size(); ++k)
+                    // Not bit-identical: decode order places bricks in other slots, so texture
+                    // coordinates round differently.
+                    ASSERT_NEAR(images[i].pixels[k].value, first[i].pixels[k].value,
+                                1e-4 * std::abs(first[i].pixels[k].value) + 1e-6)
+                        << v->name << " lanes " << lanes << " image " << i << " pixel " << k;
+        }
+    }
+}
+
 TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
     // Small blobs in a large empty volume: most of each visible brick is empty cells, as the
     // air around a patient is.
