@@ -54,6 +54,16 @@ int max3DTextureSize() {
 
 }  // namespace
 
+int workgroupTileStride(int tiles) {
+    if (tiles <= 1) return 1;
+    // The shader computes w * stride in uint with w < tiles.
+    const std::int64_t limit = std::max<std::int64_t>(1, 0xffffffffLL / tiles);
+    std::int64_t stride =
+        std::clamp<std::int64_t>(std::llround(tiles * 0.6180339887498949), 1, limit);
+    while (stride > 1 && std::gcd(stride, std::int64_t(tiles)) != 1) --stride;
+    return int(stride);
+}
+
 VolumeRenderer::VolumeRenderer(const HeadlessEglPlatform& platform,
                                const brick::BrickStoreReader& store,
                                VolumeRendererOptions options)
@@ -414,13 +424,8 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     const int W = d.imageWidth(), H = d.imageHeight();
     p.image = {W, H, 0, int(setup.labels.size())};
     {
-        // Workgroup w renders tile (w * stride) mod N of its image, the stride near N / phi and
-        // coprime with N: llvmpipe hands each thread one contiguous run of workgroups, which
-        // would otherwise be one band of the image, and bands differ in cost.
-        const int tx = (W + 15) / 16, ty = (H + 15) / 16, n = tx * ty;
-        int stride = std::max(1, int(std::lround(n * 0.6180339887)));
-        while (std::gcd(stride, n) != 1) ++stride;
-        p.tiles = {stride, tx, ty, 0};
+        const int tx = (W + 15) / 16, ty = (H + 15) / 16;
+        p.tiles = {workgroupTileStride(tx * ty), tx, ty, 0};
     }
     if (lenticular) {
         const auto& l = d.lenticular;

@@ -61,6 +61,12 @@ struct RenderStats {
     std::uint64_t poolGpuBytes = 0;
 };
 
+/// The caster's workgroup w renders tile (w * stride) mod `tiles` of its image: a stride
+/// coprime with `tiles`, near tiles / phi, and small enough that w * stride fits 32 bits.
+/// llvmpipe gives each thread one contiguous run of workgroups; with this order a run is
+/// spread over the whole image rather than one band of it, so the threads' costs even out.
+int workgroupTileStride(int tiles);
+
 /// Renders images of a display from one brick store. Single-threaded (the GL thread) apart
 /// from its decode workers. The context of `platform` must be current on the calling thread.
 class VolumeRenderer {

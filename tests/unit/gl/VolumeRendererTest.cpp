@@ -418,6 +418,29 @@ TEST_F(GpuRenderer, BrickBoundariesLeaveNoSeams) {
     }
 }
 
+TEST(WorkgroupTileStride, IsAPermutationThatSpreadsEachThreadsRunOverTheImage) {
+    // 1, 12 and 25 tiles (the GPU test below), the bench's 300, a 2560x1440 panel's 14400,
+    // an 8K panel's 129600 (w * n/phi would overflow 32 bits) and a prime count.
+    for (int n : {1, 2, 12, 25, 300, 14400, 129600, 1000003}) {
+        const std::int64_t stride = gl::workgroupTileStride(n);
+        ASSERT_GE(stride, 1) << n;
+        ASSERT_LE((std::int64_t(n) - 1) * stride, std::int64_t(0xffffffff)) << n;
+        std::vector<char> seen(std::size_t(n), 0);
+        double firstHalf = 0;
+        for (std::int64_t w = 0; w < n; ++w) {
+            const std::int64_t t = (w * stride) % n;
+            ASSERT_FALSE(seen[std::size_t(t)]) << n << ": tile " << t << " twice";
+            seen[std::size_t(t)] = 1;
+            if (w < n / 2) firstHalf += double(t);
+        }
+        // Two threads: the first half of the workgroups covers the image evenly, its mean
+        // tile index near the middle (rows in order would give n / 4, 0.25 n off).
+        if (n >= 12) {
+            EXPECT_NEAR(firstHalf / double(n / 2), 0.5 * (n - 1), 0.1 * n) << n;
+        }
+    }
+}
+
 TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
     // The shader packs each SIMD group's lanes into a pixel block and visits tiles in a
     // strided order: a wrong map would drop, repeat or move pixels. Image sizes that are not
