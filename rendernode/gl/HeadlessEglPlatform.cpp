@@ -9,8 +9,10 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <deque>
 #include <sstream>
+#include <thread>
 
 namespace lightbox::gl {
 
@@ -250,6 +252,13 @@ std::string glString(GLenum name) {
 
 HeadlessEglPlatform::HeadlessEglPlatform(const HeadlessEglOptions& options)
     : state_(std::make_unique<State>()) {
+    // llvmpipe reads it when eglInitialize creates its screen. The node makes its platform
+    // before it starts any other thread, so nothing reads the environment meanwhile.
+    if (options.softwareThreadsPerCore > 0 && !std::getenv("LP_NUM_THREADS")) {
+        const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+        const unsigned threads = std::min(32u, cores * unsigned(options.softwareThreadsPerCore));
+        ::setenv("LP_NUM_THREADS", std::to_string(threads).c_str(), 0);
+    }
     std::string tried;
     auto displays = enumerateDisplays(options, tried);
     const std::size_t candidates = displays.size();

@@ -37,6 +37,11 @@ struct HeadlessEglOptions {
     int glMajor = 4, glMinor = 5;
     /// A KHR_debug context whose messages are logged and kept (slower; for diagnosing drivers).
     bool debugContext = false;
+    /// Mesa's llvmpipe splits a compute dispatch into one fixed run of workgroups per thread,
+    /// so one core slowed by other load holds up the whole frame. This many threads per core
+    /// (LP_NUM_THREADS, set before the first EGL call unless the environment has it already)
+    /// let the OS balance them. 0 keeps llvmpipe's one per core; hardware drivers ignore it.
+    int softwareThreadsPerCore = 4;
 };
 
 /// Owns the EGL display and context and keeps the context current on the creating thread.

@@ -6,9 +6,14 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <sstream>
+#include <string>
+#include <thread>
 
 using namespace lightbox;
 
@@ -133,4 +138,70 @@ TEST(HeadlessEglPlatform, NoEglDriverFailsWithOneClearLine) {
     EXPECT_EQ(what.find('\n'), std::string::npos) << what;
     EXPECT_TRUE(what.starts_with("no headless OpenGL 4.5 core context:")) << what;
     EXPECT_NE(what.find("no EGL driver found"), std::string::npos) << what;
+}
+
+namespace {
+
+/// Runs this test binary as a child with `env` before it, returns its standard output.
+std::string runChild(const std::string& env, const std::string& filter) {
+    std::array<char, 4096> self{};
+    const auto n = ::readlink("/proc/self/exe", self.data(), self.size() - 1);
+    if (n <= 0) return {};
+    const std::string cmd =
+        env + " '" + std::string(self.data()) + "' --gtest_filter=" + filter + " 2>/dev/null";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return {};
+    std::string out;
+    std::array<char, 512> buf{};
+    while (std::fgets(buf.data(), static_cast<int>(buf.size()), p)) out += buf.data();
+    ::pclose(p);
+    return out;
+}
+
+long taskCount() {
+    long n = 0;
+    for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator("/proc/self/task"))
+        ++n;
+    return n;
+}
+
+}  // namespace
+
+// In a child process: llvmpipe reads LP_NUM_THREADS once, when its screen is created.
+TEST(HeadlessEglPlatform, LlvmpipeGetsSeveralThreadsPerCoreUnlessTheEnvironmentSaysOtherwise) {
+    const std::string self = "HeadlessEglPlatform.LlvmpipeGetsSeveralThreadsPerCoreUnlessTheEnvironmentSaysOtherwise";
+    if (std::getenv("LIGHTBOX_GL_TEST_CHILD")) {
+        const long before = taskCount();
+        gl::HeadlessEglPlatform platform;
+        const long started = taskCount() - before;
+        const char* env = std::getenv("LP_NUM_THREADS");
+        std::printf("CHILD[%ld %s %d]\n", started, env ? env : "-",
+                    platform.capabilities().renderer.find("llvmpipe") != std::string::npos);
+        std::fflush(stdout);
+        std::_Exit(0);
+    }
+    const auto parse = [](const std::string& out, long& started, std::string& env, int& soft) {
+        const auto at = out.find("CHILD[");
+        if (at == std::string::npos) return false;
+        std::istringstream in(out.substr(at + 6));
+        in >> started >> env >> soft;
+        if (!env.empty() && env.back() == ']') env.pop_back();
+        return bool(in);
+    };
+    long byDefault = 0, byUser = 0;
+    std::string envDefault, envUser;
+    int soft = 0, soft2 = 0;
+    const std::string outDefault = runChild("env -u LP_NUM_THREADS LIGHTBOX_GL_TEST_CHILD=1", self);
+    ASSERT_TRUE(parse(outDefault, byDefault, envDefault, soft)) << outDefault;
+    const std::string outUser = runChild("LP_NUM_THREADS=3 LIGHTBOX_GL_TEST_CHILD=1", self);
+    ASSERT_TRUE(parse(outUser, byUser, envUser, soft2)) << outUser;
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    EXPECT_EQ(envDefault, std::to_string(std::min(32u, 4 * cores)));
+    EXPECT_EQ(envUser, "3");  // the user's setting stands
+    if (soft) {
+        // llvmpipe starts its worker threads with the screen: at least the number asked for,
+        // and more than for the user's 3.
+        EXPECT_GE(byDefault, long(std::min(32u, 4 * cores))) << outDefault;
+        EXPECT_GT(byDefault, byUser) << outDefault << outUser;
+    }
 }
