@@ -256,15 +256,18 @@ def main():
     ap.add_argument("--repeats", type=int, default=None,
                     help="Lightbox GPU: runs per configuration (median of the per-image ms; "
                          "default 1 with the node's --warm, else 3)")
-    ap.add_argument("--warm", type=int, default=3,
+    ap.add_argument("--warm", type=int, default=None,
                     help="Lightbox GPU tiles: lightbox-node --warm N (warm frames after the "
-                         "cold one; 0: cold frames only)")
+                         "cold one; 0: cold frames only); default --frames, as many timed "
+                         "frames as VTK's")
     ap.add_argument("--rounds", type=int, default=3,
                     help="interleaved rounds of VTK and Lightbox at the matched configuration")
     ap.add_argument("--holovizio-with-reference", action="store_true",
                     help="time the 96-projector frames even when no GPU path exists")
     ap.add_argument("--no-holovizio", action="store_true", help="skip the 96-projector frames")
     args = ap.parse_args()
+    if args.warm is None:
+        args.warm = args.frames
     args.work = args.work.resolve()
     args.out = args.out.resolve()
     args.out.mkdir(parents=True, exist_ok=True)
