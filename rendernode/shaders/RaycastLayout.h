@@ -58,7 +58,8 @@ struct RaycastParams {
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |
                               // height, 0, 0, 0
-    ivec4 tiles;              // x: tile stride (coprime with x y, the 16x16 tiles per image)
+    ivec4 tiles;              // x: tile stride (coprime with y * z); y, z: 16x16 tiles per
+                              // image along x and y; w: 0
 };
 
 /// One image's affine ray model (raycast::RayFrame); o0.w is tMin (-1e30 for MCOP lines).
