@@ -424,7 +424,8 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     const int W = d.imageWidth(), H = d.imageHeight();
     p.image = {W, H, 0, int(setup.labels.size())};
     {
-        const int tx = (W + 15) / 16, ty = (H + 15) / 16;
+        const int e = LB_RAYCAST_TILE_EDGE;
+        const int tx = (W + e - 1) / e, ty = (H + e - 1) / e;
         p.tiles = {workgroupTileStride(tx * ty), tx, ty, 0};
     }
     if (lenticular) {

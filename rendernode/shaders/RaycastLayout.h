@@ -21,6 +21,7 @@ LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree in
 LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // samplerBuffer: (levels + 1) rows of the TF table
 LB_CONST(int, LB_TF_TABLE_SIZE, 16384)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
+LB_CONST(int, LB_RAYCAST_TILE_EDGE, 16)  // a workgroup casts one square tile of pixels (a power of 2)
 
 // Modes, as display::RenderMode orders them.
 LB_CONST(int, LB_MODE_DVR, 0)
@@ -58,8 +59,8 @@ struct RaycastParams {
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |
                               // height, 0, 0, 0
-    ivec4 tiles;              // x: tile stride (coprime with y * z); y, z: 16x16 tiles per
-                              // image along x and y; w: 0
+    ivec4 tiles;              // x: tile stride (coprime with y * z); y, z: tiles per image
+                              // along x and y; w: 0
 };
 
 /// One image's affine ray model (raycast::RayFrame); o0.w is tMin (-1e30 for MCOP lines).

@@ -6,12 +6,13 @@
 // level is that of the brick sampled. While the level stays the same the grid is the CPU
 // reference's, so at full quality both take the same samples. Leaves with nothing to sample
 // (transparent, culled) are skipped whole.
-// 16x16 invocations: llvmpipe vectorises consecutive invocation indices (4x16 was 1.6x slower).
-layout(local_size_x = 16, local_size_y = 16, local_size_z = 1) in;
-
 #include "brick_pool.glsl"
 #include "RaycastLayout.h"
 #include "octree_index.glsl"
+
+// Square tiles: llvmpipe vectorises consecutive invocation indices (4x16 was 1.6x slower).
+layout(local_size_x = LB_RAYCAST_TILE_EDGE, local_size_y = LB_RAYCAST_TILE_EDGE,
+       local_size_z = 1) in;
 
 layout(std140, binding = LB_RAYCAST_PARAMS_BINDING) uniform RaycastBlock { RaycastParams P; };
 layout(std430, binding = LB_RAY_FRAMES_BINDING) readonly buffer FrameBlock { RayFrameGpu frames[]; };
@@ -482,7 +483,7 @@ Result traceLenticularSubpixel(int x, int y, int sub) {
 }
 
 // Each subgroup of n consecutive invocations renders a block of w x n/w pixels of the
-// workgroup's 16x16 tile, w = 2^floor(log2(n) / 2) (2x4 for llvmpipe's 8), not a row: its rays
+// workgroup's tile, w = 2^floor(log2(n) / 2) (2x4 for llvmpipe's 8), not a row: its rays
 // cross the same leaves and terminate together, so fewer lanes idle under the mask (about 10%
 // less time on llvmpipe). Tiles go in a strided order (RaycastParams.tiles): llvmpipe gives
 // each thread one contiguous run of workgroups, which would otherwise be one band of the image.
@@ -494,14 +495,15 @@ ivec2 pixelOfInvocation() {
 #else
     int lanes = LB_SIMD_LANES;
 #endif
-    if (lanes < 1 || lanes > 256 || (lanes & (lanes - 1)) != 0) lanes = 1;  // rows
-    int width = 1 << (findMSB(lanes) / 2);
-    int height = lanes / width, blocksPerRow = 16 / width;
+    const int edge = LB_RAYCAST_TILE_EDGE;
+    if (lanes < 1 || lanes > edge * edge || (lanes & (lanes - 1)) != 0) lanes = 1;  // rows
+    int width = min(edge, 1 << (findMSB(lanes) / 2));
+    int height = lanes / width, blocksPerRow = edge / width;
     int i = int(gl_LocalInvocationIndex), lane = i % lanes, block = i / lanes;
     uint n = uint(P.tiles.y * P.tiles.z);
     uint w = gl_WorkGroupID.y * uint(P.tiles.y) + gl_WorkGroupID.x;
     int tile = int((w * uint(P.tiles.x)) % n);
-    return ivec2(tile % P.tiles.y, tile / P.tiles.y) * 16 +
+    return ivec2(tile % P.tiles.y, tile / P.tiles.y) * edge +
            ivec2((block % blocksPerRow) * width + lane % width,
                  (block / blocksPerRow) * height + lane / width);
 }
