@@ -301,17 +301,17 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                                (kFlags & (LB_FLAG_SHADED | LB_FLAG_BOUNDARY_ENHANCEMENT |
                                           LB_FLAG_VIEW_DEPENDENT)) == 0;
             if (pairs) {
-                float et = P.step.z;
+                float et = P.step.z, ambient = P.shading.x;  // unlit: shade() is c.rgb * ambient
                 for (; k + 1 < kEnd && !done; k += 2) {
                     float tmA = tBase + float(k) * h + 0.5 * h;
                     float tmB = tBase + float(k + 1) * h + 0.5 * h;
                     vec4 cA = sampleTf(realAt(clamp(tRay0 + tRayD * tmA, b.tLo, b.tHi)), b.level);
                     vec4 cB = sampleTf(realAt(clamp(tRay0 + tRayD * tmB, b.tLo, b.tHi)), b.level);
                     float wtA = (1.0 - alpha) * cA.a;
-                    rgb += wtA * cA.rgb;
+                    rgb += (wtA * ambient) * cA.rgb;
                     alpha += wtA;
                     float wtB = alpha >= et ? 0.0 : (1.0 - alpha) * cB.a;
-                    rgb += wtB * cB.rgb;
+                    rgb += (wtB * ambient) * cB.rgb;
                     alpha += wtB;
                     done = alpha >= et;
                 }

@@ -803,3 +803,27 @@ TEST_F(GpuRenderer, BoundaryEnhancementAndViewDependentTransparencyMatchTheRefer
             << "modulation " << which << " worst " << worst;
     }
 }
+
+TEST_F(GpuRenderer, UnlitDvrTakesTheAmbientTermOnEverySample) {
+    // Unlit DVR takes the caster's paired-sample loop; its colour must still be scaled by the
+    // ambient term like the reference's (and the loop's own odd last sample).
+    const View v = pinholeView(96, 80);
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
+    const Store s = makeStore("unlit", pv, 16);
+    for (double ambient : {1.0, 0.4}) {
+        display::Scene scene = sceneFor(RenderMode::Dvr, s.model);
+        scene.shading = {ambient, 0, 0, 24};
+        scene.quality.earlyTermination = 0.99;
+        display::Scene withCam = scene;
+        withCam.camera = v.camera;
+        const auto reference = cpu(s, v, withCam);
+        double brightest = 0;
+        for (const auto& img : reference)
+            for (const auto& p : img.pixels) brightest = std::max(brightest, double(p.color.r));
+        EXPECT_GT(brightest, 0.2 * ambient) << "the reference shows the blobs";
+        double worst = 0;
+        EXPECT_LT(outlierFraction(RenderMode::Dvr, gpu(s, v, scene), reference, &worst),
+                  kOutlierFraction)
+            << "ambient " << ambient << " worst " << worst;
+    }
+}
