@@ -54,6 +54,7 @@ std::uint64_t GpuImageRenderer::frameSamples() const {
 
 nlohmann::json GpuImageRenderer::details() const {
     return {{"gl", gl::toJson(platform_->capabilities())},
+            {"tile_edge", renderer_->tileEdge()},
             {"samples", frameSamples()},
             {"calls", calls_}};
 }

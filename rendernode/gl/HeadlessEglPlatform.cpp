@@ -81,6 +81,11 @@ bool GlCapabilities::hasExtension(const std::string& name) const {
     return std::find(extensions.begin(), extensions.end(), name) != extensions.end();
 }
 
+bool GlCapabilities::cpuRasterizer() const {
+    return softwareDevice || renderer.find("llvmpipe") != std::string::npos ||
+           renderer.find("softpipe") != std::string::npos;
+}
+
 nlohmann::json toJson(const GlCapabilities& c) {
     return {{"eglPlatform", c.eglPlatform},
             {"eglDevice", c.eglDevice},

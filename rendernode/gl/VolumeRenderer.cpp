@@ -64,11 +64,24 @@ int workgroupTileStride(int tiles) {
     return int(stride);
 }
 
+int casterTileEdge(const GlCapabilities& caps, int requested) {
+    if (requested == 0)
+        return caps.cpuRasterizer() ? LB_RAYCAST_TILE_EDGE_CPU : LB_RAYCAST_TILE_EDGE;
+    if (requested < 1 || requested > 32 || (requested & (requested - 1)) != 0 ||
+        (caps.maxComputeInvocations > 0 && requested * requested > caps.maxComputeInvocations))
+        throw GlError("caster tile edge " + std::to_string(requested) +
+                      ": not a power of 2 from 1 to 32 whose square the driver allows (" +
+                      std::to_string(caps.maxComputeInvocations) + " invocations)");
+    return requested;
+}
+
 VolumeRenderer::VolumeRenderer(const HeadlessEglPlatform& platform,
                                const brick::BrickStoreReader& store,
                                VolumeRendererOptions options)
-    : store_(store), options_(std::move(options)) {
-    (void)platform;  // its context must be current on this thread
+    : store_(store),
+      options_(std::move(options)),
+      // The platform's context must be current on this thread.
+      tileEdge_(casterTileEdge(platform.capabilities(), options_.tileEdge)) {
     program(LB_MODE_DVR, 0);  // compile errors surface here, not mid-frame
 }
 
@@ -81,7 +94,8 @@ const ComputeProgram& VolumeRenderer::program(int mode, int flags) {
                                               {"LB_MODE " + std::to_string(mode),
                                                "LB_FLAGS " + std::to_string(flags),
                                                "LB_SIMD_LANES " +
-                                                   std::to_string(std::max(0, options_.simdLanes))}))
+                                                   std::to_string(std::max(0, options_.simdLanes)),
+                                               "LB_TILE_EDGE " + std::to_string(tileEdge_)}))
                  .first;
     return it->second;
 }
@@ -424,7 +438,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     const int W = d.imageWidth(), H = d.imageHeight();
     p.image = {W, H, 0, int(setup.labels.size())};
     {
-        const int e = LB_RAYCAST_TILE_EDGE;
+        const int e = tileEdge_;
         const int tx = (W + e - 1) / e, ty = (H + e - 1) / e;
         p.tiles = {workgroupTileStride(tx * ty), tx, ty, 0};
     }

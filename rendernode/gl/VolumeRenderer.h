@@ -47,6 +47,9 @@ struct VolumeRendererOptions {
     /// Invocations per SIMD group that the shader packs into one compact pixel block; 0: the
     /// driver's subgroup (GL_ARB_shader_ballot), 32 without it. The image is the same for any.
     int simdLanes = 0;
+    /// Pixels per edge of the square tile one workgroup casts: a power of 2 whose square the
+    /// driver allows in a workgroup; 0: casterTileEdge's choice for the device.
+    int tileEdge = 0;
 };
 
 /// What the last render() did, for logs, the cluster's node table and benchmarks.
@@ -66,6 +69,11 @@ struct RenderStats {
 /// llvmpipe gives each thread one contiguous run of workgroups; with this order a run is
 /// spread over the whole image rather than one band of it, so the threads' costs even out.
 int workgroupTileStride(int tiles);
+
+/// The caster's tile edge for a device: `requested` when it is a power of 2 from 1 to 32 whose
+/// square is at most `caps.maxComputeInvocations`; for 0, LB_RAYCAST_TILE_EDGE_CPU on CPU
+/// rasterizers and LB_RAYCAST_TILE_EDGE on GPUs. Throws GlError for any other value.
+int casterTileEdge(const GlCapabilities& caps, int requested = 0);
 
 /// Renders images of a display from one brick store. Single-threaded (the GL thread) apart
 /// from its decode workers. The context of `platform` must be current on the calling thread.
@@ -88,6 +96,8 @@ public:
                                                const std::function<bool()>& stopEarly = {});
 
     const RenderStats& stats() const { return stats_; }
+    /// Pixels per edge of the caster's workgroup tile (casterTileEdge).
+    int tileEdge() const { return tileEdge_; }
     const brick::BrickStoreReader& store() const { return store_; }
 
 private:
@@ -115,6 +125,7 @@ private:
 
     const brick::BrickStoreReader& store_;
     VolumeRendererOptions options_;
+    int tileEdge_;
     ShaderLibrary library_;
     std::map<std::pair<int, int>, ComputeProgram> programs_;
     std::unique_ptr<BrickPool> pool_;

@@ -21,7 +21,11 @@ LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree in
 LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // samplerBuffer: (levels + 1) rows of the TF table
 LB_CONST(int, LB_TF_TABLE_SIZE, 16384)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
-LB_CONST(int, LB_RAYCAST_TILE_EDGE, 16)  // a workgroup casts one square tile of pixels (a power of 2)
+// A workgroup casts one square tile of pixels, this many per edge (a power of 2). GPUs take
+// 16; CPU rasterizers such as llvmpipe, which run each workgroup whole on one thread, take 32
+// (3-5% faster there). VolumeRenderer passes its choice to the shader as LB_TILE_EDGE.
+LB_CONST(int, LB_RAYCAST_TILE_EDGE, 16)
+LB_CONST(int, LB_RAYCAST_TILE_EDGE_CPU, 32)
 
 // Modes, as display::RenderMode orders them.
 LB_CONST(int, LB_MODE_DVR, 0)

@@ -11,8 +11,10 @@
 #include "octree_index.glsl"
 
 // Square tiles: llvmpipe vectorises consecutive invocation indices (4x16 was 1.6x slower).
-layout(local_size_x = LB_RAYCAST_TILE_EDGE, local_size_y = LB_RAYCAST_TILE_EDGE,
-       local_size_z = 1) in;
+#ifndef LB_TILE_EDGE
+#define LB_TILE_EDGE LB_RAYCAST_TILE_EDGE
+#endif
+layout(local_size_x = LB_TILE_EDGE, local_size_y = LB_TILE_EDGE, local_size_z = 1) in;
 
 layout(std140, binding = LB_RAYCAST_PARAMS_BINDING) uniform RaycastBlock { RaycastParams P; };
 layout(std430, binding = LB_RAY_FRAMES_BINDING) readonly buffer FrameBlock { RayFrameGpu frames[]; };
@@ -495,7 +497,7 @@ ivec2 pixelOfInvocation() {
 #else
     int lanes = LB_SIMD_LANES;
 #endif
-    const int edge = LB_RAYCAST_TILE_EDGE;
+    const int edge = LB_TILE_EDGE;
     if (lanes < 1 || lanes > edge * edge || (lanes & (lanes - 1)) != 0) lanes = 1;  // rows
     int width = min(edge, 1 << (findMSB(lanes) / 2));
     int height = lanes / width, blocksPerRow = edge / width;

@@ -3,6 +3,7 @@
 #include "../raycast/AnalyticVolume.h"
 #include "MemoryVolume.h"
 #include "TestData.h"
+#include "gl/GlError.h"
 #include "gl/HeadlessEglPlatform.h"
 #include "gl/VolumeRenderer.h"
 #include "lightbox/raycast/RayGeneration.h"
@@ -441,10 +442,32 @@ TEST(WorkgroupTileStride, IsAPermutationThatSpreadsEachThreadsRunOverTheImage) {
     }
 }
 
+TEST(CasterTileEdge, Is32OnCpuRasterizers16OnGpusAndRefusesWhatAWorkgroupCannotHold) {
+    gl::GlCapabilities gpu;
+    gpu.renderer = "NVIDIA H100 PCIe/PCIe/SSE2";
+    gpu.maxComputeInvocations = 1024;
+    gl::GlCapabilities cpu = gpu;
+    cpu.renderer = "llvmpipe (LLVM 15.0.6, 256 bits)";
+    gl::GlCapabilities softDevice = gpu;
+    softDevice.softwareDevice = true;
+    EXPECT_EQ(gl::casterTileEdge(gpu), 16);
+    EXPECT_EQ(gl::casterTileEdge(cpu), 32);
+    EXPECT_EQ(gl::casterTileEdge(softDevice), 32);
+    EXPECT_EQ(gl::casterTileEdge(gpu, 8), 8);
+    EXPECT_EQ(gl::casterTileEdge(cpu, 1), 1);
+    EXPECT_EQ(gl::casterTileEdge(gpu, 32), 32);
+    for (int bad : {-16, 3, 12, 64})
+        EXPECT_THROW(gl::casterTileEdge(gpu, bad), gl::GlError) << bad;
+    gl::GlCapabilities small = gpu;
+    small.maxComputeInvocations = 512;  // a 32x32 workgroup does not fit
+    EXPECT_THROW(gl::casterTileEdge(small, 32), gl::GlError);
+    EXPECT_EQ(gl::casterTileEdge(small, 16), 16);
+}
+
 TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
     // The shader packs each SIMD group's lanes into a pixel block and visits tiles in a
     // strided order: a wrong map would drop, repeat or move pixels. Image sizes that are not
-    // multiples of the 16x16 tile, 12 and 25 tiles per image, two images in one dispatch.
+    // multiples of any tile edge, 3 to 60 tiles per image, two images in one dispatch.
     View pin = pinholeView(61, 45);
     View lf = everyDisplay()[3];
     lf.d.lightField.projectorWidth = 71;
@@ -463,18 +486,22 @@ TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
         if (v->camera) scene.camera = v->camera;
         const auto reference = cpu(s, *v, scene);
         std::vector<RenderedImage> first;
-        // 0: the driver's (llvmpipe: 8, 2x4 blocks); 1: rows; 32: 4x8 blocks (a GPU warp);
-        // 6: not a power of two (rows).
-        for (int lanes : {0, 1, 32, 6}) {
+        // Lanes 0: the driver's (llvmpipe: 8, 2x4 blocks); 1: rows; 32: 4x8 blocks (a GPU
+        // warp); 6: not a power of two (rows). Tile edge 0: the device's (llvmpipe: 32).
+        for (auto [lanes, edge] : std::vector<std::pair<int, int>>{
+                 {0, 0}, {1, 0}, {32, 0}, {6, 0}, {0, 16}, {0, 8}, {32, 16}, {0, 4}}) {
             gl::VolumeRendererOptions o;
             o.fullQuality = true;
             o.presetDir = kConfig / "presets";
             o.simdLanes = lanes;
+            o.tileEdge = edge;
             gl::VolumeRenderer r(*platform_, *s.reader, o);
+            EXPECT_EQ(r.tileEdge(), edge ? edge : gl::casterTileEdge(platform_->capabilities()));
             const auto images = r.render(v->d, scene, v->images);
             double worst = 0;
             EXPECT_EQ(outlierFraction(RenderMode::Xray, images, reference, &worst), 0.0)
-                << v->name << " lanes " << lanes << " worst " << worst;
+                << v->name << " lanes " << lanes << " tile edge " << r.tileEdge() << " worst "
+                << worst;
             if (first.empty()) {
                 first = images;
                 continue;
@@ -485,7 +512,8 @@ TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
                     // coordinates round differently.
                     ASSERT_NEAR(images[i].pixels[k].value, first[i].pixels[k].value,
                                 1e-4 * std::abs(first[i].pixels[k].value) + 1e-6)
-                        << v->name << " lanes " << lanes << " image " << i << " pixel " << k;
+                        << v->name << " lanes " << lanes << " tile edge " << edge << " image "
+                        << i << " pixel " << k;
         }
     }
 }
