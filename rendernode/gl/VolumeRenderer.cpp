@@ -65,8 +65,13 @@ int workgroupTileStride(int tiles) {
 }
 
 int casterTileEdge(const GlCapabilities& caps, int requested) {
-    if (requested == 0)
-        return caps.cpuRasterizer() ? LB_RAYCAST_TILE_EDGE_CPU : LB_RAYCAST_TILE_EDGE;
+    if (requested == 0) {
+        int edge = caps.cpuRasterizer() ? LB_RAYCAST_TILE_EDGE_CPU : LB_RAYCAST_TILE_EDGE;
+        while (edge > 1 && caps.maxComputeInvocations > 0 &&
+               edge * edge > caps.maxComputeInvocations)
+            edge /= 2;
+        return edge;
+    }
     if (requested < 1 || requested > 32 || (requested & (requested - 1)) != 0 ||
         (caps.maxComputeInvocations > 0 && requested * requested > caps.maxComputeInvocations))
         throw GlError("caster tile edge " + std::to_string(requested) +

@@ -72,7 +72,8 @@ int workgroupTileStride(int tiles);
 
 /// The caster's tile edge for a device: `requested` when it is a power of 2 from 1 to 32 whose
 /// square is at most `caps.maxComputeInvocations`; for 0, LB_RAYCAST_TILE_EDGE_CPU on CPU
-/// rasterizers and LB_RAYCAST_TILE_EDGE on GPUs. Throws GlError for any other value.
+/// rasterizers and LB_RAYCAST_TILE_EDGE on GPUs, halved until a workgroup holds its square.
+/// Throws GlError for any other value.
 int casterTileEdge(const GlCapabilities& caps, int requested = 0);
 
 /// Renders images of a display from one brick store. Single-threaded (the GL thread) apart

@@ -462,6 +462,9 @@ TEST(CasterTileEdge, Is32OnCpuRasterizers16OnGpusAndRefusesWhatAWorkgroupCannotH
     small.maxComputeInvocations = 512;  // a 32x32 workgroup does not fit
     EXPECT_THROW(gl::casterTileEdge(small, 32), gl::GlError);
     EXPECT_EQ(gl::casterTileEdge(small, 16), 16);
+    gl::GlCapabilities smallCpu = cpu;
+    smallCpu.maxComputeInvocations = 512;
+    EXPECT_EQ(gl::casterTileEdge(smallCpu), 16);
 }
 
 TEST_F(GpuRenderer, EveryPixelIsCastOnceWhateverItsSimdBlockAndTileOrder) {
