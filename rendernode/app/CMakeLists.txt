@@ -10,6 +10,7 @@ add_library(lightbox_node_app STATIC
   RendererFactory.cpp
   RenderCommand.cpp
   ClusterNode.cpp
+  HugePages.cpp
 )
 # Headers are included as "app/...".
 target_include_directories(lightbox_node_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)

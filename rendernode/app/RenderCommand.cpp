@@ -3,6 +3,7 @@
 #include "lightbox/display/PresetDirectory.h"
 
 #include "app/FrameWriter.h"
+#include "app/HugePages.h"
 #include "app/ImageSelection.h"
 #include "lightbox/brick/AtomicFile.h"
 
@@ -193,6 +194,14 @@ nlohmann::json runRender(const RenderOptions& o) {
              o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()))},
             {"files", writer.written().size() + 1},
         };
+        {
+            const HugePageState hp = hugePageState();
+            const char* tunables = std::getenv("GLIBC_TUNABLES");
+            stats["huge_pages"] = {{"kernel_mode", hp.kernelMode},
+                                   {"malloc_hugetlb", hp.mallocHugetlb},
+                                   {"glibc_tunables", tunables ? tunables : ""},
+                                   {"anon_huge_bytes", hp.anonHugeBytes}};
+        }
         if (auto extra = renderer->details(); !extra.is_null()) {
             // Benchmarks read the frame's sample count at the top level.
             if (extra.contains("samples")) stats["samples"] = extra["samples"];

@@ -1,5 +1,6 @@
 /// @brief lightbox-node: renders a brick store onto a display model, standalone (no server).
 #include "app/ClusterNode.h"
+#include "app/HugePages.h"
 #include "app/RenderCommand.h"
 #include "gl/HeadlessEglPlatform.h"
 #include "lightbox/transport/GrpcClients.h"
@@ -32,6 +33,7 @@ std::string oneLine(std::string s) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    node::restartWithHugePagesIfUseful(argv);
     // stdout carries the summary; logs go to stderr.
     // Page faults of gRPC's message buffers otherwise dominate on VMs (2-4x, brick bench).
     transport::retainFreedMemory();

@@ -728,3 +728,47 @@ TEST_F(NodeCli, BadInputGivesOneErrorLineAndLeavesNoFiles) {
 }
 
 }  // namespace
+
+TEST_F(NodeCli, RestartsWithHugePagesWhereTheKernelOnlyGivesThemOnRequest) {
+    // llvmpipe's atlases are host memory; with THP in madvise mode the node re-executes itself
+    // with glibc's hugetlb tunable so that they get huge pages. render-stats.json reports it.
+    const fs::path store = blobStore();
+    const fs::path scene = writeText(
+        "scene.json",
+        R"({"mode":"dvr", "camera":{"type":"pinhole","eye":[64,64,-400],"look_at":[64,64,64],"up":[0,-1,0],"fov_y_deg":20}, "model":{"matrix":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}, "transfer_function":{"points":[{"value":0,"rgba":[1,1,1,0]},{"value":0.5,"rgba":[1,0.8,0.6,0.2]}]}})");
+    const auto run = [&](std::vector<std::string> env, const std::string& name) {
+        const fs::path out = dir_ / name;
+        std::vector<std::string> args{"/usr/bin/env", "-u", "GLIBC_TUNABLES", "-u",
+                                      "LIGHTBOX_HUGE_PAGES"};
+        args.insert(args.end(), env.begin(), env.end());
+        for (const std::string a :
+             {node(), std::string("render"), std::string("--store"), store.string(),
+              std::string("--display"), (sourceConfig() / "displays/mono-256.json").string(),
+              std::string("--scene"), scene.string(), std::string("--out"), out.string()})
+            args.push_back(a);
+        const auto r = runProcess(args, dir_);
+        EXPECT_EQ(r.exitCode, 0) << r.err;
+        std::ifstream sf(out / "render-stats.json");
+        return nlohmann::json::parse(sf)["huge_pages"];
+    };
+    const auto plain = run({}, "plain");
+    const std::string mode = plain["kernel_mode"];
+    if (mode == "madvise") {
+        EXPECT_TRUE(plain["malloc_hugetlb"]);
+        EXPECT_EQ(plain["glibc_tunables"], "glibc.malloc.hugetlb=1");
+        EXPECT_GT(plain["anon_huge_bytes"].get<std::uint64_t>(), 2u << 20);
+    } else {
+        EXPECT_FALSE(plain["malloc_hugetlb"]) << mode << ": nothing to ask for";
+    }
+    // Off by request; an explicit tunable, even 0, stays; other tunables are kept.
+    const auto off = run({"LIGHTBOX_HUGE_PAGES=0"}, "off");
+    EXPECT_FALSE(off["malloc_hugetlb"]);
+    EXPECT_EQ(off["glibc_tunables"], "");
+    const auto zero = run({"GLIBC_TUNABLES=glibc.malloc.hugetlb=0"}, "zero");
+    EXPECT_FALSE(zero["malloc_hugetlb"]);
+    EXPECT_EQ(zero["glibc_tunables"], "glibc.malloc.hugetlb=0");
+    const auto other = run({"GLIBC_TUNABLES=glibc.malloc.trim_threshold=268435456"}, "other");
+    EXPECT_EQ(other["glibc_tunables"],
+              mode == "madvise" ? "glibc.malloc.trim_threshold=268435456:glibc.malloc.hugetlb=1"
+                                : "glibc.malloc.trim_threshold=268435456");
+}
