@@ -12,10 +12,12 @@ SourceStatus MotionSource::status() const
     return out;
 }
 
-void MotionSource::deliver(std::span<const std::uint8_t> bytes)
+void MotionSource::deliver(std::span<const std::uint8_t> bytes,
+                           std::optional<std::chrono::steady_clock::time_point> at)
 {
     Callback callback;
     MotionUpdate update;
+    update.at = at;
     {
         std::lock_guard lock(mutex_);
         const std::uint64_t before = decoder_.state().buttons;
@@ -31,10 +33,11 @@ void MotionSource::deliver(std::span<const std::uint8_t> bytes)
     callback(update);
 }
 
-void MotionSource::deliverRest()
+void MotionSource::deliverRest(std::optional<std::chrono::steady_clock::time_point> at)
 {
     Callback callback;
     MotionUpdate update;
+    update.at = at;
     {
         std::lock_guard lock(mutex_);
         const MotionState before = decoder_.state();

@@ -42,7 +42,10 @@ ReplaySource::ReplaySource(ReportRecording recording, std::string name, Options 
     : recording_(std::move(recording)), name_(std::move(name)), options_(std::move(options))
 {
     if (!(options_.speed > 0.0)) throw ConfigError("replay " + name_ + ": speed must be > 0");
-    if (!options_.clock) options_.clock = steadyReplayClock();
+    if (!options_.clock) {
+        options_.clock = steadyReplayClock();
+        steadyClock_ = true;
+    }
 }
 
 ReplaySource::ReplaySource(ReportRecording recording, std::string name)
@@ -100,14 +103,21 @@ void ReplaySource::run(std::stop_token stop)
     try {
         do {
             const auto origin = options_.clock->now();
+            // On the steady clock each report says when the recording puts it, so that a late
+            // wake-up (a busy machine) does not hold the state before it for longer.
+            std::optional<std::chrono::steady_clock::time_point> at;
             for (const auto& report : recording_.reports) {
                 const auto offset = std::chrono::duration_cast<ReplayClock::Duration>(
                     std::chrono::duration<double>(report.seconds / options_.speed));
                 if (!options_.clock->waitUntil(origin + offset, stop)) break;
-                deliver(report.bytes);
+                if (steadyClock_)
+                    at = std::chrono::steady_clock::time_point(
+                        std::chrono::duration_cast<std::chrono::steady_clock::duration>(origin +
+                                                                                        offset));
+                deliver(report.bytes, at);
             }
             // The recording ends: the puck is let go, whatever its last report said.
-            deliverRest();
+            deliverRest(at);
         } while (options_.loop && !stop.stop_requested() && !recording_.reports.empty());
         if (stop.stop_requested()) detail = "stopped";
     } catch (const std::exception& e) {

@@ -4,6 +4,8 @@
 #include "lightbox/input/ReplaySource.h"
 #include "lightbox/input/SpaceMouseDevice.h"
 
+#include <algorithm>
+
 namespace lightbox::input {
 
 SpaceMouseController::SpaceMouseController(std::unique_ptr<MotionSource> source,
@@ -65,10 +67,27 @@ void SpaceMouseController::accumulate(Clock::time_point until)
     since_ = until;
 }
 
+void SpaceMouseController::retract(Clock::time_point to)
+{
+    const double seconds = std::chrono::duration<double>(*since_ - to).count();
+    const auto d = mapper_.step(state_, seconds);
+    for (int i = 0; i < 3; ++i) {
+        pending_.translateMm[i] -= d.translateMm[i];
+        pending_.rotateDeg[i] -= d.rotateDeg[i];
+    }
+    since_ = to;
+}
+
 void SpaceMouseController::onUpdate(const MotionUpdate& update)
 {
     std::lock_guard lock(mutex_);
-    accumulate(now_());
+    // A report that knows when it happened ends the last state there, even when it arrives
+    // late and a poll has already integrated past it (then the surplus is taken back).
+    const Clock::time_point now = now_();
+    if (update.at && since_ && *update.at < *since_)
+        retract(*update.at);
+    else
+        accumulate(update.at ? std::min(*update.at, now) : now);
     for (const auto action : mapper_.pressedActions(0, update.pressed)) {
         if (action == ButtonAction::ToggleRotation) {
             mapper_.setRotationEnabled(!mapper_.rotationEnabled());

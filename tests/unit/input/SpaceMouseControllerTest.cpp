@@ -17,6 +17,8 @@ public:
     void start(Callback callback) override { setCallback(std::move(callback)); }
     void stop() override {}
     void push(std::vector<std::uint8_t> bytes) { deliver(bytes); }
+    /// A report that says when it happened (as a replay on the steady clock does).
+    void pushAt(std::vector<std::uint8_t> bytes, Clock::time_point at) { deliver(bytes, at); }
 };
 
 struct Fixture {
@@ -63,6 +65,32 @@ TEST(SpaceMouseController, IntegratesEachStretchAtItsOwnState)
     f.source->push({0x01, 0, 0, 0, 0, 0, 0});
     f.at(1.8);
     EXPECT_TRUE(f.controller->poll().empty());
+}
+
+TEST(SpaceMouseController, AReportDeliveredLateEndsTheStateBeforeItWhenItHappened)
+{
+    // A replayed push of 0.3 s at full scale whose release arrives 0.25 s late, after a poll:
+    // the motion is the recording's 30 mm, not the 55 mm the delivery times would give.
+    Fixture f;
+    const auto when = [](double seconds) {
+        return Clock::time_point(std::chrono::seconds(1000)) +
+               std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
+    };
+    f.at(0.2);
+    f.source->pushAt({0x01, 0x5e, 0x01, 0, 0, 0, 0}, when(0.2));
+    f.at(0.7);
+    const double first = f.controller->poll().delta.translateMm[0];
+    EXPECT_NEAR(first, 50.0, 1e-9);  // what had been held by then
+    f.at(0.75);
+    f.source->pushAt({0x01, 0, 0, 0, 0, 0, 0}, when(0.5));
+    f.at(0.9);
+    const double second = f.controller->poll().delta.translateMm[0];
+    EXPECT_NEAR(first + second, 30.0, 1e-9);
+    // A report without a time still ends the state when it arrives.
+    f.source->push({0x01, 0x5e, 0x01, 0, 0, 0, 0});
+    f.at(1.0);
+    f.source->push({0x01, 0, 0, 0, 0, 0, 0});
+    EXPECT_NEAR(f.controller->poll().delta.translateMm[0], 10.0, 1e-9);
 }
 
 TEST(SpaceMouseController, ButtonPressesBetweenPollsAreKeptAndToggleRotation)

@@ -4,9 +4,11 @@
 
 #include "lightbox/input/SpaceMouseReport.h"
 
+#include <chrono>
 #include <cstdint>
 #include <functional>
 #include <mutex>
+#include <optional>
 #include <span>
 #include <string>
 
@@ -18,6 +20,9 @@ struct MotionUpdate {
     ReportKind kind = ReportKind::Translation;
     std::uint64_t pressed = 0;   ///< buttons that went down with this report
     std::uint64_t released = 0;  ///< buttons that went up with this report
+    /// When the report happened on steady_clock, where the source knows better than its
+    /// delivery (a replay on the steady clock: the time the recording puts it at).
+    std::optional<std::chrono::steady_clock::time_point> at;
 };
 
 /// For the page: whether a device is there, which, and what the source last had to say.
@@ -46,9 +51,10 @@ public:
 
 protected:
     /// The one decode path: decodes `bytes`, updates counters, calls the callback when accepted.
-    void deliver(std::span<const std::uint8_t> bytes);
+    void deliver(std::span<const std::uint8_t> bytes,
+                 std::optional<std::chrono::steady_clock::time_point> at = {});
     /// A device went away: the state returns to rest and, if it was not, a rest update is sent.
-    void deliverRest();
+    void deliverRest(std::optional<std::chrono::steady_clock::time_point> at = {});
     void setCallback(Callback callback);
     void updateStatus(const std::function<void(SourceStatus&)>& change);
 

@@ -54,6 +54,7 @@ private:
     ReportRecording recording_;
     std::string name_;
     Options options_;
+    bool steadyClock_ = false;  ///< the default clock: reports carry their recorded times
     std::mutex finishMutex_;
     std::condition_variable finished_;
     bool done_ = true;

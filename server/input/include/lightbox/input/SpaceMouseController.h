@@ -50,6 +50,8 @@ public:
 private:
     void onUpdate(const MotionUpdate& update);
     void accumulate(Clock::time_point until);
+    /// Takes back what the current state added after `to` (< since_): a report delivered late.
+    void retract(Clock::time_point to);
 
     std::unique_ptr<MotionSource> source_;
     Now now_;
