@@ -109,14 +109,18 @@ void ReplaySource::run(std::stop_token stop)
             for (const auto& report : recording_.reports) {
                 const auto offset = std::chrono::duration_cast<ReplayClock::Duration>(
                     std::chrono::duration<double>(report.seconds / options_.speed));
-                if (!options_.clock->waitUntil(origin + offset, stop)) break;
+                if (!options_.clock->waitUntil(origin + offset, stop)) {
+                    at.reset();  // stopped: the last state held until now
+                    break;
+                }
                 if (steadyClock_)
                     at = std::chrono::steady_clock::time_point(
                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(origin +
                                                                                         offset));
                 deliver(report.bytes, at);
             }
-            // The recording ends: the puck is let go, whatever its last report said.
+            // The recording ends (at its last report) or is stopped: the puck is let go,
+            // whatever its last report said.
             deliverRest(at);
         } while (options_.loop && !stop.stop_requested() && !recording_.reports.empty());
         if (stop.stop_requested()) detail = "stopped";
