@@ -40,10 +40,7 @@ cluster::NodeCapabilities capabilitiesOf(const gl::HeadlessEglPlatform& platform
     caps.glRenderer = c.renderer;
     caps.glVersion = c.version;
     caps.eglPlatform = c.eglPlatform;
-    const std::string r = c.renderer;
-    caps.hardwareGpu = r.find("llvmpipe") == std::string::npos &&
-                       r.find("softpipe") == std::string::npos &&
-                       r.find("SwiftShader") == std::string::npos;
+    caps.hardwareGpu = !c.cpuRasterizer();
     caps.gpuPoolBudgetBytes = o.poolBudgetBytes;
     const long pages = ::sysconf(_SC_PHYS_PAGES), pageSize = ::sysconf(_SC_PAGE_SIZE);
     if (pages > 0 && pageSize > 0) caps.hostMemoryBytes = std::uint64_t(pages) * pageSize;

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <string_view>
 
 namespace lightbox::node {
 
@@ -21,23 +22,22 @@ std::string kernelThpMode() {
                                                                      : line.substr(a + 1, b - a - 1);
 }
 
-bool hasMallocHugetlb(const char* tunables) {
-    if (!tunables) return false;
-    const std::string t = tunables;
-    const auto at = t.find("glibc.malloc.hugetlb=");
-    return at != std::string::npos && t.compare(at + 21, 1, "0") != 0;
+constexpr std::string_view kHugetlb = "glibc.malloc.hugetlb=";
+
+std::string tunablesNow() {
+    const char* t = std::getenv("GLIBC_TUNABLES");
+    return t ? t : "";
 }
 
 }  // namespace
 
-std::string withMallocHugetlb(const std::string& current) {
-    return current.empty() ? "glibc.malloc.hugetlb=1" : current + ":glibc.malloc.hugetlb=1";
-}
-
 HugePageState hugePageState() {
     HugePageState s;
     s.kernelMode = kernelThpMode();
-    s.mallocHugetlb = hasMallocHugetlb(std::getenv("GLIBC_TUNABLES"));
+    s.glibcTunables = tunablesNow();
+    const auto at = s.glibcTunables.find(kHugetlb);
+    s.mallocHugetlb =
+        at != std::string::npos && s.glibcTunables.compare(at + kHugetlb.size(), 1, "0") != 0;
     std::ifstream f("/proc/self/smaps_rollup");
     for (std::string line; std::getline(f, line);)
         if (line.rfind("AnonHugePages:", 0) == 0) {
@@ -52,17 +52,15 @@ HugePageState hugePageState() {
 void restartWithHugePagesIfUseful(char** argv) {
     if (const char* off = std::getenv("LIGHTBOX_HUGE_PAGES"); off && std::string(off) == "0")
         return;
-    const char* tunables = std::getenv("GLIBC_TUNABLES");
+    const std::string tunables = tunablesNow();
     // An explicit hugetlb setting, even 0, is the user's; without madvise mode it does nothing.
-    if ((tunables && std::string(tunables).find("glibc.malloc.hugetlb=") != std::string::npos) ||
-        kernelThpMode() != "madvise")
-        return;
-    const std::string next = withMallocHugetlb(tunables ? tunables : "");
+    if (tunables.find(kHugetlb) != std::string::npos || kernelThpMode() != "madvise") return;
+    const std::string next = (tunables.empty() ? "" : tunables + ":") + std::string(kHugetlb) + "1";
     if (::setenv("GLIBC_TUNABLES", next.c_str(), 1) != 0) return;
     ::execv("/proc/self/exe", argv);
     // exec failed (no /proc, say): go on with 4 KiB pages, and do not try again in children.
-    if (tunables)
-        ::setenv("GLIBC_TUNABLES", tunables, 1);
+    if (!tunables.empty())
+        ::setenv("GLIBC_TUNABLES", tunables.c_str(), 1);
     else
         ::unsetenv("GLIBC_TUNABLES");
 }

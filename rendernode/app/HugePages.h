@@ -9,13 +9,11 @@ namespace lightbox::node {
 /// What the kernel and glibc do about transparent huge pages for this process.
 struct HugePageState {
     std::string kernelMode;   ///< "always", "madvise", "never", or "" when unknown
-    bool mallocHugetlb = false;  ///< GLIBC_TUNABLES holds glibc.malloc.hugetlb (1 or 2)
+    std::string glibcTunables;   ///< the process's GLIBC_TUNABLES ("" when unset)
+    bool mallocHugetlb = false;  ///< it sets glibc.malloc.hugetlb to 1 or 2
     std::uint64_t anonHugeBytes = 0;  ///< AnonHugePages of /proc/self/smaps_rollup
 };
 HugePageState hugePageState();
-
-/// GLIBC_TUNABLES with glibc.malloc.hugetlb=1 added to `current` (which may be empty).
-std::string withMallocHugetlb(const std::string& current);
 
 /// llvmpipe zero-fills each texture atlas when it is created, so a pool's first frame faults
 /// in all of its memory: 1.4 s for the bundled CT's lit working set (517 MB) on this VM, in

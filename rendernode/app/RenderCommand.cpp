@@ -196,10 +196,9 @@ nlohmann::json runRender(const RenderOptions& o) {
         };
         {
             const HugePageState hp = hugePageState();
-            const char* tunables = std::getenv("GLIBC_TUNABLES");
             stats["huge_pages"] = {{"kernel_mode", hp.kernelMode},
                                    {"malloc_hugetlb", hp.mallocHugetlb},
-                                   {"glibc_tunables", tunables ? tunables : ""},
+                                   {"glibc_tunables", hp.glibcTunables},
                                    {"anon_huge_bytes", hp.anonHugeBytes}};
         }
         if (auto extra = renderer->details(); !extra.is_null()) {

@@ -82,8 +82,9 @@ bool GlCapabilities::hasExtension(const std::string& name) const {
 }
 
 bool GlCapabilities::cpuRasterizer() const {
-    return softwareDevice || renderer.find("llvmpipe") != std::string::npos ||
-           renderer.find("softpipe") != std::string::npos;
+    for (const char* cpu : {"llvmpipe", "softpipe", "SwiftShader"})
+        if (renderer.find(cpu) != std::string::npos) return true;
+    return softwareDevice;
 }
 
 nlohmann::json toJson(const GlCapabilities& c) {

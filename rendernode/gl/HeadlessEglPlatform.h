@@ -24,7 +24,8 @@ struct GlCapabilities {
     int maxComputeInvocations = 0;
     std::vector<std::string> extensions;  ///< GL extensions
     bool hasExtension(const std::string& name) const;
-    /// The driver rasterizes on the CPU (Mesa's llvmpipe or softpipe, or an EGL software device).
+    /// The driver rasterizes on the CPU (Mesa's llvmpipe or softpipe, SwiftShader, or an EGL
+    /// software device).
     bool cpuRasterizer() const;
     /// "llvmpipe (LLVM 15.0.6, 256 bits) | Mesa | 4.5 (Core Profile) Mesa 22.3.6 | device"
     std::string summary() const;

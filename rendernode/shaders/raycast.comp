@@ -10,7 +10,8 @@
 #include "RaycastLayout.h"
 #include "octree_index.glsl"
 
-// Square tiles: llvmpipe vectorises consecutive invocation indices (4x16 was 1.6x slower).
+// Square tiles of LB_TILE_EDGE (VolumeRenderer's casterTileEdge): 4x16 and, on llvmpipe,
+// 64x16 were no faster.
 #ifndef LB_TILE_EDGE
 #define LB_TILE_EDGE LB_RAYCAST_TILE_EDGE
 #endif

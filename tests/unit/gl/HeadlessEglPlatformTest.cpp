@@ -176,7 +176,7 @@ TEST(HeadlessEglPlatform, LlvmpipeGetsSeveralThreadsPerCoreUnlessTheEnvironmentS
         const long started = taskCount() - before;
         const char* env = std::getenv("LP_NUM_THREADS");
         std::printf("CHILD[%ld %s %d]\n", started, env ? env : "-",
-                    platform.capabilities().renderer.find("llvmpipe") != std::string::npos);
+                    platform.capabilities().cpuRasterizer());
         std::fflush(stdout);
         std::_Exit(0);
     }

@@ -453,6 +453,10 @@ TEST(CasterTileEdge, Is32OnCpuRasterizers16OnGpusAndRefusesWhatAWorkgroupCannotH
     EXPECT_EQ(gl::casterTileEdge(gpu), 16);
     EXPECT_EQ(gl::casterTileEdge(cpu), 32);
     EXPECT_EQ(gl::casterTileEdge(softDevice), 32);
+    gl::GlCapabilities swiftShader = gpu;
+    swiftShader.renderer = "Google SwiftShader";
+    EXPECT_TRUE(swiftShader.cpuRasterizer());
+    EXPECT_FALSE(gpu.cpuRasterizer());
     EXPECT_EQ(gl::casterTileEdge(gpu, 8), 8);
     EXPECT_EQ(gl::casterTileEdge(cpu, 1), 1);
     EXPECT_EQ(gl::casterTileEdge(gpu, 32), 32);
