@@ -37,7 +37,8 @@ std::uint64_t bytesPerSlot(const brick::StoreMetadata& m, bool gradient, bool la
 std::array<int, 3> slotGridForBudget(const brick::StoreMetadata& m, bool gradient, bool labels,
                                      std::uint64_t budgetBytes, int max3DTextureSize) {
     const std::uint64_t perSlot =
-        bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo) + sizeof(std::int32_t);
+        bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo) +
+        sizeof(std::int32_t) * LB_CELL_BOXES_PER_SLOT;
     const std::uint64_t fixed = sizeof(layout::PoolHeader);
     const std::uint64_t n = budgetBytes > fixed ? (budgetBytes - fixed) / perSlot : 0;
     const int perAxis = max3DTextureSize / (m.brickSize + 2 * static_cast<int>(brick::kApron));
@@ -111,9 +112,11 @@ BrickPool::BrickPool(const brick::StoreMetadata& m, const BrickPoolOptions& o)
     std::memcpy(init.data() + sizeof header_, infos_.data(),
                 infos_.size() * sizeof(layout::BrickInfo));
     infoBuffer_ = Buffer(init.size(), init.data());
-    const int last = cells_.cellsPerEdge - 1;  // until told otherwise, every cell may be visible
-    cellBoxes_.assign(std::size_t(count), last << 12 | last << 16 | last << 20);
+    cellBoxes_.resize(std::size_t(count) * LB_CELL_BOXES_PER_SLOT);
+    for (int s = 0; s < count; ++s)  // until told otherwise, every cell may be visible
+        setVisibleCellBox(s, everyCell());
     cellBoxBuffer_ = Buffer(cellBoxes_.size() * sizeof(std::int32_t), cellBoxes_.data());
+    cellBoxesDirty_ = false;
     // Hand out low slots first: they are contiguous in the atlas, which keeps small working
     // sets cache-friendly.
     for (int s = count - 1; s >= 0; --s) free_.push_back(s);
@@ -211,10 +214,7 @@ void BrickPool::uploadChannel(int slot, Channel channel, std::span<const std::by
     }
     // The slot's previous brick's box no longer holds (label-only pools upload no scalars).
     if (channel == Channel::Scalar || channel == Channel::Label) {
-        loader::CellBox all;
-        all.empty = false;
-        all.hi.fill(cells_.cellsPerEdge - 1);
-        setVisibleCellBox(slot, all);
+        setVisibleCellBox(slot, everyCell());
     }
     glPixelStorei(GL_UNPACK_ALIGNMENT, 1);  // rows of 34 one-byte samples are not 4-aligned
     glTextureSubImage3D(tex->id(), 0, org[0], org[1], org[2], edge_, edge_, edge_, format, type,
@@ -250,18 +250,44 @@ void BrickPool::setBrickInfo(int slot, const brick::NodeRecord& rec, std::uint32
                 0.f}});
 }
 
+loader::CellBox BrickPool::everyCell() const {
+    loader::CellBox all;
+    all.empty = false;
+    all.hi.fill(cells_.cellsPerEdge - 1);
+    return all;
+}
+
+void BrickPool::setVisibleCellBoxes(int slot, const loader::OctantCellBoxes& boxes) {
+    const int C = cells_.cellsPerEdge;
+    std::int32_t* packed = &cellBoxes_[checked(slot) * LB_CELL_BOXES_PER_SLOT];
+    for (int o = 0; o < loader::kCellOctants; ++o) {
+        const loader::CellBox& box = boxes[std::size_t(o)];
+        for (std::size_t a = 0; a < 3; ++a) {
+            const auto span = loader::octantCellSpan(cells_, (o >> a & 1) != 0);
+            if (!box.empty && (box.lo[a] < span[0] || box.lo[a] > box.hi[a] || box.hi[a] > span[1]))
+                throw GlError("brick pool: a cell box outside its octant of the brick's " +
+                              std::to_string(C) + " cells per edge");
+        }
+        packed[o] = box.empty ? LB_NO_VISIBLE_CELL
+                              : box.lo[0] | box.lo[1] << 4 | box.lo[2] << 8 | box.hi[0] << 12 |
+                                    box.hi[1] << 16 | box.hi[2] << 20;
+    }
+    cellBoxesDirty_ = true;
+}
+
 void BrickPool::setVisibleCellBox(int slot, const loader::CellBox& box) {
     const int C = cells_.cellsPerEdge;
-    for (int a = 0; a < 3; ++a)
-        if (!box.empty && (box.lo[std::size_t(a)] < 0 || box.lo[std::size_t(a)] > box.hi[std::size_t(a)] ||
-                           box.hi[std::size_t(a)] >= C))
+    for (std::size_t a = 0; a < 3; ++a)
+        if (!box.empty && (box.lo[a] < 0 || box.lo[a] > box.hi[a] || box.hi[a] >= C))
             throw GlError("brick pool: a cell box outside the brick's " + std::to_string(C) +
                           " cells per edge");
-    cellBoxes_[checked(slot)] =
-        box.empty ? LB_NO_VISIBLE_CELL
-                  : box.lo[0] | box.lo[1] << 4 | box.lo[2] << 8 | box.hi[0] << 12 |
-                        box.hi[1] << 16 | box.hi[2] << 20;
-    cellBoxesDirty_ = true;
+    setVisibleCellBoxes(slot, loader::octantCellBoxes(box, cells_));
+}
+
+std::int32_t BrickPool::packedCellBox(int slot, int octant) const {
+    if (octant < 0 || octant >= LB_CELL_BOXES_PER_SLOT)
+        throw GlError("brick pool: no octant " + std::to_string(octant));
+    return cellBoxes_[checked(slot) * LB_CELL_BOXES_PER_SLOT + std::size_t(octant)];
 }
 
 void BrickPool::flushCellBoxes() {

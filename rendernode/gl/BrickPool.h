@@ -71,12 +71,15 @@ public:
     /// The same from the store's record of `node`: brick, level, min/max, gradient scale.
     void setBrickInfo(int slot, const brick::NodeRecord& record, std::uint32_t node);
 
-    /// The box of cells of the brick in `slot` that may be visible (EmptySpaceCells); kept on
-    /// the CPU until flushCellBoxes(). Uploading a slot's scalar or label channel resets its
-    /// box to every cell until this is called for it.
+    /// Per octant, the box of cells of the brick in `slot` that may be visible
+    /// (EmptySpaceCells); kept on the CPU until flushCellBoxes(). Uploading a slot's scalar or
+    /// label channel resets its boxes to every cell until this is called for it.
+    void setVisibleCellBoxes(int slot, const loader::OctantCellBoxes& boxes);
+    /// The same from one box for the whole brick, cut to each octant.
     void setVisibleCellBox(int slot, const loader::CellBox& box);
-    /// The slot's box as the shader reads it (packed as LB_CELL_BOX_BINDING says).
-    std::int32_t packedCellBox(int slot) const { return cellBoxes_.at(checked(slot)); }
+    /// The box of an octant of the slot as the shader reads it (packed as LB_CELL_BOX_BINDING
+    /// says).
+    std::int32_t packedCellBox(int slot, int octant) const;
     /// Uploads the boxes when one changed since the last flush.
     void flushCellBoxes();
     const loader::CellLayout& cellLayout() const { return cells_; }
@@ -96,6 +99,7 @@ public:
 
 private:
     std::size_t checked(int slot) const;
+    loader::CellBox everyCell() const;
     void writeInfo(int slot);
 
     brick::ScalarType scalarType_;
@@ -107,7 +111,7 @@ private:
     Texture scalar_, gradient_, labels_;
     Buffer infoBuffer_, cellBoxBuffer_;
     loader::CellLayout cells_;
-    std::vector<std::int32_t> cellBoxes_;  ///< per slot, packed as LB_CELL_BOX_BINDING says
+    std::vector<std::int32_t> cellBoxes_;  ///< per slot and octant, as LB_CELL_BOX_BINDING says
     bool cellBoxesDirty_ = false;
     std::vector<std::byte> decodeScratch_, uploadScratch_;
 };

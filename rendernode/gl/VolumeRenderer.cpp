@@ -127,7 +127,7 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
     po.gradient = needs.gradient;
     po.labels = needs.label;
     const std::uint64_t perSlot = bytesPerSlot(meta, po.gradient, po.labels) +
-                                  sizeof(layout::BrickInfo) + sizeof(std::int32_t);
+                                  sizeof(layout::BrickInfo) + sizeof(std::int32_t) * layout::LB_CELL_BOXES_PER_SLOT;
     const std::uint64_t want = std::uint64_t(slots) * perSlot + sizeof(layout::PoolHeader);
     po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels,
                                     std::min(want, options_.poolBudgetBytes), max3DTextureSize());
@@ -230,11 +230,11 @@ void VolumeRenderer::updateCellBoxes(const CellBoxKey& key) {
         // Without cell data the slot keeps the box of every cell its upload gave it.
         if (!hasCells(s)) continue;
         const auto& layout = pool_->cellLayout();
-        pool_->setVisibleCellBox(
-            s, key.labels
-                   ? loader::visibleLabelCellBox(slotLabelMasks_[std::size_t(s)], layout,
-                                                 key.labelBits)
-                   : loader::visibleCellBox(slotCellRanges_[std::size_t(s)], layout, key.range));
+        pool_->setVisibleCellBoxes(
+            s, key.labels ? loader::visibleOctantLabelCellBoxes(slotLabelMasks_[std::size_t(s)],
+                                                                layout, key.labelBits)
+                          : loader::visibleOctantCellBoxes(slotCellRanges_[std::size_t(s)], layout,
+                                                           key.range));
     }
     pool_->flushCellBoxes();
 }

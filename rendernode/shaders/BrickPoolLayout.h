@@ -25,10 +25,12 @@ LB_CONST(int, LB_BRICK_POOL_BINDING, 0)
 LB_CONST(int, LB_SCALAR_ATLAS_UNIT, 0)
 LB_CONST(int, LB_GRADIENT_ATLAS_UNIT, 1)
 LB_CONST(int, LB_LABEL_ATLAS_UNIT, 2)
-LB_CONST(int, LB_CELL_BOX_BINDING, 5)  // storage buffer: one int per slot, packed as below
-// The cells of a slot's brick that may be visible lie in the box lo..hi (inclusive, cell
-// indices of loader/EmptySpaceCells.h): lo.x | lo.y << 4 | lo.z << 8 | hi.x << 12 | hi.y << 16
-// | hi.z << 20; LB_NO_VISIBLE_CELL when none may be.
+LB_CONST(int, LB_CELL_BOX_BINDING, 5)  // storage buffer: LB_CELL_BOXES_PER_SLOT ints per slot
+// Per octant of a slot's brick (loader::OctantCellBoxes, octant o = x | y << 1 | z << 2), the
+// cells that may be visible lie in the box lo..hi (inclusive, cell indices of
+// loader/EmptySpaceCells.h): lo.x | lo.y << 4 | lo.z << 8 | hi.x << 12 | hi.y << 16 | hi.z << 20;
+// LB_NO_VISIBLE_CELL when none may be.
+LB_CONST(int, LB_CELL_BOXES_PER_SLOT, 8)
 LB_CONST(int, LB_NO_VISIBLE_CELL, -1)
 LB_CONST(int, LB_FREE_SLOT, -1)
 

@@ -44,7 +44,7 @@ LB_CONST(int, LB_FLAG_TF_TABLE, 32)  // the table reproduces the function: no pe
 LB_CONST(int, LB_FLAG_TF_CORRECTED, 64)  // DVR without modulation: table rows per level hold
                                          // alpha corrected for a full step
 LB_CONST(int, LB_FLAG_SKIP_CELLS, 128)   // DVR, iso, labels: each leaf's samples clipped to
-                                         // the box of its brick's visible cells
+                                         // the hull of its brick octants' visible cells
 
 /// Per frame: everything rendering::RenderSetup holds, in float.
 struct RaycastParams {

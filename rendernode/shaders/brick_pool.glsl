@@ -12,7 +12,9 @@ layout(std430, binding = LB_BRICK_POOL_BINDING) readonly buffer BrickPoolBlock {
 layout(binding = LB_SCALAR_ATLAS_UNIT) uniform sampler3D lbScalarAtlas;
 layout(binding = LB_GRADIENT_ATLAS_UNIT) uniform sampler3D lbGradientAtlas;
 layout(binding = LB_LABEL_ATLAS_UNIT) uniform usampler3D lbLabelAtlas;
-layout(std430, binding = LB_CELL_BOX_BINDING) readonly buffer CellBoxBlock { int lbCellBoxes[]; };
+layout(std430, binding = LB_CELL_BOX_BINDING) readonly buffer CellBoxBlock {
+    ivec4 lbCellBoxes[];  // per slot: octants 0-3, then 4-7 (LB_CELL_BOXES_PER_SLOT)
+};
 
 int lbSlotEdge() { return lbPool.atlasSize.w; }
 

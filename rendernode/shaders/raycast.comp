@@ -172,6 +172,21 @@ uint labelAt(vec3 t) {
     return texelFetch(lbLabelAtlas, ivec3(floor(t * vec3(lbPool.atlasSize.xyz))), 0).r;
 }
 
+// Widens [hullIn, hullOut] by the span within [tIn, tOut] of the ray c0 + t / inv through an
+// octant's box of visible cells (packed as LB_CELL_BOX_BINDING says; cell c spans [c, c + 1)).
+// Straight-line code: SIMD CPUs would run a loop's body for every lane anyway.
+void octantSpan(int box, vec3 c0, vec3 inv, float tIn, float tOut, inout float hullIn,
+                inout float hullOut) {
+    vec3 cLo = vec3(ivec3(box, box >> 4, box >> 8) & 15);
+    vec3 cHi = vec3(ivec3(box >> 12, box >> 16, box >> 20) & 15) + 1.0;
+    vec3 ta = (cLo - c0) * inv, tz = (cHi - c0) * inv;
+    vec3 lo = min(ta, tz), hi = max(ta, tz);
+    float a = max(max(lo.x, lo.y), max(lo.z, tIn)), z = min(min(hi.x, hi.y), min(hi.z, tOut));
+    bool widen = box != LB_NO_VISIBLE_CELL && z > a;
+    hullIn = widen ? min(hullIn, a) : hullIn;
+    hullOut = widen ? max(hullOut, z) : hullOut;
+}
+
 Result trace(vec3 origin, vec3 dir, float tMin) {
     Result r;
     r.color = vec4(0.0);
@@ -264,30 +279,33 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
             int kEnd = tb >= t1 ? (corrected ? int(floor((t1 - tBase) / h))
                                              : int(ceil((t1 - tBase) / h)))
                                 : int(ceil((tb - tBase) / h - 0.5));
-            // Outside the box of its visible cells a leaf has no sample with any opacity (DVR),
-            // at the iso value or of a visible label: the loop covers the box only, and the
+            // Outside the boxes of its visible cells a leaf has no sample with any opacity (DVR),
+            // at the iso value or of a visible label: the loop covers their hull only, and the
             // walk resumes after the leaf as if it had taken every sample.
             int kLeafEnd = kEnd;
             if ((kFlags & LB_FLAG_SKIP_CELLS) != 0 &&
                 (mode == LB_MODE_DVR || mode == LB_MODE_ISO || mode == LB_MODE_LABELS)) {
-                int box = lbCellBoxes[slot];
                 float tIn = tCur, tOut = tb;
-                if (box == LB_NO_VISIBLE_CELL) {
-                    tOut = tIn;
-                } else {
-                    vec3 cLo = vec3(ivec3(box, box >> 4, box >> 8) & 15);
-                    vec3 cHi = vec3(ivec3(box >> 12, box >> 16, box >> 20) & 15) + 1.0;
-                    vec3 c0 = ov * b.cScale + b.cOffset, cd = dv * b.cScale;
-                    for (int a = 0; a < 3; ++a) {
-                        if (cd[a] == 0.0) {
-                            if (c0[a] < cLo[a] || c0[a] > cHi[a]) tOut = tIn;
-                        } else {
-                            float ta = (cLo[a] - c0[a]) / cd[a], tz = (cHi[a] - c0[a]) / cd[a];
-                            tIn = max(tIn, min(ta, tz));
-                            tOut = min(tOut, max(ta, tz));
-                        }
-                    }
-                }
+                // The hull of the ray's spans through its octants' boxes of visible cells
+                // (cell coordinates), one box per octant: a single box for the brick would keep
+                // the air in one corner when tissue fills the opposite one. A ray parallel to an
+                // axis gets a vast finite slope: a plane it does not lie on is met at +-1e30, one
+                // it lies on at 0, which keeps the cell above (a sample on a face between cells is
+                // invisible when either is: each cell's range holds one voxel beyond it).
+                vec3 c0 = ov * b.cScale + b.cOffset, cd = dv * b.cScale;
+                vec3 inv = 1.0 / mix(cd, vec3(1e-30), equal(cd, vec3(0.0)));
+                float hullIn = kInf, hullOut = -kInf;
+                ivec4 lower = lbCellBoxes[2 * slot], upper = lbCellBoxes[2 * slot + 1];
+                octantSpan(lower.x, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(lower.y, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(lower.z, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(lower.w, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(upper.x, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(upper.y, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(upper.z, c0, inv, tIn, tOut, hullIn, hullOut);
+                octantSpan(upper.w, c0, inv, tIn, tOut, hullIn, hullOut);
+                tIn = hullIn;
+                tOut = hullOut;
                 if (tOut > tIn) {
                     // A cut last step's midpoint lies before its grid midpoint: without the
                     // correction's full steps, a step is kept while it starts inside the box.

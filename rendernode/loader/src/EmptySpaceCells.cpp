@@ -130,16 +130,18 @@ bool VisibleRange::cellVisible(float storedMin, float storedMax) const {
 
 namespace {
 
-// The smallest box holding every cell i (x fastest) with visible(i).
+// The smallest box holding every cell i (x fastest) with visible(i), among the cells from
+// `first` to `last` on each axis.
 template <typename Visible>
-CellBox boxOfCells(const CellLayout& l, Visible visible) {
+CellBox boxOfCells(const CellLayout& l, std::array<int, 3> first, std::array<int, 3> last,
+                   Visible visible) {
     const int C = l.cellsPerEdge;
     CellBox box;
     box.lo = {C, C, C};
     box.hi = {-1, -1, -1};
-    for (int z = 0; z < C; ++z)
-        for (int y = 0; y < C; ++y)
-            for (int x = 0; x < C; ++x) {
+    for (int z = first[2]; z <= last[2]; ++z)
+        for (int y = first[1]; y <= last[1]; ++y)
+            for (int x = first[0]; x <= last[0]; ++x) {
                 if (!visible((std::size_t(z) * C + std::size_t(y)) * std::size_t(C) +
                              std::size_t(x)))
                     continue;
@@ -154,17 +156,90 @@ CellBox boxOfCells(const CellLayout& l, Visible visible) {
     return box;
 }
 
+template <typename Visible>
+CellBox boxOfCells(const CellLayout& l, Visible visible) {
+    const int last = l.cellsPerEdge - 1;
+    return boxOfCells(l, {0, 0, 0}, {last, last, last}, visible);
+}
+
+template <typename Visible>
+OctantCellBoxes octantBoxesOfCells(const CellLayout& l, Visible visible) {
+    OctantCellBoxes boxes;
+    for (int o = 0; o < kCellOctants; ++o) {
+        std::array<int, 3> first{}, last{};
+        for (std::size_t a = 0; a < 3; ++a) {
+            const auto span = octantCellSpan(l, (o >> a & 1) != 0);
+            first[a] = span[0];
+            last[a] = span[1];
+        }
+        boxes[std::size_t(o)] = boxOfCells(l, first, last, visible);
+    }
+    return boxes;
+}
+
 }  // namespace
+
+std::array<int, 2> octantCellSpan(const CellLayout& l, bool upper) {
+    const int half = (l.cellsPerEdge + 1) / 2;
+    return upper ? std::array<int, 2>{half, l.cellsPerEdge - 1} : std::array<int, 2>{0, half - 1};
+}
+
+OctantCellBoxes octantCellBoxes(const CellBox& box, const CellLayout& l) {
+    OctantCellBoxes boxes;
+    for (int o = 0; o < kCellOctants; ++o) {
+        CellBox& b = boxes[std::size_t(o)];
+        b.empty = box.empty;
+        for (std::size_t a = 0; a < 3 && !b.empty; ++a) {
+            const auto span = octantCellSpan(l, (o >> a & 1) != 0);
+            b.lo[a] = std::max(box.lo[a], span[0]);
+            b.hi[a] = std::min(box.hi[a], span[1]);
+            b.empty = b.lo[a] > b.hi[a];
+        }
+        if (b.empty) b.lo = b.hi = {0, 0, 0};
+    }
+    return boxes;
+}
+
+namespace {
+
+// Visible(i) for cell i from its value range; throws std::invalid_argument when `ranges` does
+// not fit the layout.
+auto rangeVisibility(std::span<const float> ranges, const CellLayout& l,
+                     const VisibleRange& visible, const char* what) {
+    if (l.cellsPerEdge < 1 || ranges.size() != std::size_t(l.cellCount()) * 2)
+        throw std::invalid_argument(std::string(what) + ": " + std::to_string(ranges.size()) +
+                                    " range values for " + std::to_string(l.cellCount()) +
+                                    " cells");
+    return [ranges, visible](std::size_t i) {
+        return visible.cellVisible(ranges[2 * i], ranges[2 * i + 1]);
+    };
+}
+
+// The same from label masks.
+auto labelVisibility(std::span<const std::uint64_t> masks, const CellLayout& l,
+                     std::uint64_t visibleBits, const char* what) {
+    if (l.cellsPerEdge < 1 || masks.size() != std::size_t(l.cellCount()))
+        throw std::invalid_argument(std::string(what) + ": " + std::to_string(masks.size()) +
+                                    " masks for " + std::to_string(l.cellCount()) + " cells");
+    return [masks, visibleBits](std::size_t i) { return (masks[i] & visibleBits) != 0; };
+}
+
+}  // namespace
+
+OctantCellBoxes visibleOctantCellBoxes(std::span<const float> ranges, const CellLayout& l,
+                                       const VisibleRange& visible) {
+    return octantBoxesOfCells(l, rangeVisibility(ranges, l, visible, "visible cell boxes"));
+}
+
+OctantCellBoxes visibleOctantLabelCellBoxes(std::span<const std::uint64_t> masks,
+                                            const CellLayout& l, std::uint64_t visibleBits) {
+    return octantBoxesOfCells(l,
+                              labelVisibility(masks, l, visibleBits, "visible label cell boxes"));
+}
 
 CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
                        const VisibleRange& visible) {
-    if (l.cellsPerEdge < 1 || ranges.size() != std::size_t(l.cellCount()) * 2)
-        throw std::invalid_argument("visible cell box: " + std::to_string(ranges.size()) +
-                                    " range values for " + std::to_string(l.cellCount()) +
-                                    " cells");
-    return boxOfCells(l, [&](std::size_t i) {
-        return visible.cellVisible(ranges[2 * i], ranges[2 * i + 1]);
-    });
+    return boxOfCells(l, rangeVisibility(ranges, l, visible, "visible cell box"));
 }
 
 std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
@@ -200,10 +275,7 @@ std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
 
 CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& l,
                             std::uint64_t visibleBits) {
-    if (l.cellsPerEdge < 1 || masks.size() != std::size_t(l.cellCount()))
-        throw std::invalid_argument("visible label cell box: " + std::to_string(masks.size()) +
-                                    " masks for " + std::to_string(l.cellCount()) + " cells");
-    return boxOfCells(l, [&](std::size_t i) { return (masks[i] & visibleBits) != 0; });
+    return boxOfCells(l, labelVisibility(masks, l, visibleBits, "visible label cell box"));
 }
 
 }  // namespace lightbox::loader

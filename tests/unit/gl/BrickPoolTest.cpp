@@ -322,14 +322,31 @@ TEST_F(BrickPoolTest, TrilinearSamplesAcrossASharedFaceMatchTheCpuReference) {
     }
 }
 
-TEST_F(BrickPoolTest, UploadingANewBrickResetsItsSlotsCellBoxToEveryCell) {
+TEST_F(BrickPoolTest, UploadingANewBrickResetsItsSlotsCellBoxesToEveryCell) {
     test::MemoryVolume vol(makeInfo({40, 36, 34}, ScalarType::Int16),
                            [](int x, int y, int z) { return x + y - z; });
     test::MemoryLabels labels(vol.info().geometry, [](int x, int, int) { return std::uint16_t(x % 3); },
                               {{1, {"a", {1, 2, 3}}}});
     brick::BrickStoreReader reader(build(vol, &labels, false, "cell-box-reset.lbx"));
-    // Every cell, 8 per edge at B = 32: lo 0, hi 7 on each axis.
-    const std::int32_t every = 7 << 12 | 7 << 16 | 7 << 20;
+    // Every cell, 8 per edge at B = 32: per octant, cells 0-3 or 4-7 on each axis.
+    const auto packed = [](std::array<int, 3> lo, std::array<int, 3> hi) {
+        return lo[0] | lo[1] << 4 | lo[2] << 8 | hi[0] << 12 | hi[1] << 16 | hi[2] << 20;
+    };
+    std::array<std::int32_t, 8> every{};
+    for (int o = 0; o < 8; ++o) {
+        std::array<int, 3> lo{}, hi{};
+        for (int a = 0; a < 3; ++a) {
+            lo[std::size_t(a)] = (o >> a & 1) ? 4 : 0;
+            hi[std::size_t(a)] = lo[std::size_t(a)] + 3;
+        }
+        every[std::size_t(o)] = packed(lo, hi);
+    }
+    const auto boxesOf = [](const gl::BrickPool& pool, int slot) {
+        std::array<std::int32_t, 8> b{};
+        for (int o = 0; o < 8; ++o) b[std::size_t(o)] = pool.packedCellBox(slot, o);
+        return b;
+    };
+    const std::int32_t none = gl::layout::LB_NO_VISIBLE_CELL;
     const auto node = reader.findNode(0, 0, 0, 0);
     ASSERT_TRUE(node);
     // Label mode uploads the label channel alone: it must reset the box as a scalar upload does.
@@ -339,20 +356,38 @@ TEST_F(BrickPoolTest, UploadingANewBrickResetsItsSlotsCellBoxToEveryCell) {
         opt.labels = true;
         gl::BrickPool pool(reader.metadata(), opt);
         const int slot = *pool.allocate();
-        EXPECT_EQ(pool.packedCellBox(slot), every);
+        EXPECT_EQ(boxesOf(pool, slot), every);
+        // One box for the brick is cut to each octant: cell (2, 3, 4) lies in octant 4 (upper z).
         loader::CellBox one;
         one.empty = false;
         one.lo = one.hi = {2, 3, 4};
         pool.setVisibleCellBox(slot, one);
-        EXPECT_EQ(pool.packedCellBox(slot), 2 | 3 << 4 | 4 << 8 | 2 << 12 | 3 << 16 | 4 << 20);
+        EXPECT_EQ(boxesOf(pool, slot),
+                  (std::array<std::int32_t, 8>{none, none, none, none, packed({2, 3, 4}, {2, 3, 4}),
+                                               none, none, none}));
+        // Cells 3-4 on x straddle the octant planes: one half each.
+        one.lo = {3, 0, 0};
+        one.hi = {4, 1, 1};
+        pool.setVisibleCellBox(slot, one);
+        EXPECT_EQ(boxesOf(pool, slot),
+                  (std::array<std::int32_t, 8>{packed({3, 0, 0}, {3, 1, 1}),
+                                               packed({4, 0, 0}, {4, 1, 1}), none, none, none,
+                                               none, none, none}));
         pool.setVisibleCellBox(slot, loader::CellBox{});  // empty
-        EXPECT_EQ(pool.packedCellBox(slot), gl::layout::LB_NO_VISIBLE_CELL);
+        EXPECT_EQ(boxesOf(pool, slot), (std::array<std::int32_t, 8>{none, none, none, none, none,
+                                                                    none, none, none}));
         pool.uploadChannel(slot, c, reader.decode(*node, c));  // a new brick in the slot
-        EXPECT_EQ(pool.packedCellBox(slot), every);
+        EXPECT_EQ(boxesOf(pool, slot), every);
         loader::CellBox outside;
         outside.empty = false;
         outside.hi = {8, 0, 0};
         EXPECT_THROW(pool.setVisibleCellBox(slot, outside), gl::GlError);
+        // Per octant, a box must stay inside its octant.
+        loader::OctantCellBoxes crossing = loader::octantCellBoxes(loader::CellBox{}, pool.cellLayout());
+        crossing[0].empty = false;
+        crossing[0].hi = {4, 0, 0};
+        EXPECT_THROW(pool.setVisibleCellBoxes(slot, crossing), gl::GlError);
+        EXPECT_THROW((void)pool.packedCellBox(slot, 8), gl::GlError);
     }
 }
 
@@ -451,8 +486,9 @@ TEST_F(BrickPoolTest, SlotsAreAllocatedReleasedAndBounded) {
     } catch (const gl::GlError& e) {
         EXPECT_NE(std::string(e.what()).find("GL_MAX_3D_TEXTURE_SIZE"), std::string::npos);
     }
-    // Atlas texels, the 64-byte header, then per slot a 48-byte info record and a cell box.
-    EXPECT_EQ(pool.gpuBytes(), 3u * 34 * 2 * 34 * 34 + 64 + 6 * 48 + 6 * 4);
+    // Atlas texels, the 64-byte header, then per slot a 48-byte info record and 8 octants'
+    // cell boxes.
+    EXPECT_EQ(pool.gpuBytes(), 3u * 34 * 2 * 34 * 34 + 64 + 6 * 48 + 6 * 8 * 4);
 }
 
 TEST_F(BrickPoolTest, BudgetSizedPoolsFitTheirBudgetWithTheMostSlots) {
@@ -461,13 +497,13 @@ TEST_F(BrickPoolTest, BudgetSizedPoolsFitTheirBudgetWithTheMostSlots) {
     brick::BrickStoreReader reader(build(vol, nullptr, true, "budget.lbx"));
     const auto& m = reader.metadata();
     // int16 + gradient: 34^3 * (2 + 4) bytes per slot, plus its 48-byte info record and its
-    // 4-byte visible-cell box.
+    // 8 octants' 4-byte visible-cell boxes.
     const std::uint64_t perSlot = 34ull * 34 * 34 * 6;
     EXPECT_EQ(gl::bytesPerSlot(m, true, false), perSlot);
     const int maxSize = platform_.capabilities().max3DTextureSize;
     const int perAxis = maxSize / 34;
     for (std::uint64_t slots : {1ull, 7ull, 61ull, 119ull, 1000ull}) {
-        const std::uint64_t budget = slots * (perSlot + 48 + 4) + 64 + 1000;
+        const std::uint64_t budget = slots * (perSlot + 48 + 8 * 4) + 64 + 1000;
         const auto grid = gl::slotGridForBudget(m, true, false, budget, maxSize);
         const std::uint64_t count = static_cast<std::uint64_t>(grid[0]) * grid[1] * grid[2];
         // The best count any grid within the texture limit reaches, by brute force over all.

@@ -579,6 +579,62 @@ TEST_F(GpuRenderer, SkippingInvisibleCellsChangesNoPixelAndTakesFewerSamples) {
     }
 }
 
+TEST_F(GpuRenderer, SkippingCellsKeepsRaysThatRunAlongTheFacesBetweenCellsAndOctants) {
+    // Rays exactly parallel to z, some lying on the plane between cells 3 and 4 on x (the
+    // octants' plane, voxel x = 15.5, cell coordinate exactly 4), others on cell and voxel faces
+    // elsewhere. Tissue straddles that plane (both octants' boxes end on it) or lies above it
+    // only; skipping must keep every visible sample either way.
+    for (const int first : {14, 17}) {
+        // Voxel (i, j, k) sits at world (i - 19.5, j - 17.5, k - 14.5).
+        auto pv = raycast::test::placeVolume({40, 36, 30}, {1, 1, 1}, display::Mat4{}, {0, 0, 0},
+                                             display::Mat4{}, {0, 0, 0}, [first](Vec3 p) {
+                                                 const double i = p.x + 19.5, j = p.y + 17.5,
+                                                              k = p.z + 14.5;
+                                                 const bool tissue = i >= first - 0.5 &&
+                                                                     i <= 19.5 && j >= 6 &&
+                                                                     j <= 27 && k >= 5;
+                                                 return tissue ? 700.0 + 8 * j : 0.0;
+                                             });
+        const Store s = makeStore("octant-faces-" + std::to_string(first), pv, 32);
+        View v = pinholeView(48, 40);
+        v.camera->type = display::CameraType::Orthographic;
+        v.camera->eye = {-3.75, 0.5, -100};  // pixel 23's centre at voxel x = 15.5
+        v.camera->lookAt = {-3.75, 0.5, 0};
+        v.camera->up = {0, -1, 0};
+        v.camera->heightMm = 20;  // 0.5 mm pixels: centres on voxel centres and faces
+        display::Scene unlit = sceneFor(RenderMode::Dvr, s.model);
+        unlit.shading = display::Shading{1, 0, 0, 1};
+        for (const display::Scene& base :
+             {sceneFor(RenderMode::Dvr, s.model), unlit, sceneFor(RenderMode::Iso, s.model)}) {
+            display::Scene scene = base;
+            scene.camera = v.camera;
+            gl::RenderStats with, without;
+            const auto a = skipping(s, v, scene, true, with);
+            const auto b = skipping(s, v, scene, false, without);
+            double worst = 0;
+            std::size_t onPlane = 0;
+            for (std::size_t k = 0; k < a[0].pixels.size(); ++k) {
+                const RayResult& p = a[0].pixels[k];
+                const RayResult& q = b[0].pixels[k];
+                ASSERT_EQ(p.hit, q.hit) << "pixel " << k;
+                worst = std::max({worst, std::abs(p.color.r - q.color.r),
+                                  std::abs(p.color.a - q.color.a), std::abs(p.depth - q.depth)});
+                if (k % 48 == 23 && (scene.mode == RenderMode::Iso ? p.hit : p.color.a > 0.1))
+                    ++onPlane;
+            }
+            const std::string what = std::string(display::renderModeName(scene.mode)) + " from x " +
+                                     std::to_string(first);
+            // A lost sample costs alpha 0.1 or more. Rays on the faces of voxels at the tissue's
+            // edge (a step of 700) see float rounding of their position as 1.6e-4 in alpha, with
+            // the old single box per brick as with the octants' boxes.
+            EXPECT_LT(worst, 1e-3) << what;
+            // The tissue from x = 14 covers the plane's column of rays; from 17 it does not.
+            if (first == 14) EXPECT_GE(onPlane, 15u) << what;
+            EXPECT_LT(with.samples, without.samples) << what;
+        }
+    }
+}
+
 TEST_F(GpuRenderer, SkippingCellsKeepsTheCutLastStepOfRaysWithoutCorrectedAlpha) {
     // Matter up to the far faces: a ray's last leaf has visible cells up to its exit, where
     // the last step is cut short. Boundary enhancement takes the per-sample pow path, whose

@@ -206,3 +206,104 @@ TEST(EmptySpaceCells, VisibleLabelBoxBoundsTheCellsWithAVisibleLabel) {
     EXPECT_EQ(both.lo, three.lo);
     EXPECT_EQ(both.hi, seventy.hi);
 }
+
+TEST(EmptySpaceCells, OctantBoxesBoundExactlyTheVisibleCellsOfEachOctant) {
+    // Scattered tissue in air, at B = 32 (8 cells per edge) and B = 20 (7: octant halves of 4
+    // and 3 cells); a brute-force scan of every cell is the expectation.
+    for (const int B : {32, 20}) {
+        SCOPED_TRACE("B = " + std::to_string(B));
+        std::mt19937 rng(B);
+        std::uniform_int_distribution<int> pick(0, 399);
+        const auto raw = brickSamples(
+            B, [&](int, int, int) { return std::int16_t(pick(rng) == 0 ? 60 : -1000); });
+        const CellLayout l = cellLayout(B);
+        const auto ranges = cellValueRanges(raw, brick::ScalarType::Int16, l);
+        const VisibleRange tissue{-200, 3000, 1, 0};
+        const int C = l.cellsPerEdge, half = (C + 1) / 2;
+        const OctantCellBoxes boxes = visibleOctantCellBoxes(ranges, l, tissue);
+        int visibleCells = 0;
+        for (int o = 0; o < kCellOctants; ++o) {
+            std::array<int, 3> lo{C, C, C}, hi{-1, -1, -1};
+            bool any = false;
+            for (int z = 0; z < C; ++z)
+                for (int y = 0; y < C; ++y)
+                    for (int x = 0; x < C; ++x) {
+                        const int c[3] = {x, y, z};
+                        bool inOctant = true;
+                        for (int a = 0; a < 3; ++a) inOctant = inOctant && ((c[a] >= half) == ((o >> a & 1) != 0));
+                        const std::size_t i = (std::size_t(z) * C + y) * C + x;
+                        if (!inOctant || !tissue.cellVisible(ranges[2 * i], ranges[2 * i + 1]))
+                            continue;
+                        any = true;
+                        ++visibleCells;
+                        for (std::size_t a = 0; a < 3; ++a) {
+                            lo[a] = std::min(lo[a], c[a]);
+                            hi[a] = std::max(hi[a], c[a]);
+                        }
+                    }
+            const CellBox& b = boxes[std::size_t(o)];
+            ASSERT_EQ(b.empty, !any) << "octant " << o;
+            if (!any) continue;
+            EXPECT_EQ(b.lo, lo) << "octant " << o;
+            EXPECT_EQ(b.hi, hi) << "octant " << o;
+        }
+        // Sparse enough that some octant boxes are smaller than the brick's single box.
+        ASSERT_GT(visibleCells, 8);
+        const CellBox whole = visibleCellBox(ranges, l, tissue);
+        int smaller = 0;
+        for (const CellBox& b : boxes)
+            smaller += !b.empty && (b.lo != whole.lo || b.hi != whole.hi) ? 1 : 0;
+        EXPECT_GT(smaller, 0);
+        // The single box cut to the octants holds each octant's box.
+        const OctantCellBoxes cut = octantCellBoxes(whole, l);
+        for (int o = 0; o < kCellOctants; ++o) {
+            const CellBox& b = boxes[std::size_t(o)];
+            if (b.empty) continue;
+            ASSERT_FALSE(cut[std::size_t(o)].empty);
+            for (std::size_t a = 0; a < 3; ++a) {
+                EXPECT_LE(cut[std::size_t(o)].lo[a], b.lo[a]);
+                EXPECT_GE(cut[std::size_t(o)].hi[a], b.hi[a]);
+            }
+        }
+    }
+    EXPECT_THROW(visibleOctantCellBoxes(std::vector<float>(10), cellLayout(32), VisibleRange{}),
+                 std::invalid_argument);
+}
+
+TEST(EmptySpaceCells, OctantHalvesSplitEveryCellLayout) {
+    // B = 32: 8 cells, halves 0-3 and 4-7; B = 20: 7 cells, 0-3 and 4-6; B = 1: one cell, whose
+    // upper half is empty.
+    EXPECT_EQ(octantCellSpan(cellLayout(32), false), (std::array<int, 2>{0, 3}));
+    EXPECT_EQ(octantCellSpan(cellLayout(32), true), (std::array<int, 2>{4, 7}));
+    EXPECT_EQ(octantCellSpan(cellLayout(20), true), (std::array<int, 2>{4, 6}));
+    EXPECT_EQ(octantCellSpan(cellLayout(1), false), (std::array<int, 2>{0, 0}));
+    const auto upper = octantCellSpan(cellLayout(1), true);
+    EXPECT_LT(upper[1], upper[0]);
+    CellBox all;
+    all.empty = false;
+    const OctantCellBoxes one = octantCellBoxes(all, cellLayout(1));
+    EXPECT_FALSE(one[0].empty);
+    for (int o = 1; o < kCellOctants; ++o) EXPECT_TRUE(one[std::size_t(o)].empty) << o;
+}
+
+TEST(EmptySpaceCells, OctantLabelBoxesSplitALabelAcrossTheOctantPlanes) {
+    const int B = 32;
+    // Label 3 in voxels 12..19 on x (cells 3..4 with the margin: both x halves), 0..3 on y and z.
+    const auto raw = brickSamples(B, [](int x, int y, int z) {
+        const int vx = x - 1, vy = y - 1, vz = z - 1;
+        return std::int16_t(vx >= 13 && vx <= 18 && vy >= 0 && vy <= 3 && vz >= 0 && vz <= 3 ? 3 : 0);
+    });
+    const CellLayout l = cellLayout(B);
+    const auto masks = cellLabelMasks(raw, l);
+    const OctantCellBoxes boxes = visibleOctantLabelCellBoxes(masks, l, labelBit(3));
+    // Voxels 12..19 with the margin: cells 3 and 4 on x, cells 0..1 on y and z.
+    ASSERT_FALSE(boxes[0].empty);
+    ASSERT_FALSE(boxes[1].empty);
+    EXPECT_EQ(boxes[0].lo, (std::array<int, 3>{3, 0, 0}));
+    EXPECT_EQ(boxes[0].hi, (std::array<int, 3>{3, 1, 1}));
+    EXPECT_EQ(boxes[1].lo, (std::array<int, 3>{4, 0, 0}));
+    EXPECT_EQ(boxes[1].hi, (std::array<int, 3>{4, 1, 1}));
+    for (int o = 2; o < kCellOctants; ++o) EXPECT_TRUE(boxes[std::size_t(o)].empty) << o;
+    EXPECT_THROW(visibleOctantLabelCellBoxes(std::span(masks).first(3), l, labelBit(3)),
+                 std::invalid_argument);
+}

@@ -49,6 +49,19 @@ struct CellBox {
 CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& layout,
                        const VisibleRange& visible);
 
+/// A brick's cells split into octants (cells below and from ceil(C / 2) on each axis), octant
+/// o = x | y << 1 | z << 2 for the upper half on each set bit. One box per octant hugs what a
+/// single box cannot: tissue in one corner and air in the opposite one.
+inline constexpr int kCellOctants = 8;
+using OctantCellBoxes = std::array<CellBox, kCellOctants>;
+/// The first and last cell of octant half `upper` on an axis (last < first: that half is empty).
+std::array<int, 2> octantCellSpan(const CellLayout& layout, bool upper);
+/// Per octant, the smallest box of its cells that may be visible.
+OctantCellBoxes visibleOctantCellBoxes(std::span<const float> ranges, const CellLayout& layout,
+                                       const VisibleRange& visible);
+/// `box` cut to each octant (what a ray needs of the brick when only the box is known).
+OctantCellBoxes octantCellBoxes(const CellBox& box, const CellLayout& layout);
+
 /// Labels: bit (id % 64) of a label id.
 inline std::uint64_t labelBit(std::uint32_t id) { return std::uint64_t(1) << (id % 64); }
 /// Per cell (x fastest): the labelBit of every nonzero label id among the cell's voxels and
@@ -61,5 +74,8 @@ std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
 /// each visible id: ids 64 apart share a bit, which only keeps more cells).
 CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& layout,
                             std::uint64_t visibleBits);
+/// The same per octant.
+OctantCellBoxes visibleOctantLabelCellBoxes(std::span<const std::uint64_t> masks,
+                                            const CellLayout& layout, std::uint64_t visibleBits);
 
 }  // namespace lightbox::loader
