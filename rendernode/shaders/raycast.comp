@@ -91,6 +91,12 @@ vec4 sampleTf(float value, int row) {
     return c;
 }
 
+// The table's entry in row start `row` for atlas texel `texel` (value = texel * scale + offset
+// in table texels).
+vec4 tfAtTexel(float texel, float scale, float offset, int row) {
+    return texelFetch(tfTable, row + clamp(int(texel * scale + offset), 0, LB_TF_TABLE_SIZE - 1));
+}
+
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
 vec4 shade(vec4 c, vec3 g, vec3 dir) {
     if ((kFlags & LB_FLAG_SHADED) == 0) return vec4(c.rgb * P.shading.x, c.a);
@@ -323,11 +329,17 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                                           LB_FLAG_VIEW_DEPENDENT)) == 0;
             if (pairs) {
                 float et = P.step.z, ambient = P.shading.x;  // unlit: shade() is c.rgb * ambient
+                // Sample k's texture coordinate, and its table texel straight from the atlas
+                // texel (corrected alpha implies the table): fewer operations per sample.
+                vec3 s0 = tRay0 + tRayD * (tBase + 0.5 * h), ds = tRayD * h;
+                float tfScale = gRealScale * P.tfTable.x;
+                float tfOffset = gRealOffset * P.tfTable.x + P.tfTable.y;
+                int tfRow = b.level * LB_TF_TABLE_SIZE;
                 for (; k + 1 < kEnd && !done; k += 2) {
-                    float tmA = tBase + float(k) * h + 0.5 * h;
-                    float tmB = tBase + float(k + 1) * h + 0.5 * h;
-                    vec4 cA = sampleTf(realAt(clamp(tRay0 + tRayD * tmA, b.tLo, b.tHi)), b.level);
-                    vec4 cB = sampleTf(realAt(clamp(tRay0 + tRayD * tmB, b.tLo, b.tHi)), b.level);
+                    vec3 sA = s0 + ds * float(k);
+                    vec4 cA = tfAtTexel(textureLod(lbScalarAtlas, sA, 0.0).r, tfScale, tfOffset, tfRow);
+                    vec4 cB = tfAtTexel(textureLod(lbScalarAtlas, sA + ds, 0.0).r, tfScale, tfOffset,
+                                        tfRow);
                     float wtA = (1.0 - alpha) * cA.a;
                     rgb += (wtA * ambient) * cA.rgb;
                     alpha += wtA;
@@ -343,7 +355,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 float w = corrected ? h : min(h, t1 - ts);
                 if (!corrected && !(w > 0.0)) break;
                 float tm = ts + 0.5 * w;
-                vec3 s = clamp(tRay0 + tRayD * tm, b.tLo, b.tHi);
+                vec3 s = tRay0 + tRayD * tm;
                 ++k;
                 if (mode == LB_MODE_XRAY) {
                     sum += realAt(s) * w;
