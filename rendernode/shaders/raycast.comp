@@ -335,7 +335,10 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 float tfScale = gRealScale * P.tfTable.x;
                 float tfOffset = gRealOffset * P.tfTable.x + P.tfTable.y;
                 int tfRow = b.level * LB_TF_TABLE_SIZE;
-                for (; k + 1 < kEnd && !done; k += 2) {
+                // An odd last sample rides as a pair's second with weight 0 (its read may fall
+                // past the slot, and is dropped): a loop for it alone would run (masked) once
+                // per leaf on SIMD CPUs.
+                for (; k < kEnd && !done; k += 2) {
                     vec3 sA = s0 + ds * float(k);
                     vec4 cA = tfAtTexel(textureLod(lbScalarAtlas, sA, 0.0).r, tfScale, tfOffset, tfRow);
                     vec4 cB = tfAtTexel(textureLod(lbScalarAtlas, sA + ds, 0.0).r, tfScale, tfOffset,
@@ -343,13 +346,14 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                     float wtA = (1.0 - alpha) * cA.a;
                     rgb += (wtA * ambient) * cA.rgb;
                     alpha += wtA;
-                    float wtB = alpha >= et ? 0.0 : (1.0 - alpha) * cB.a;
+                    float wtB = alpha >= et || k + 1 >= kEnd ? 0.0 : (1.0 - alpha) * cB.a;
                     rgb += (wtB * ambient) * cB.rgb;
                     alpha += wtB;
                     done = alpha >= et;
                 }
+                k = min(k, kEnd);
             }
-            for (; k < kEnd && !done; ) {
+            for (; !pairs && k < kEnd && !done; ) {
                 float ts = tBase + float(k) * h;
                 // Corrected DVR takes full steps only; other modes also the cut last one.
                 float w = corrected ? h : min(h, t1 - ts);
