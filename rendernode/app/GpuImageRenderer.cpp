@@ -42,7 +42,8 @@ std::vector<raycast::RenderedImage> GpuImageRenderer::render(const std::vector<i
                       {"full_resolution_bytes", s.fullResolutionBytes},
                       {"budget_limited", s.budgetLimited},
                       {"pool_slots", s.poolSlots},
-                      {"pool_gpu_bytes", s.poolGpuBytes}});
+                      {"pool_gpu_bytes", s.poolGpuBytes},
+                      {"tf_table_texels", s.tfTableTexels}});
     return out;
 }
 

@@ -358,43 +358,49 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     // The table holds the function at texel centres over [first, last point], read nearest
     // (a filtered read costs llvmpipe a third more per sample). Its error is at most half a
     // texel's change, so it is used only where that stays below kTfTableError on every channel
-    // of every segment; a narrow spike or a steep step keeps the exact scan.
+    // of every segment, with the fewest texels per row that do (a quarter of the largest table
+    // was 1.03x faster on the bench view); a narrow spike or a steep step keeps the exact scan.
     constexpr double kTfTableError = 1.0 / 512;  // under half an 8-bit display step
     const auto& tfp = setup.transferFunction.points();
     if (scene.mode == display::RenderMode::Dvr && tfp.size() >= 2 &&
         tfp.back().value > tfp.front().value) {
         const double v0 = tfp.front().value, v1 = tfp.back().value;
-        const double texel = (v1 - v0) / (LB_TF_TABLE_SIZE - 1);
-        bool fine = true;
-        for (std::size_t i = 1; i < tfp.size(); ++i) {
-            const double texels = (tfp[i].value - tfp[i - 1].value) / texel;
-            for (int c = 0; c < 4; ++c) {
-                const double change = std::abs(tfp[i].rgba[c] - tfp[i - 1].rgba[c]);
-                fine = fine && (change == 0 || change / (2 * texels) <= kTfTableError);
+        const auto holds = [&](int size) {
+            const double texel = (v1 - v0) / (size - 1);
+            for (std::size_t i = 1; i < tfp.size(); ++i) {
+                const double texels = (tfp[i].value - tfp[i - 1].value) / texel;
+                for (int c = 0; c < 4; ++c) {
+                    const double change = std::abs(tfp[i].rgba[c] - tfp[i - 1].rgba[c]);
+                    if (change != 0 && change / (2 * texels) > kTfTableError) return false;
+                }
             }
-        }
-        if (fine) {
+            return true;
+        };
+        int size = LB_TF_TABLE_MIN_SIZE;
+        while (size < LB_TF_TABLE_MAX_SIZE && !holds(size)) size *= 2;
+        if (holds(size)) {
+            const double texel = (v1 - v0) / (size - 1);
             // Rows 0..levels-1: alpha corrected for a full step at that level (unmodulated DVR
             // then needs no pow per sample); the last row: the function itself.
             const bool corrected =
                 !setup.boundaryEnhancement.enabled && !setup.viewDependentTransparency.enabled;
             const int levels = store_.layout().levelCount();
             const int rows = levels + 1;
-            // Rebuilt only when the function or the step changes (the table is 16384 texels
-            // per row: milliseconds of pow).
-            std::vector<double> key{setup.stepMm, setup.voxelMm, double(rows)};
+            // Rebuilt only when the function or the step changes (up to 16384 texels per row:
+            // milliseconds of pow).
+            std::vector<double> key{setup.stepMm, setup.voxelMm, double(rows), double(size)};
             for (const auto& q : tfp) key.insert(key.end(), {q.value, q.rgba[0], q.rgba[1],
                                                              q.rgba[2], q.rgba[3]});
             if (key != tfTableKey_) {
                 tfTableKey_ = key;
-                std::vector<float> table(std::size_t(LB_TF_TABLE_SIZE) * 4 * std::size_t(rows));
+                std::vector<float> table(std::size_t(size) * 4 * std::size_t(rows));
                 for (int row = 0; row < rows; ++row) {
                     const double exponent = setup.stepMm * std::ldexp(1.0, row) / setup.voxelMm;
-                    for (int i = 0; i < LB_TF_TABLE_SIZE; ++i) {
+                    for (int i = 0; i < size; ++i) {
                         const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
                         const double a = std::clamp(c.a, 0.0, 1.0);
                         float* t =
-                            &table[(std::size_t(row) * LB_TF_TABLE_SIZE + std::size_t(i)) * 4];
+                            &table[(std::size_t(row) * std::size_t(size) + std::size_t(i)) * 4];
                         t[0] = float(c.r);
                         t[1] = float(c.g);
                         t[2] = float(c.b);
@@ -411,9 +417,10 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                 checkGlError("uploading the transfer-function table");
             }
             // Nearest texel: index round((value - v0) / texel) of the row.
-            p.tfTable = {float(1.0 / texel), float(0.5 - v0 / texel), float(rows), 0};
+            p.tfTable = {float(1.0 / texel), float(0.5 - v0 / texel), float(rows), float(size)};
             if (corrected) flags |= LB_FLAG_TF_CORRECTED;
             flags |= LB_FLAG_TF_TABLE;
+            stats_.tfTableTexels = size;
         }
     }
     if (skipCells) {

@@ -62,6 +62,9 @@ struct RenderStats {
     std::uint64_t samples = 0;  ///< volume samples the rays took (counted per ray by the shader)
     int poolSlots = 0;
     std::uint64_t poolGpuBytes = 0;
+    /// Texels per row of the DVR transfer-function table; 0: the exact per-sample scan (about
+    /// 6x slower on llvmpipe), for functions no table holds closely enough, or other modes.
+    int tfTableTexels = 0;
 };
 
 /// The caster's workgroup w renders tile (w * stride) mod `tiles` of its image: a stride

@@ -19,7 +19,10 @@ LB_CONST(int, LB_LABEL_STYLES_BINDING, 3)
 LB_CONST(int, LB_RAY_RESULTS_BINDING, 4)
 LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree index
 LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // samplerBuffer: (levels + 1) rows of the TF table
-LB_CONST(int, LB_TF_TABLE_SIZE, 16384)
+// Texels per row of the TF table: the fewest of 4096, 8192 or 16384 that hold the function
+// closely enough (VolumeRenderer; fewer texels stay in the CPU caches).
+LB_CONST(int, LB_TF_TABLE_MIN_SIZE, 4096)
+LB_CONST(int, LB_TF_TABLE_MAX_SIZE, 16384)
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
 // A workgroup casts one square tile of pixels, this many per edge (a power of 2). GPUs take
 // 16; CPU rasterizers such as llvmpipe, which run each workgroup whole on one thread, take 32
@@ -58,7 +61,7 @@ struct RaycastParams {
     vec4 viewDependent;       // kc, ks, ke, 0
     vec4 isoColor;            // rgb, 0
     vec4 opaqueRange;         // x, y: real values where the transfer function has alpha > 0
-    vec4 tfTable;             // x, y: table coordinate = value * x + y; z: rows; w: 0
+    vec4 tfTable;             // x, y: table coordinate = value * x + y; z: rows; w: texels per row
     vec4 clipPlanes[8];       // world: xyz normal, w offset; keeps dot(n, p) + w >= 0
     ivec4 image;              // x, y: image size; z: images in this dispatch; w: label styles
     vec4 lenticular[3];       // dp, lens pitch, gap, views | dis, slant, offset px, width |

@@ -69,7 +69,7 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
 }
 
 // Piecewise linear over the points; a step (equal values) resolves to its right side. A table
-// of LB_TF_TABLE_SIZE texels, read nearest, holds it closely enough wherever no segment is
+// of P.tfTable.w texels per row, read nearest, holds it closely enough wherever no segment is
 // steep on the texel scale (VolumeRenderer decides); otherwise a scan over every segment, with the
 // same index in every lane, which SIMD CPUs run faster than a diverging binary search.
 layout(binding = LB_TF_TABLE_UNIT) uniform samplerBuffer tfTable;
@@ -78,9 +78,9 @@ layout(binding = LB_TF_TABLE_UNIT) uniform samplerBuffer tfTable;
 // level r; the last row holds the function itself (see VolumeRenderer).
 vec4 sampleTf(float value, int row) {
     if ((kFlags & LB_FLAG_TF_TABLE) != 0)
-        return texelFetch(tfTable, row * LB_TF_TABLE_SIZE +
+        return texelFetch(tfTable, row * int(P.tfTable.w) +
                                        clamp(int(value * P.tfTable.x + P.tfTable.y), 0,
-                                             LB_TF_TABLE_SIZE - 1));
+                                             int(P.tfTable.w) - 1));
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
     for (int i = 1; i < n; ++i) {
@@ -94,7 +94,7 @@ vec4 sampleTf(float value, int row) {
 // The table's entry in row start `row` for atlas texel `texel` (value = texel * scale + offset
 // in table texels).
 vec4 tfAtTexel(float texel, float scale, float offset, int row) {
-    return texelFetch(tfTable, row + clamp(int(texel * scale + offset), 0, LB_TF_TABLE_SIZE - 1));
+    return texelFetch(tfTable, row + clamp(int(texel * scale + offset), 0, int(P.tfTable.w) - 1));
 }
 
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.
@@ -334,7 +334,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
                 vec3 s0 = tRay0 + tRayD * (tBase + 0.5 * h), ds = tRayD * h;
                 float tfScale = gRealScale * P.tfTable.x;
                 float tfOffset = gRealOffset * P.tfTable.x + P.tfTable.y;
-                int tfRow = b.level * LB_TF_TABLE_SIZE;
+                int tfRow = b.level * int(P.tfTable.w);
                 // An odd last sample rides as a pair's second with weight 0 (its read may fall
                 // past the slot, and is dropped): a loop for it alone would run (masked) once
                 // per leaf on SIMD CPUs.

@@ -918,3 +918,55 @@ TEST_F(GpuRenderer, UnlitDvrTakesTheAmbientTermOnEverySample) {
             << "ambient " << ambient << " worst " << worst;
     }
 }
+
+TEST_F(GpuRenderer, TransferFunctionTablesTakeTheFewestTexelsThatHoldTheFunction) {
+    // The DVR table holds the function at texel centres over its points' range, read nearest:
+    // half a texel's change of any channel must stay within 1/512. The CT soft-tissue preset's
+    // gentlest slopes allow 4096 texels, the CTA preset's steep vessel ramp needs 16384, and a
+    // one-value spike none (the exact scan). Each renders like the CPU reference.
+    const View v = pinholeView(80, 64);
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
+    const Store s = makeStore("tf-table", pv, 16);
+    const auto worstHalfTexelChange = [](const std::vector<display::TfPoint>& pts, int texels) {
+        const double texel = (pts.back().value - pts.front().value) / (texels - 1);
+        double worst = 0;
+        for (std::size_t i = 1; i < pts.size(); ++i)
+            for (int c = 0; c < 4; ++c) {
+                const double change = std::abs(pts[i].rgba[c] - pts[i - 1].rgba[c]);
+                if (change > 0)
+                    worst = std::max(worst, change * texel / (2 * (pts[i].value - pts[i - 1].value)));
+            }
+        return worst;
+    };
+    struct Case {
+        std::string preset;
+        int texels;
+    };
+    for (const Case& c : {Case{"ct-soft-tissue", 4096}, Case{"cta-vessels", 16384},
+                          Case{"spike", 0}}) {
+        display::Scene scene = sceneFor(RenderMode::Dvr, s.model);
+        if (c.preset == "spike") {
+            scene.transferFunction.points = {{499.5, {1, 1, 1, 0}}, {500, {1, 0.5, 0.2, 1}},
+                                             {500, {1, 1, 1, 0}}};
+        } else {
+            scene.transferFunction.points.clear();
+            scene.transferFunction.preset = c.preset;
+            const std::vector<display::TfPoint> points =
+                raycast::resolveTransferFunction(scene.transferFunction, kConfig / "presets")
+                    .points();
+            ASSERT_GE(points.size(), 2u);
+            // The expectation from the rule itself: this size holds it, half of it does not.
+            EXPECT_LE(worstHalfTexelChange(points, c.texels), 1.0 / 512) << c.preset;
+            if (c.texels > 4096) EXPECT_GT(worstHalfTexelChange(points, c.texels / 2), 1.0 / 512);
+        }
+        gl::RenderStats stats;
+        const auto images = gpu(s, v, scene, true, 256ull << 20, &stats);
+        EXPECT_EQ(stats.tfTableTexels, c.texels) << c.preset;
+        display::Scene withCam = scene;
+        withCam.camera = v.camera;
+        double worst = 0;
+        EXPECT_LT(outlierFraction(RenderMode::Dvr, images, cpu(s, v, withCam), &worst),
+                  kOutlierFraction)
+            << c.preset << " worst " << worst;
+    }
+}
