@@ -53,6 +53,7 @@ struct BrickInfo {
 
 #ifdef __cplusplus
 static_assert(sizeof(ivec4) == 16 && alignof(ivec4) == 16);
+static_assert(LB_CELL_BOXES_PER_SLOT == 8, "raycast.comp reads a slot's boxes as two ivec4");
 static_assert(sizeof(PoolHeader) == 64);
 static_assert(offsetof(PoolHeader, atlasSize) == 0);
 static_assert(offsetof(PoolHeader, slotGrid) == 16);

@@ -629,7 +629,9 @@ TEST_F(GpuRenderer, SkippingCellsKeepsRaysThatRunAlongTheFacesBetweenCellsAndOct
             // the old single box per brick as with the octants' boxes.
             EXPECT_LT(worst, 1e-3) << what;
             // The tissue from x = 14 covers the plane's column of rays; from 17 it does not.
-            if (first == 14) EXPECT_GE(onPlane, 15u) << what;
+            if (first == 14) {
+                EXPECT_GE(onPlane, 15u) << what;
+            }
             EXPECT_LT(with.samples, without.samples) << what;
         }
     }
@@ -957,7 +959,9 @@ TEST_F(GpuRenderer, TransferFunctionTablesTakeTheFewestTexelsThatHoldTheFunction
             ASSERT_GE(points.size(), 2u);
             // The expectation from the rule itself: this size holds it, half of it does not.
             EXPECT_LE(worstHalfTexelChange(points, c.texels), 1.0 / 512) << c.preset;
-            if (c.texels > 4096) EXPECT_GT(worstHalfTexelChange(points, c.texels / 2), 1.0 / 512);
+            if (c.texels > 4096) {
+                EXPECT_GT(worstHalfTexelChange(points, c.texels / 2), 1.0 / 512);
+            }
         }
         gl::RenderStats stats;
         const auto images = gpu(s, v, scene, true, 256ull << 20, &stats);
