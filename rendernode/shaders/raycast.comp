@@ -113,7 +113,8 @@ float gRealScale, gRealOffset;
 
 // One leaf's brick in texture space: level-0 voxel p0 -> atlas coordinate p0 * tScale +
 // tOffset, shared by the scalar, gradient and label atlases (same layout). Along a ray that
-// is one multiply-add per sample, and the clamp keeps trilinear reads inside the slot.
+// is one multiply-add per sample. The sample loops need no clamp (their midpoints lie in the
+// leaf); texCoord's keeps the one-off reads (entry, bisection, cut last step) in the slot.
 struct BrickRef {
     int slot, level;
     float scale;  // 2^-level
