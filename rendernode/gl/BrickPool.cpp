@@ -34,11 +34,14 @@ std::uint64_t bytesPerSlot(const brick::StoreMetadata& m, bool gradient, bool la
     return edge * edge * edge * perSample;
 }
 
+std::uint64_t budgetBytesPerSlot(const brick::StoreMetadata& m, bool gradient, bool labels) {
+    return bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo) +
+           sizeof(std::int32_t) * LB_CELL_BOXES_PER_SLOT;
+}
+
 std::array<int, 3> slotGridForBudget(const brick::StoreMetadata& m, bool gradient, bool labels,
                                      std::uint64_t budgetBytes, int max3DTextureSize) {
-    const std::uint64_t perSlot =
-        bytesPerSlot(m, gradient, labels) + sizeof(layout::BrickInfo) +
-        sizeof(std::int32_t) * LB_CELL_BOXES_PER_SLOT;
+    const std::uint64_t perSlot = budgetBytesPerSlot(m, gradient, labels);
     const std::uint64_t fixed = sizeof(layout::PoolHeader);
     const std::uint64_t n = budgetBytes > fixed ? (budgetBytes - fixed) / perSlot : 0;
     const int perAxis = max3DTextureSize / (m.brickSize + 2 * static_cast<int>(brick::kApron));

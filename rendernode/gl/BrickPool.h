@@ -36,6 +36,8 @@ ScalarAtlasFormat scalarAtlasFormat(brick::ScalarType type);
 
 /// GPU bytes one slot takes in the atlases of a pool holding these channels.
 std::uint64_t bytesPerSlot(const brick::StoreMetadata& metadata, bool gradient, bool labels);
+/// The same plus its info record and visible-cell boxes: what a slot costs a budget.
+std::uint64_t budgetBytesPerSlot(const brick::StoreMetadata& metadata, bool gradient, bool labels);
 
 /// The slot grid with the most slots whose atlases and info buffer fit `budgetBytes`, with no
 /// axis over `max3DTextureSize` texels (the most cubic of equals). Throws GlError when not even

@@ -126,8 +126,7 @@ void VolumeRenderer::ensurePool(const loader::ChannelNeeds& needs, int minSlots,
     BrickPoolOptions po;
     po.gradient = needs.gradient;
     po.labels = needs.label;
-    const std::uint64_t perSlot = bytesPerSlot(meta, po.gradient, po.labels) +
-                                  sizeof(layout::BrickInfo) + sizeof(std::int32_t) * layout::LB_CELL_BOXES_PER_SLOT;
+    const std::uint64_t perSlot = budgetBytesPerSlot(meta, po.gradient, po.labels);
     const std::uint64_t want = std::uint64_t(slots) * perSlot + sizeof(layout::PoolHeader);
     po.slotGrid = slotGridForBudget(meta, po.gradient, po.labels,
                                     std::min(want, options_.poolBudgetBytes), max3DTextureSize());
@@ -376,9 +375,10 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
             }
             return true;
         };
-        int size = LB_TF_TABLE_MIN_SIZE;
-        while (size < LB_TF_TABLE_MAX_SIZE && !holds(size)) size *= 2;
-        if (holds(size)) {
+        int size = 0;  // the fewest texels that hold the function; 0: none does
+        for (int n = LB_TF_TABLE_MIN_SIZE; n <= LB_TF_TABLE_MAX_SIZE && size == 0; n *= 2)
+            if (holds(n)) size = n;
+        if (size > 0) {
             const double texel = (v1 - v0) / (size - 1);
             // Rows 0..levels-1: alpha corrected for a full step at that level (unmodulated DVR
             // then needs no pow per sample); the last row: the function itself.

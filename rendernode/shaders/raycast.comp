@@ -74,13 +74,18 @@ void clipAxis(float o, float d, float lo, float hi, inout float t0, inout float 
 // same index in every lane, which SIMD CPUs run faster than a diverging binary search.
 layout(binding = LB_TF_TABLE_UNIT) uniform samplerBuffer tfTable;
 
+// The table's entry at texel * scale + offset (read nearest) of the row from `rowStart`: from a
+// real value with the table's own scale, or straight from an atlas texel with the decode folded in.
+vec4 tfAtTexel(float texel, float scale, float offset, int rowStart) {
+    return texelFetch(tfTable,
+                      rowStart + clamp(int(texel * scale + offset), 0, int(P.tfTable.w) - 1));
+}
+
 // Row r of the table: rows below the last hold alpha already corrected for a full step at
 // level r; the last row holds the function itself (see VolumeRenderer).
 vec4 sampleTf(float value, int row) {
     if ((kFlags & LB_FLAG_TF_TABLE) != 0)
-        return texelFetch(tfTable, row * int(P.tfTable.w) +
-                                       clamp(int(value * P.tfTable.x + P.tfTable.y), 0,
-                                             int(P.tfTable.w) - 1));
+        return tfAtTexel(value, P.tfTable.x, P.tfTable.y, row * int(P.tfTable.w));
     int n = P.modeInfo.z;
     vec4 c = tf[0].rgba;
     for (int i = 1; i < n; ++i) {
@@ -89,12 +94,6 @@ vec4 sampleTf(float value, int row) {
         else if (value >= a) c = mix(tf[i - 1].rgba, tf[i].rgba, (value - a) / (b - a));
     }
     return c;
-}
-
-// The table's entry in row start `row` for atlas texel `texel` (value = texel * scale + offset
-// in table texels).
-vec4 tfAtTexel(float texel, float scale, float offset, int row) {
-    return texelFetch(tfTable, row + clamp(int(texel * scale + offset), 0, int(P.tfTable.w) - 1));
 }
 
 // Two-sided Phong with a headlight along -dir; a zero gradient leaves the colour unshaded.

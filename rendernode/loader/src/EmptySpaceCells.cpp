@@ -157,12 +157,6 @@ CellBox boxOfCells(const CellLayout& l, std::array<int, 3> first, std::array<int
 }
 
 template <typename Visible>
-CellBox boxOfCells(const CellLayout& l, Visible visible) {
-    const int last = l.cellsPerEdge - 1;
-    return boxOfCells(l, {0, 0, 0}, {last, last, last}, visible);
-}
-
-template <typename Visible>
 OctantCellBoxes octantBoxesOfCells(const CellLayout& l, Visible visible) {
     OctantCellBoxes boxes;
     for (int o = 0; o < kCellOctants; ++o) {
@@ -237,11 +231,6 @@ OctantCellBoxes visibleOctantLabelCellBoxes(std::span<const std::uint64_t> masks
                               labelVisibility(masks, l, visibleBits, "visible label cell boxes"));
 }
 
-CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& l,
-                       const VisibleRange& visible) {
-    return boxOfCells(l, rangeVisibility(ranges, l, visible, "visible cell box"));
-}
-
 std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
                                           const CellLayout& l) {
     const std::size_t side = std::size_t(l.brickSize) + 2;
@@ -271,11 +260,6 @@ std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
     orAlong(rx, {C, side, side}, 1, l, ry);
     orAlong(ry, {C, C, side}, 2, l, out);
     return out;
-}
-
-CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& l,
-                            std::uint64_t visibleBits) {
-    return boxOfCells(l, labelVisibility(masks, l, visibleBits, "visible label cell box"));
 }
 
 }  // namespace lightbox::loader

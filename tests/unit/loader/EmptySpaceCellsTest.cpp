@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <random>
@@ -26,6 +27,26 @@ std::vector<std::byte> brickSamples(int B, F f) {
                 std::memcpy(raw.data() + ((std::size_t(z) * side + y) * side + x) * 2, &v, 2);
             }
     return raw;
+}
+
+// The box holding every octant's box: the box of all the brick's visible cells.
+CellBox hullOf(const OctantCellBoxes& boxes) {
+    CellBox hull;
+    for (const CellBox& b : boxes) {
+        if (b.empty) continue;
+        for (std::size_t a = 0; a < 3; ++a) {
+            hull.lo[a] = hull.empty ? b.lo[a] : std::min(hull.lo[a], b.lo[a]);
+            hull.hi[a] = hull.empty ? b.hi[a] : std::max(hull.hi[a], b.hi[a]);
+        }
+        hull.empty = false;
+    }
+    return hull;
+}
+CellBox visibleBox(std::span<const float> ranges, const CellLayout& l, const VisibleRange& v) {
+    return hullOf(visibleOctantCellBoxes(ranges, l, v));
+}
+CellBox labelBox(std::span<const std::uint64_t> masks, const CellLayout& l, std::uint64_t bits) {
+    return hullOf(visibleOctantLabelCellBoxes(masks, l, bits));
 }
 
 double sampleAt(const std::vector<std::byte>& raw, int B, int x, int y, int z) {
@@ -125,7 +146,7 @@ TEST(EmptySpaceCells, RangesAreTheMinimumAndMaximumOfEachCellsFootprint) {
                  std::invalid_argument);
 }
 
-TEST(EmptySpaceCells, VisibleBoxBoundsExactlyTheVisibleCells) {
+TEST(EmptySpaceCells, OctantBoxesTogetherBoundExactlyTheVisibleCells) {
     const int B = 32;
     // A ball of soft tissue (40 HU) in air (-1000 HU) around voxel (20, 9, 14), radius 4.
     const auto raw = brickSamples(B, [](int x, int y, int z) {
@@ -135,7 +156,7 @@ TEST(EmptySpaceCells, VisibleBoxBoundsExactlyTheVisibleCells) {
     const CellLayout l = cellLayout(B);
     const auto ranges = cellValueRanges(raw, brick::ScalarType::Int16, l);
     const VisibleRange tissue{-200, 3000, 1, 0};
-    const CellBox box = visibleCellBox(ranges, l, tissue);
+    const CellBox box = visibleBox(ranges, l, tissue);
     ASSERT_FALSE(box.empty);
     // Voxels 16..24, 5..13, 10..18 plus one on each side, in cells of 4 (voxel v in cell
     // floor((v + 1) / 4) at the low side, floor(v / 4) at the high side).
@@ -143,13 +164,13 @@ TEST(EmptySpaceCells, VisibleBoxBoundsExactlyTheVisibleCells) {
     EXPECT_EQ(box.hi, (std::array<int, 3>{6, 3, 4}));
     // A rescale flips which side is visible: stored * -1 + 0 puts the ball at -40 HU.
     const VisibleRange flipped{-200, 3000, -1, 0};
-    const CellBox all = visibleCellBox(ranges, l, flipped);
+    const CellBox all = visibleBox(ranges, l, flipped);
     EXPECT_EQ(all.lo, (std::array<int, 3>{0, 0, 0}));
     EXPECT_EQ(all.hi, (std::array<int, 3>{7, 7, 7}));
-    EXPECT_TRUE(visibleCellBox(ranges, l, VisibleRange{5000, 6000, 1, 0}).empty);
+    EXPECT_TRUE(visibleBox(ranges, l, VisibleRange{5000, 6000, 1, 0}).empty);
     // Iso: [value, inf).
-    EXPECT_FALSE(visibleCellBox(ranges, l, VisibleRange{0, INFINITY, 1, 0}).empty);
-    EXPECT_TRUE(visibleCellBox(ranges, l, VisibleRange{41, INFINITY, 1, 0}).empty);
+    EXPECT_FALSE(visibleBox(ranges, l, VisibleRange{0, INFINITY, 1, 0}).empty);
+    EXPECT_TRUE(visibleBox(ranges, l, VisibleRange{41, INFINITY, 1, 0}).empty);
 }
 
 TEST(EmptySpaceCells, LabelMasksHoldEveryLabelOfEachCellsFootprint) {
@@ -179,7 +200,7 @@ TEST(EmptySpaceCells, LabelMasksHoldEveryLabelOfEachCellsFootprint) {
     EXPECT_THROW(cellLabelMasks(std::span(raw).first(raw.size() - 2), l), std::invalid_argument);
 }
 
-TEST(EmptySpaceCells, VisibleLabelBoxBoundsTheCellsWithAVisibleLabel) {
+TEST(EmptySpaceCells, OctantLabelBoxesTogetherBoundTheCellsWithAVisibleLabel) {
     const int B = 32;
     // Label 3 in a block of voxels 8..11 x 20..23 x 0..5, label 70 (bit 6) at voxel (30, 30, 30).
     const auto raw = brickSamples(B, [](int x, int y, int z) {
@@ -191,18 +212,18 @@ TEST(EmptySpaceCells, VisibleLabelBoxBoundsTheCellsWithAVisibleLabel) {
     const CellLayout l = cellLayout(B);
     const auto masks = cellLabelMasks(raw, l);
     // Label 3 alone: voxels 7..12, 19..24, -1..6 with the footprint's margin, cells of 4.
-    const CellBox three = visibleLabelCellBox(masks, l, labelBit(3));
+    const CellBox three = labelBox(masks, l, labelBit(3));
     ASSERT_FALSE(three.empty);
     EXPECT_EQ(three.lo, (std::array<int, 3>{1, 4, 0}));
     EXPECT_EQ(three.hi, (std::array<int, 3>{3, 6, 1}));
     // Label 70 alone: voxel 30 +- 1 lies in cell 7 on every axis.
-    const CellBox seventy = visibleLabelCellBox(masks, l, labelBit(70));
+    const CellBox seventy = labelBox(masks, l, labelBit(70));
     EXPECT_EQ(seventy.lo, (std::array<int, 3>{7, 7, 7}));
     EXPECT_EQ(seventy.hi, (std::array<int, 3>{7, 7, 7}));
     // Label 6 shares 70's bit: the box may only grow, never miss a visible cell.
-    EXPECT_EQ(visibleLabelCellBox(masks, l, labelBit(6)).lo, seventy.lo);
-    EXPECT_TRUE(visibleLabelCellBox(masks, l, labelBit(4)).empty);
-    const CellBox both = visibleLabelCellBox(masks, l, labelBit(3) | labelBit(70));
+    EXPECT_EQ(labelBox(masks, l, labelBit(6)).lo, seventy.lo);
+    EXPECT_TRUE(labelBox(masks, l, labelBit(4)).empty);
+    const CellBox both = labelBox(masks, l, labelBit(3) | labelBit(70));
     EXPECT_EQ(both.lo, three.lo);
     EXPECT_EQ(both.hi, seventy.hi);
 }
@@ -249,7 +270,7 @@ TEST(EmptySpaceCells, OctantBoxesBoundExactlyTheVisibleCellsOfEachOctant) {
         }
         // Sparse enough that some octant boxes are smaller than the brick's single box.
         ASSERT_GT(visibleCells, 8);
-        const CellBox whole = visibleCellBox(ranges, l, tissue);
+        const CellBox whole = visibleBox(ranges, l, tissue);
         int smaller = 0;
         for (const CellBox& b : boxes)
             smaller += !b.empty && (b.lo != whole.lo || b.hi != whole.hi) ? 1 : 0;

@@ -39,15 +39,11 @@ struct VisibleRange {
     bool operator==(const VisibleRange&) const = default;
 };
 
-/// The smallest box of cells (inclusive, per axis) holding every cell that may be visible;
-/// empty when none is. A ray needs no sample of the brick outside it.
+/// A box of cells, lo..hi inclusive per axis; `empty` when it holds none.
 struct CellBox {
     bool empty = true;
     std::array<int, 3> lo{}, hi{};
 };
-/// Throws std::invalid_argument when `ranges` does not fit the layout.
-CellBox visibleCellBox(std::span<const float> ranges, const CellLayout& layout,
-                       const VisibleRange& visible);
 
 /// A brick's cells split into octants (cells below and from ceil(C / 2) on each axis), octant
 /// o = x | y << 1 | z << 2 for the upper half on each set bit. One box per octant hugs what a
@@ -56,7 +52,8 @@ inline constexpr int kCellOctants = 8;
 using OctantCellBoxes = std::array<CellBox, kCellOctants>;
 /// The first and last cell of octant half `upper` on an axis (last < first: that half is empty).
 std::array<int, 2> octantCellSpan(const CellLayout& layout, bool upper);
-/// Per octant, the smallest box of its cells that may be visible.
+/// Per octant, the smallest box of its cells that may be visible: a ray needs no sample of the
+/// brick outside them. Throws std::invalid_argument when `ranges` does not fit the layout.
 OctantCellBoxes visibleOctantCellBoxes(std::span<const float> ranges, const CellLayout& layout,
                                        const VisibleRange& visible);
 /// `box` cut to each octant (what a ray needs of the brick when only the box is known).
@@ -70,11 +67,8 @@ inline std::uint64_t labelBit(std::uint32_t id) { return std::uint64_t(1) << (id
 /// std::invalid_argument when the size does not match.
 std::vector<std::uint64_t> cellLabelMasks(std::span<const std::byte> labels,
                                           const CellLayout& layout);
-/// The smallest box of cells holding every cell with a label of `visibleBits` (the labelBit of
-/// each visible id: ids 64 apart share a bit, which only keeps more cells).
-CellBox visibleLabelCellBox(std::span<const std::uint64_t> masks, const CellLayout& layout,
-                            std::uint64_t visibleBits);
-/// The same per octant.
+/// Per octant, the smallest box of its cells with a label of `visibleBits` (the labelBit of each
+/// visible id: ids 64 apart share a bit, which only keeps more cells).
 OctantCellBoxes visibleOctantLabelCellBoxes(std::span<const std::uint64_t> masks,
                                             const CellLayout& layout, std::uint64_t visibleBits);
 
