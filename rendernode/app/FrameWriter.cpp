@@ -50,6 +50,7 @@ std::string outputStem(display::DisplayKind kind) {
     switch (kind) {
         case display::DisplayKind::Mono:
         case display::DisplayKind::Stereo:
+        case display::DisplayKind::Endoscope:
             return "view";
         case display::DisplayKind::LightField:
             return "projector";

@@ -40,11 +40,24 @@ double processCpuMs() {
 void requireCamera(const display::DisplayModel& d, const display::Scene& scene,
                    const fs::path& scenePath) {
     const bool needs = (d.kind == display::DisplayKind::Mono && !d.mono.camera) ||
-                       d.kind == display::DisplayKind::Stereo;
+                       d.kind == display::DisplayKind::Stereo ||
+                       d.kind == display::DisplayKind::Endoscope;
     if (needs && !scene.camera)
         throw CommandError(scenePath.string() + ": no \"camera\", which the " +
                            std::string(display::displayKindName(d.kind)) + " display '" + d.name +
                            "' needs");
+    // The lens model belongs to the endoscope display and only there.
+    const bool endoscopeDisplay = d.kind == display::DisplayKind::Endoscope;
+    const bool endoscopeCamera =
+        scene.camera && scene.camera->type == display::CameraType::Endoscope;
+    if (endoscopeDisplay && !endoscopeCamera)
+        throw CommandError(scenePath.string() + ": the endoscope display '" + d.name +
+                           "' needs a camera of type \"endoscope\"");
+    if (endoscopeCamera && !endoscopeDisplay && needs)
+        throw CommandError(scenePath.string() + ": an endoscope camera needs the endoscope " +
+                           "display (config/displays/endoscope-512.json), not the " +
+                           std::string(display::displayKindName(d.kind)) + " display '" +
+                           d.name + "'");
 }
 
 /// Makes the output folder if need be and proves it writable with a probe file.

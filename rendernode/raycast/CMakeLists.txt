@@ -4,6 +4,7 @@ add_library(lightbox_raycast
   src/Ray.cpp
   src/RayGeneration.cpp
   src/RayFrame.cpp
+  src/EndoscopeCamera.cpp
   src/LevelOfDetail.cpp
   src/TransferFunction.cpp
   src/DenseVolume.cpp

@@ -127,6 +127,7 @@ int DisplayModel::imageCount() const {
     case DisplayKind::LightField: return static_cast<int>(lightField.projectors.size());
     case DisplayKind::Lenticular: return 1;
     case DisplayKind::Quilt: return quilt.views;
+    case DisplayKind::Endoscope: return 1;
     }
     return 0;
 }
@@ -138,6 +139,7 @@ int DisplayModel::imageWidth() const {
     case DisplayKind::LightField: return lightField.projectorWidth;
     case DisplayKind::Lenticular: return lenticular.width;
     case DisplayKind::Quilt: return quilt.viewWidth;
+    case DisplayKind::Endoscope: return endoscope.width;
     }
     return 0;
 }
@@ -149,6 +151,7 @@ int DisplayModel::imageHeight() const {
     case DisplayKind::LightField: return lightField.projectorHeight;
     case DisplayKind::Lenticular: return lenticular.height;
     case DisplayKind::Quilt: return quilt.viewHeight;
+    case DisplayKind::Endoscope: return endoscope.height;
     }
     return 0;
 }
@@ -160,6 +163,7 @@ std::string_view displayKindName(DisplayKind kind) {
     case DisplayKind::LightField: return "light_field";
     case DisplayKind::Lenticular: return "lenticular";
     case DisplayKind::Quilt: return "quilt";
+    case DisplayKind::Endoscope: return "endoscope";
     }
     return "?";
 }
@@ -198,9 +202,16 @@ DisplayModel parseDisplay(const nlohmann::json& j, const std::string& source) {
                      "view_height", "screen", "viewing_distance_mm", "view_cone_deg"});
         d.kind = DisplayKind::Quilt;
         d.quilt = parseQuilt(r);
+    } else if (type == "endoscope") {
+        r.allowOnly({"name", "description", "type", "width", "height"});
+        d.kind = DisplayKind::Endoscope;
+        d.endoscope.width = r.positiveInt("width");
+        d.endoscope.height = r.positiveInt("height");
+        if (d.endoscope.width != d.endoscope.height)
+            r.fail("height", "must equal width (the endoscope image is round)");
     } else {
-        r.fail("type", "must be mono, stereo, light_field, lenticular or quilt (got \"" + type +
-                           "\")");
+        r.fail("type", "must be mono, stereo, light_field, lenticular, quilt or endoscope (got \"" +
+                           type + "\")");
     }
     return d;
 }

@@ -39,21 +39,40 @@ std::string_view renderModeName(RenderMode mode) {
 
 Camera parseCamera(const nlohmann::json& j, const std::string& source) {
     const JsonReader r(j, source, "camera");
-    r.allowOnly({"type", "eye", "look_at", "up", "fov_y_deg", "height_mm"});
-    Camera c;
     const std::string type = r.string("type", "pinhole");
-    if (type == "pinhole")
-        c.type = CameraType::Pinhole;
-    else if (type == "orthographic")
-        c.type = CameraType::Orthographic;
-    else
-        r.fail("type", "must be pinhole or orthographic (got \"" + type + "\")");
+    Camera c;
+    if (type == "pinhole" || type == "orthographic") {
+        r.allowOnly({"type", "eye", "look_at", "up", "fov_y_deg", "height_mm"});
+        c.type = type == "pinhole" ? CameraType::Pinhole : CameraType::Orthographic;
+    } else if (type == "endoscope") {
+        r.allowOnly({"type", "eye", "look_at", "up", "fov_deg", "view_angle_deg", "distortion",
+                     "near_mm"});
+        c.type = CameraType::Endoscope;
+    } else {
+        r.fail("type", "must be pinhole, orthographic or endoscope (got \"" + type + "\")");
+    }
     c.eye = r.vec3("eye", c.eye);
     c.lookAt = r.vec3("look_at", c.lookAt);
     c.up = r.vec3("up", c.up);
     c.fovYDeg = r.number("fov_y_deg", c.fovYDeg);
     c.heightMm = r.positive("height_mm", c.heightMm);
     if (!(c.fovYDeg > 0 && c.fovYDeg < 180)) r.fail("fov_y_deg", "must lie in (0, 180)");
+    if (c.type == CameraType::Endoscope) {
+        c.fovDeg = r.number("fov_deg", c.fovDeg);
+        if (!(c.fovDeg > 0 && c.fovDeg <= 140)) r.fail("fov_deg", "must lie in (0, 140]");
+        c.viewAngleDeg = r.number("view_angle_deg", c.viewAngleDeg);
+        if (c.viewAngleDeg != 0 && c.viewAngleDeg != 30 && c.viewAngleDeg != 45 &&
+            c.viewAngleDeg != 70)
+            r.fail("view_angle_deg", "must be 0, 30, 45 or 70");
+        if (r.has("distortion")) {
+            const JsonReader d = r.child("distortion");
+            d.allowOnly({"k1", "k2"});
+            c.distortion.k1 = d.number("k1", 0);
+            c.distortion.k2 = d.number("k2", 0);
+        }
+        c.nearMm = r.number("near_mm", c.nearMm);
+        if (!(c.nearMm >= 0)) r.fail("near_mm", "must be >= 0");
+    }
     const Vec3 forward = c.lookAt - c.eye;
     if (!(length(forward) > 0)) r.fail("look_at", "must differ from eye");
     const Vec3 right = cross(forward, c.up);

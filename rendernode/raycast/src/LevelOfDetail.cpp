@@ -1,6 +1,8 @@
 /// @brief Depth-dependent resolution rules of seed 003 (eq. 3, 5) and pinhole footprints.
 #include "lightbox/raycast/LevelOfDetail.h"
 
+#include "lightbox/raycast/EndoscopeCamera.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -43,6 +45,14 @@ double displayResolutionMm(const display::DisplayModel& d, const display::Camera
         return perspective(d.lenticular.lensPitchMm, d.lenticular.viewingDistanceMm);
     case DisplayKind::Quilt:
         return perspective(d.quilt.screenWidthMm / d.quilt.viewWidth, d.quilt.viewingDistanceMm);
+    case DisplayKind::Endoscope: {
+        if (!sceneCamera)
+            throw std::invalid_argument("display '" + d.name + "' needs a scene camera");
+        // The finest pixel anywhere in the lens, at p's distance from the tip.
+        const EndoscopeLens lens =
+            endoscopeLens(*sceneCamera, d.endoscope.width, d.endoscope.height);
+        return endoscopeSmallestPixelAngle(lens) * length(p - lens.eye);
+    }
     }
     return 0;
 }

@@ -39,6 +39,8 @@ RayFrame orthographicFrame(const Camera& c, int w, int h) {
 }
 
 RayFrame cameraFrame(const Camera& c, int w, int h) {
+    if (c.type == display::CameraType::Endoscope)
+        throw std::invalid_argument("an endoscope camera's rays have no affine frame");
     return c.type == display::CameraType::Pinhole ? pinholeFrame(c, w, h)
                                                   : orthographicFrame(c, w, h);
 }
@@ -109,9 +111,12 @@ RayFrame rayFrame(const display::DisplayModel& d, const display::Camera* sceneCa
                            d.stereo.height);
     case DisplayKind::LightField: return projectorFrame(d.lightField, image);
     case DisplayKind::Quilt: return quiltFrame(d.quilt, image);
-    case DisplayKind::Lenticular: break;
+    case DisplayKind::Lenticular:
+        throw std::invalid_argument("display '" + d.name +
+                                    "': lenticular rays have no affine frame");
+    case DisplayKind::Endoscope: break;
     }
-    throw std::invalid_argument("display '" + d.name + "': lenticular rays have no affine frame");
+    throw std::invalid_argument("display '" + d.name + "': endoscope rays have no affine frame");
 }
 
 }  // namespace lightbox::raycast

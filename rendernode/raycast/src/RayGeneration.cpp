@@ -1,6 +1,8 @@
 /// @brief Per-display ray models; each function is a few lines so a shader can copy it.
 #include "lightbox/raycast/RayGeneration.h"
 
+#include "lightbox/raycast/EndoscopeCamera.h"
+
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -44,12 +46,16 @@ Ray orthographicRay(const Camera& c, int width, int height, double px, double py
 }
 
 Ray cameraRay(const Camera& c, int width, int height, double px, double py) {
+    if (c.type == display::CameraType::Endoscope)
+        throw std::invalid_argument("an endoscope camera needs the endoscope display");
     return c.type == display::CameraType::Pinhole ? pinholeRay(c, width, height, px, py)
                                                   : orthographicRay(c, width, height, px, py);
 }
 
 Ray stereoRay(const Camera& c, double eyeSeparationMm, int eye, int width, int height,
               double px, double py) {
+    if (c.type == display::CameraType::Endoscope)
+        throw std::invalid_argument("an endoscope camera needs the endoscope display");
     const CameraBasis b = cameraBasis(c);
     const double focal = length(c.lookAt - c.eye);
     const Ray centre = cameraRay(c, width, height, px, py);
@@ -144,6 +150,13 @@ Ray displayRay(const DisplayModel& d, const Camera* sceneCamera, int image, doub
     case DisplayKind::Lenticular:
         return lenticularRay(d.lenticular, int(px), int(py), subpixel);
     case DisplayKind::Quilt: return quiltRay(d.quilt, image, px, py);
+    case DisplayKind::Endoscope: {
+        if (!sceneCamera)
+            throw std::invalid_argument("display '" + d.name + "' needs a scene camera");
+        const auto r =
+            endoscopeRay(*sceneCamera, d.endoscope.width, d.endoscope.height, px, py);
+        return r ? *r : Ray{sceneCamera->eye, {0, 0, -1}, 0, -1};
+    }
     }
     throw std::invalid_argument("unknown display kind");
 }

@@ -2,6 +2,7 @@
 /// compositing loop per mode (the GLSL caster mirrors each loop).
 #include "lightbox/raycast/ReferenceRenderer.h"
 
+#include "lightbox/raycast/EndoscopeCamera.h"
 #include "lightbox/raycast/RayGeneration.h"
 
 #include <algorithm>
@@ -266,7 +267,14 @@ Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& r
                      {double(d[0]) - 0.5, double(d[1]) - 0.5, double(d[2]) - 0.5}, iv);
 }
 
+RayResult noRayResult() {
+    RayResult r;
+    r.depth = -1;
+    return r;
+}
+
 RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
+    if (ray.empty()) return noRayResult();
     const Interval iv = volumeInterval(s, v, ray);
     if (iv.empty()) return {};
     const Vec3 ov = s.worldToVoxel.transformPoint(ray.origin);
@@ -292,10 +300,18 @@ RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
     // Fail on a missing camera here, not inside a worker thread.
     (void)displayRay(d, sceneCamera, image, 0, 0);
+    std::optional<EndoscopeLens> lens;
+    if (d.kind == display::DisplayKind::Endoscope)
+        lens = endoscopeLens(*sceneCamera, d.endoscope.width, d.endoscope.height);
     auto rows = [&](int y0, int y1) {
         for (int y = y0; y < y1; ++y)
             for (int x = 0; x < out.width; ++x) {
                 RayResult& px = out.pixels[std::size_t(y) * out.width + x];
+                if (lens) {
+                    const auto ray = endoscopeRay(*lens, x, y);
+                    px = ray ? traceRay(s, v, *ray) : noRayResult();
+                    continue;
+                }
                 if (!lenticular) {
                     px = traceRay(s, v, displayRay(d, sceneCamera, image, x, y));
                     continue;

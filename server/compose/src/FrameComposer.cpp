@@ -72,6 +72,7 @@ FrameComposer::FrameComposer(display::DisplayModel d) : display_(std::move(d)) {
         }
         case DisplayKind::Mono:
         case DisplayKind::Stereo:
+        case DisplayKind::Endoscope:
         case DisplayKind::Lenticular: {
             const std::string stem = display_.kind == DisplayKind::Lenticular ? "panel" : "view";
             for (int i = 0; i < display_.imageCount(); ++i)

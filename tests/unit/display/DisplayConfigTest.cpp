@@ -90,6 +90,13 @@ TEST(DisplayConfig, QuiltAndMono) {
     const DisplayModel s = loadDisplay(kDisplays / "stereo-1080p.json");
     ASSERT_EQ(s.kind, DisplayKind::Stereo);
     EXPECT_EQ(s.imageCount(), 2);
+
+    const DisplayModel e = loadDisplay(kDisplays / "endoscope-512.json");
+    ASSERT_EQ(e.kind, DisplayKind::Endoscope);
+    EXPECT_EQ(e.imageCount(), 1);
+    EXPECT_EQ(e.imageWidth(), 512);
+    EXPECT_EQ(e.imageHeight(), 512);
+    EXPECT_EQ(displayKindName(e.kind), "endoscope");
 }
 
 TEST(DisplayConfig, EveryShippedDisplayParses) {
@@ -118,6 +125,10 @@ std::string errorOf(const std::string& text) {
 TEST(DisplayConfig, BadDescriptionsGiveOneLineErrors) {
     const std::vector<std::pair<std::string, std::string>> cases = {
         {"{\"type\": \"mono\", \"width\": 256", "not valid JSON"},
+        {"{\"type\": \"endoscope\", \"width\": 512, \"height\": 256}", "height must equal width"},
+        {"{\"type\": \"endoscope\", \"width\": 512}", "height is missing"},
+        {"{\"type\": \"endoscope\", \"width\": 512, \"height\": 512, \"fov\": 3}",
+         "fov is not a known field"},
         {"[1, 2]", "must be a JSON object"},
         {"{\"type\": \"hologram\"}", "type must be"},
         {"{\"type\": \"mono\", \"width\": 256}", "height is missing"},

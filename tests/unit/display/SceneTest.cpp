@@ -83,6 +83,32 @@ TEST(Scene, FullSceneRoundsTrip) {
     EXPECT_FALSE(s.labels[0].visible);
 }
 
+TEST(Scene, EndoscopeCameraContractParses) {
+    // The contract's camera, verbatim.
+    const Scene s = parseSceneText(
+        R"({"camera": {"type": "endoscope", "eye": [1, 2, 3], "look_at": [1, 2, 13], )"
+        R"("up": [0, -1, 0], "fov_deg": 120, "view_angle_deg": 30, )"
+        R"("distortion": {"k1": -0.1, "k2": 0.01}}})",
+        "endoscope");
+    ASSERT_TRUE(s.camera.has_value());
+    const Camera& c = *s.camera;
+    EXPECT_EQ(c.type, CameraType::Endoscope);
+    EXPECT_EQ(c.eye.z, 3);
+    EXPECT_EQ(c.lookAt.z, 13);
+    EXPECT_EQ(c.up.y, -1);
+    EXPECT_EQ(c.fovDeg, 120);
+    EXPECT_EQ(c.viewAngleDeg, 30);
+    EXPECT_EQ(c.distortion.k1, -0.1);
+    EXPECT_EQ(c.distortion.k2, 0.01);
+    EXPECT_EQ(c.nearMm, 0);
+    // Defaults: 90 degrees, a straight scope, no distortion.
+    const Camera d = *parseSceneText(R"({"camera": {"type": "endoscope"}})", "d").camera;
+    EXPECT_EQ(d.fovDeg, 90);
+    EXPECT_EQ(d.viewAngleDeg, 0);
+    EXPECT_EQ(d.distortion.k1, 0);
+    EXPECT_EQ(d.distortion.k2, 0);
+}
+
 TEST(Scene, BadScenesGiveOneLineErrors) {
     const std::vector<std::pair<std::string, std::string>> cases = {
         {"{\"mode\": \"xray\"", "not valid JSON"},
@@ -105,6 +131,21 @@ TEST(Scene, BadScenesGiveOneLineErrors) {
         {"{\"clip_planes\": [{\"normal\": [0, 0, 0]}]}", "normal must be non-zero"},
         {"{\"labels\": [{\"id\": 1.5}]}", "labels[0].id must be an integer"},
         {"{\"modee\": \"dvr\"}", "modee is not a known field"},
+        {"{\"camera\": {\"type\": \"fisheye\"}}", "camera.type must be pinhole"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"fov_deg\": 150}}", "fov_deg must lie in (0, 140]"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"fov_deg\": 0}}", "fov_deg must lie"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"view_angle_deg\": 20}}",
+         "view_angle_deg must be 0, 30, 45 or 70"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"distortion\": {\"k3\": 1}}}",
+         "camera.distortion.k3 is not a known field"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"distortion\": {\"k1\": \"a\"}}}",
+         "k1 must be a number"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"distortion\": 3}}",
+         "distortion must be an object"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"near_mm\": -1}}", "near_mm must be >= 0"},
+        {"{\"camera\": {\"type\": \"endoscope\", \"fov_y_deg\": 30}}",
+         "fov_y_deg is not a known field"},
+        {"{\"camera\": {\"type\": \"pinhole\", \"fov_deg\": 30}}", "fov_deg is not a known field"},
     };
     for (const auto& [text, expected] : cases) {
         const std::string e = errorOf(text);

@@ -20,9 +20,17 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-enum class CameraType { Pinhole, Orthographic };
+enum class CameraType { Pinhole, Orthographic, Endoscope };
+
+/// Polynomial radial lens distortion: a point at undistorted normalised radius r (1 at the
+/// image edge) lands at r (1 + k1 r^2 + k2 r^4) on the image; k1 < 0 is barrel distortion.
+struct LensDistortion {
+    double k1 = 0, k2 = 0;
+};
 
 /// Look-at camera in world mm: image right = forward x up, image up = right x forward.
+/// An endoscope's scope axis is look_at - eye; its view direction is the axis tilted by
+/// viewAngleDeg towards up (an angled scope), and the image rotates with it.
 struct Camera {
     CameraType type = CameraType::Pinhole;
     Vec3 eye{0, 0, 1000};
@@ -30,14 +38,24 @@ struct Camera {
     Vec3 up{0, 1, 0};
     double fovYDeg = 30;     ///< pinhole: full vertical angle
     double heightMm = 300;   ///< orthographic: full height of the view in world mm
+    double fovDeg = 90;      ///< endoscope: full angle across the undistorted image width
+    double viewAngleDeg = 0; ///< endoscope: 0, 30, 45 or 70
+    LensDistortion distortion;  ///< endoscope
+    double nearMm = 0;       ///< endoscope: rays start this far (mm along the ray) from the eye
 };
 
-enum class DisplayKind { Mono, Stereo, LightField, Lenticular, Quilt };
+enum class DisplayKind { Mono, Stereo, LightField, Lenticular, Quilt, Endoscope };
 
 /// A plain window or image; its camera comes from the scene unless the display fixes one.
 struct MonoDisplay {
     int width = 256, height = 256;
     std::optional<Camera> camera;
+};
+
+/// A round endoscope image (square, the lens circle inscribed): the scene's endoscope
+/// camera, pixels outside the lens circle black with no ray.
+struct EndoscopeDisplay {
+    int width = 512, height = 512;
 };
 
 /// Two off-axis views sharing the scene camera's focal plane (at its look-at distance).
@@ -117,6 +135,7 @@ struct DisplayModel {
     LightFieldDisplay lightField;
     LenticularDisplay lenticular;
     QuiltDisplay quilt;
+    EndoscopeDisplay endoscope;
 
     /// Images the display consumes: 1, 2, projectors, 1 interleaved panel, or quilt views.
     int imageCount() const;

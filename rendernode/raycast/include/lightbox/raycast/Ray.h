@@ -12,12 +12,14 @@ using display::Vec3;
 inline constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 /// Points origin + t * dir for t in [tMin, tMax]; dir is a unit vector, so t is in mm.
-/// MCOP rays are whole lines (tMin = -inf): the screen pixel S sits mid-scene.
+/// MCOP rays are whole lines (tMin = -inf): the screen pixel S sits mid-scene. An empty range
+/// (tMax < tMin) is a pixel without a ray: outside an endoscope's lens circle.
 struct Ray {
     Vec3 origin;
     Vec3 dir{0, 0, -1};
     double tMin = 0;
     double tMax = kInfinity;
+    bool empty() const { return !(tMin <= tMax); }
 };
 
 /// A parameter interval; empty when t0 > t1.

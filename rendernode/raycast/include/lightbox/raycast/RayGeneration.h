@@ -59,6 +59,10 @@ Ray quiltRay(const display::QuiltDisplay& d, int view, double px, double py);
 
 /// Ray of pixel (px, py) of image `image` of any display. Mono and stereo take the scene
 /// camera (a mono display's own camera wins); subpixel matters only for lenticular panels.
+/// The endoscope display takes the scene's endoscope camera (EndoscopeCamera.h) and gives an
+/// empty ray outside its lens circle; it resolves the lens per call, so per-pixel loops
+/// should build an EndoscopeLens once instead. An endoscope camera on any other display is
+/// refused (std::invalid_argument).
 Ray displayRay(const DisplayModel& d, const Camera* sceneCamera, int image, double px, double py,
                int subpixel = 1);
 

@@ -59,6 +59,10 @@ struct RayResult {
 /// The part of the ray inside the volume box and every clip plane, in world t.
 Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
 
+/// A pixel without a ray (outside an endoscope's lens circle): black, not hit, depth -1.
+RayResult noRayResult();
+
+/// An empty ray gives noRayResult().
 RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
 
 struct RenderedImage {
@@ -68,7 +72,7 @@ struct RenderedImage {
 };
 
 /// Renders image `image` of the display; lenticular panels trace one ray per subpixel and
-/// keep each ray's own channel. threads <= 0 uses the hardware concurrency.
+/// keep each ray's own channel; the endoscope display resolves its lens once per image. threads <= 0 uses the hardware concurrency.
 RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
                           const display::DisplayModel& d, const display::Camera* sceneCamera,
                           int image, int threads = 0);
