@@ -175,7 +175,8 @@ nlohmann::json ServerControl::nodeTable() {
                        {"heartbeat_age_ms", r.heartbeatAge.count()},
                        {"tiles", r.tilesAccepted},
                        {"last_epoch", r.lastEpochDone},
-                       {"reason", r.reason}});
+                       {"reason", r.reason},
+                       {"credential", r.credential}});
     return out;
 }
 

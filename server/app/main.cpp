@@ -102,6 +102,9 @@ int main(int argc, char** argv) {
     healthCmd->add_option("--token-file", health.tokenFile, "Bearer token")
         ->required()
         ->check(CLI::ExistingFile);
+    healthCmd->add_option("--cert", health.certFile, "Client certificate (a server with mTLS)")
+        ->check(CLI::ExistingFile);
+    healthCmd->add_option("--key", health.keyFile, "Its private key")->check(CLI::ExistingFile);
 
     try {
         app.parse(argc, argv);

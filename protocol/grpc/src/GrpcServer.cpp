@@ -42,27 +42,66 @@ bool sameSecret(grpc::string_ref given, const std::string& expected) {
     return diff == 0;
 }
 
+/// The call's principal, set by TokenProcessor (see cluster::Caller::principal).
+constexpr const char* kPrincipalProperty = "lightbox_principal";
+
+/// Accepts any token of the server's token file and names the caller: a named token's name,
+/// else the client certificate's common name (mTLS), else "". Under mTLS a named token must
+/// come with that node's own certificate (common name = token name).
 class TokenProcessor : public grpc::AuthMetadataProcessor {
 public:
-    TokenProcessor(std::string bearer, std::atomic<std::uint64_t>& refused)
-        : bearer_(std::move(bearer)), refused_(refused) {}
-    bool IsBlocking() const override { return false; }  // a comparison: run inline
-    Status Process(const InputMetadata& metadata, grpc::AuthContext*, OutputMetadata* consumed,
-                   OutputMetadata*) override {
+    TokenProcessor(std::vector<detail::NamedToken> tokens, bool mtls,
+                   std::atomic<std::uint64_t>& refused)
+        : tokens_(std::move(tokens)), mtls_(mtls), refused_(refused) {
+        for (auto& t : tokens_) t.token = "Bearer " + t.token;
+    }
+    bool IsBlocking() const override { return false; }  // comparisons: run inline
+    Status Process(const InputMetadata& metadata, grpc::AuthContext* context,
+                   OutputMetadata* consumed, OutputMetadata*) override {
         const auto it = metadata.find(detail::kAuthHeader);
-        if (it == metadata.end() || !sameSecret(it->second, bearer_)) {
+        const detail::NamedToken* match = nullptr;
+        if (it != metadata.end())
+            for (const auto& t : tokens_)  // every one compared: the time says nothing
+                if (sameSecret(it->second, t.token) && !match) match = &t;
+        if (!match) {
             ++refused_;
             return Status(StatusCode::UNAUTHENTICATED, "missing or invalid bearer token");
         }
+        std::string commonName;
+        if (context)
+            for (const auto& v : context->FindPropertyValues("x509_common_name"))
+                commonName.assign(v.data(), v.size());
+        if (mtls_ && !match->name.empty() && commonName != match->name) {
+            ++refused_;
+            return Status(StatusCode::UNAUTHENTICATED,
+                          "the client certificate is not the token's node");
+        }
+        if (context)
+            context->AddProperty(kPrincipalProperty, match->name.empty() ? commonName : match->name);
         // Consumed: handlers never see the token.
         consumed->insert({detail::kAuthHeader, std::string(it->second.data(), it->second.size())});
         return Status::OK;
     }
 
 private:
-    std::string bearer_;
+    std::vector<detail::NamedToken> tokens_;
+    bool mtls_;
     std::atomic<std::uint64_t>& refused_;
 };
+
+/// Who the call is from: the principal TokenProcessor set and the connection's peer address.
+cluster::Caller callerOf(const ServerContext* ctx) {
+    cluster::Caller c;
+    c.connection = ctx->peer();
+    if (const auto auth = ctx->auth_context())
+        for (const auto& v : auth->FindPropertyValues(kPrincipalProperty))
+            c.principal.assign(v.data(), v.size());
+    return c;
+}
+
+Status foreign(const std::exception& e) {
+    return Status(StatusCode::PERMISSION_DENIED, detail::oneLine(e.what()));
+}
 
 Status notFound(const std::exception& e) {
     return Status(StatusCode::NOT_FOUND, detail::oneLine(e.what()));
@@ -276,10 +315,10 @@ struct GrpcServer::Impl {
     public:
         CoordinatorImpl(cluster::CoordinatorService& c, Impl& s) : service_(c), s_(s) {}
 
-        Status Register(ServerContext*, const pb_coord::NodeCapabilities* req,
+        Status Register(ServerContext* ctx, const pb_coord::NodeCapabilities* req,
                         pb_coord::Registration* reply) override {
             try {
-                const auto r = service_.registerNode(detail::fromProto(*req));
+                const auto r = service_.registerNode(detail::fromProto(*req), callerOf(ctx));
                 reply->set_node_id(r.nodeId);
                 reply->set_heartbeat_interval_ms(r.heartbeatInterval.count());
                 return Status::OK;
@@ -295,14 +334,19 @@ struct GrpcServer::Impl {
             auto sink = std::make_shared<StreamSink>();
             // A node that reopens its stream must not be reported closed when the old
             // stream's handler ends after the new one opened: only the newest one reports.
-            const std::uint64_t generation = begin(req->node_id());
+            std::uint64_t previous = 0;
+            const std::uint64_t generation = begin(req->node_id(), previous);
             try {
-                service_.workStreamOpened(req->node_id(), sink);
+                service_.workStreamOpened(req->node_id(), sink, callerOf(ctx));
+            } catch (const cluster::ForeignNodeError& e) {
+                // The node's own stream stays the one that reports its end.
+                restore(req->node_id(), generation, previous);
+                return foreign(e);
             } catch (const cluster::TransportError& e) {
-                end(req->node_id(), generation);
+                restore(req->node_id(), generation, previous);
                 return notFound(e);
             } catch (const std::exception& e) {
-                end(req->node_id(), generation);
+                restore(req->node_id(), generation, previous);
                 return internal(e);
             }
             bool cancelled = false;
@@ -344,11 +388,13 @@ struct GrpcServer::Impl {
             return Status::OK;
         }
 
-        Status SendHeartbeat(ServerContext*, const pb_coord::Heartbeat* req,
+        Status SendHeartbeat(ServerContext* ctx, const pb_coord::Heartbeat* req,
                              pb_coord::HeartbeatReply*) override {
             try {
-                service_.heartbeat(detail::fromProto(*req));
+                service_.heartbeat(detail::fromProto(*req), callerOf(ctx));
                 return Status::OK;
+            } catch (const cluster::ForeignNodeError& e) {
+                return foreign(e);
             } catch (const cluster::TransportError& e) {
                 return notFound(e);
             } catch (const std::exception& e) {
@@ -362,10 +408,13 @@ struct GrpcServer::Impl {
             reader->SendInitialMetadata();
             pb_coord::RenderedTile msg;
             std::uint64_t n = 0;
+            const cluster::Caller caller = callerOf(ctx);
             while (reader->Read(&msg)) {
                 try {
-                    service_.tileReceived(detail::fromProto(msg));
+                    service_.tileReceived(detail::fromProto(msg), caller);
                     ++n;
+                } catch (const cluster::ForeignNodeError& e) {
+                    return foreign(e);
                 } catch (const cluster::TransportError& e) {
                     return notFound(e);
                 } catch (const std::exception& e) {
@@ -377,9 +426,22 @@ struct GrpcServer::Impl {
         }
 
     private:
-        std::uint64_t begin(const std::string& nodeId) {
+        /// `previous`: the generation it replaced (0: none), for restore().
+        std::uint64_t begin(const std::string& nodeId, std::uint64_t& previous) {
             std::lock_guard lock(streamsMutex_);
-            return streams_[nodeId] = ++nextGeneration_;
+            auto& slot = streams_[nodeId];
+            previous = slot;
+            return slot = ++nextGeneration_;
+        }
+        /// A refused stream: the one it displaced is the node's stream again.
+        void restore(const std::string& nodeId, std::uint64_t generation, std::uint64_t previous) {
+            std::lock_guard lock(streamsMutex_);
+            const auto it = streams_.find(nodeId);
+            if (it == streams_.end() || it->second != generation) return;
+            if (previous == 0)
+                streams_.erase(it);
+            else
+                it->second = previous;
         }
         /// True when `generation` was the node's newest stream (then forgotten).
         bool end(const std::string& nodeId, std::uint64_t generation) {
@@ -415,7 +477,7 @@ GrpcServer::GrpcServer(const GrpcServerOptions& options, cluster::BrickCatalog* 
     }
     auto creds = grpc::SslServerCredentials(ssl);
     creds->SetAuthMetadataProcessor(std::make_shared<TokenProcessor>(
-        "Bearer " + detail::readToken(options.tokenFile), impl_->refused));
+        detail::readTokenSet(options.tokenFile), !options.clientCaFile.empty(), impl_->refused));
 
     grpc::EnableDefaultHealthCheckService(options.healthService);
     grpc::ServerBuilder builder;

@@ -25,6 +25,33 @@ std::string readToken(const std::filesystem::path& path) {
     return t;
 }
 
+std::vector<NamedToken> readTokenSet(const std::filesystem::path& path) {
+    const std::string text = readFile(path, "token file");
+    std::vector<NamedToken> out;
+    std::istringstream lines(text);
+    int number = 0;
+    for (std::string line; std::getline(lines, line);) {
+        ++number;
+        std::istringstream fields(line);
+        std::vector<std::string> f;
+        for (std::string w; fields >> w;) f.push_back(w);
+        if (f.empty() || f[0][0] == '#') continue;
+        const auto where = path.string() + " line " + std::to_string(number);
+        if (f.size() > 2)
+            throw cluster::TransportError("token file " + where + ": want TOKEN or NAME TOKEN");
+        NamedToken t = f.size() == 1 ? NamedToken{"", f[0]} : NamedToken{f[0], f[1]};
+        if (t.token.size() < 16)
+            throw cluster::TransportError("token file " + where + ": token shorter than 16 characters");
+        for (const auto& o : out)
+            if (o.token == t.token || (!t.name.empty() && o.name == t.name))
+                throw cluster::TransportError("token file " + where + ": repeats a token or a name");
+        out.push_back(std::move(t));
+        if (out.size() > 4096) throw cluster::TransportError("token file " + path.string() + ": over 4096 tokens");
+    }
+    if (out.empty()) throw cluster::TransportError("token file " + path.string() + " is empty");
+    return out;
+}
+
 std::string oneLine(std::string s) {
     for (char& c : s)
         if (c == '\n' || c == '\r') c = ' ';

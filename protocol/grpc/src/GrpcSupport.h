@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <vector>
 
 namespace lightbox::transport::detail {
 
@@ -26,6 +27,15 @@ inline constexpr const char* kTilesReadyHeader = "lightbox-tiles-ready";
 std::string readFile(const std::filesystem::path& path, const char* what);
 /// The token file's first line without surrounding whitespace; throws when empty.
 std::string readToken(const std::filesystem::path& path);
+
+/// One token the server accepts; `name` binds it to one node ("": shared by any node).
+struct NamedToken {
+    std::string name, token;
+};
+/// The server's token file: one token per line, either `TOKEN` (shared) or `NAME TOKEN` (that
+/// node's own); blank lines and lines starting with # are skipped. Throws TransportError (naming
+/// the file and line, never a token) for an empty file, a malformed line or a repeated token.
+std::vector<NamedToken> readTokenSet(const std::filesystem::path& path);
 std::string oneLine(std::string s);
 const char* codeName(grpc::StatusCode code);
 /// "<what>: <CODE>: <message>", one line.

@@ -295,11 +295,13 @@ void Coordinator::markDead(Node& n, const std::string& reason) {
     if (n.state == NodeState::Dead) return;
     n.state = NodeState::Dead;
     n.reason = reason;
+    n.diedAt = Clock::now();
     ++stats_.nodesDied;
     spdlog::log(reason == "drained" ? spdlog::level::info : spdlog::level::warn,
                 "coordinator: node {} ({}) is dead: {}", n.id, n.caps.name, reason);
     // Silent past a deadline is not leaving: a node that was only stalled registers again.
-    queueClose(n, reason != "drained" && reason != "removed");
+    queueClose(n, reason != "drained" && reason != "removed" &&
+                      reason != "replaced by a new registration");
     for (auto& [epoch, p] : pending_)
         for (std::size_t i = 0; i < p.owner.size(); ++i)
             if (!p.have[i] && p.owner[i] == n.id) p.owner[i].clear();
@@ -308,25 +310,63 @@ void Coordinator::markDead(Node& n, const std::string& reason) {
     changed_.notify_all();
 }
 
+void Coordinator::pruneDead(Clock::time_point now) {
+    std::vector<std::pair<Clock::time_point, std::string>> dead;
+    for (const auto& [id, n] : nodes_)
+        if (n.state == NodeState::Dead) dead.emplace_back(n.diedAt, id);
+    std::sort(dead.begin(), dead.end());
+    const std::size_t cap = static_cast<std::size_t>(std::max(0, options_.maxDeadRows));
+    for (std::size_t i = 0; i < dead.size(); ++i) {
+        if (dead.size() - i <= cap && now - dead[i].first < options_.deadRowLifetime) break;
+        nodes_.erase(dead[i].second);
+        ++stats_.deadRowsPruned;
+    }
+}
+
 // ---------------------------------------------------------------- CoordinatorService
 
-cluster::Registration Coordinator::registerNode(const cluster::NodeCapabilities& caps) {
-    std::lock_guard lk(mu_);
-    if (stopping_) throw TransportError("coordinator is shutting down");
-    const std::uint64_t seq = nextSeq_++;
-    Node n;
-    n.id = "node-" + std::to_string(seq) + "-" + salt_;
-    n.seq = seq;
-    n.caps = caps;
-    n.lastHeartbeat = n.lastProgress = Clock::now();
-    spdlog::info("coordinator: node {} registered ({}, {})", n.id, caps.name, caps.glRenderer);
-    const std::string id = n.id;
-    nodes_.emplace(id, std::move(n));
-    return cluster::Registration{id, options_.heartbeatInterval};
+cluster::Registration Coordinator::registerNode(const cluster::NodeCapabilities& caps,
+                                                const cluster::Caller& caller) {
+    cluster::Registration reg{{}, options_.heartbeatInterval};
+    {
+        std::lock_guard lk(mu_);
+        if (stopping_) throw TransportError("coordinator is shutting down");
+        // The node's earlier rows: a flapping node keeps one row, not one per flap.
+        std::vector<std::string> replaced;
+        for (const auto& [id, n] : nodes_) {
+            if (n.caller.principal != caller.principal || n.caps.name != caps.name) continue;
+            if (n.state == NodeState::Dead || !caller.principal.empty()) replaced.push_back(id);
+        }
+        for (const auto& id : replaced) {
+            markDead(nodes_.at(id), "replaced by a new registration");
+            nodes_.erase(id);
+            ++stats_.deadRowsPruned;
+        }
+        const std::uint64_t seq = nextSeq_++;
+        Node n;
+        n.id = "node-" + std::to_string(seq) + "-" + salt_;
+        n.seq = seq;
+        n.caps = caps;
+        n.caller = caller;
+        n.lastHeartbeat = n.lastProgress = Clock::now();
+        spdlog::info("coordinator: node {} registered ({}, {})", n.id, caps.name, caps.glRenderer);
+        reg.nodeId = n.id;
+        nodes_.emplace(reg.nodeId, std::move(n));
+        pruneDead(Clock::now());
+    }
+    flushOrders();  // the close of a replaced living row
+    return reg;
+}
+
+void Coordinator::requireOwner(const Node& n, const cluster::Caller& caller) const {
+    if (n.caller.principal != caller.principal || n.caller.connection != caller.connection)
+        throw cluster::ForeignNodeError("node id " + n.id +
+                                        " belongs to another credential or connection");
 }
 
 void Coordinator::workStreamOpened(const std::string& nodeId,
-                                   std::shared_ptr<cluster::WorkOrderSink> sink) {
+                                   std::shared_ptr<cluster::WorkOrderSink> sink,
+                                   const cluster::Caller& caller) {
     {
         std::unique_lock lk(mu_);
         Node* n = find(nodeId);
@@ -334,6 +374,13 @@ void Coordinator::workStreamOpened(const std::string& nodeId,
             lk.unlock();
             if (sink) sink->close();
             throw TransportError("unknown or dead node id " + nodeId + ": register again");
+        }
+        try {
+            requireOwner(*n, caller);
+        } catch (const cluster::ForeignNodeError&) {
+            lk.unlock();
+            if (sink) sink->close();
+            throw;
         }
         const bool reopened = n->sink != nullptr;
         if (reopened && n->sink != sink && !n->closeQueued) queueClose(*n);
@@ -367,26 +414,34 @@ void Coordinator::workStreamClosed(const std::string& nodeId) {
         n->sink.reset();  // already closed: nothing to close
         const bool drained = n->state == NodeState::Draining && outstanding(nodeId) == 0;
         markDead(*n, drained ? "drained" : "work stream closed");
+        pruneDead(Clock::now());
     }
     flushOrders();
 }
 
-void Coordinator::heartbeat(const cluster::Heartbeat& beat) {
+void Coordinator::heartbeat(const cluster::Heartbeat& beat, const cluster::Caller& caller) {
     std::lock_guard lk(mu_);
     Node* n = find(beat.nodeId);
     if (!n || n->state == NodeState::Dead)
         throw TransportError("unknown or dead node id " + beat.nodeId + ": register again");
+    requireOwner(*n, caller);
     n->lastHeartbeat = Clock::now();
     n->lastBeat = beat;
 }
 
-void Coordinator::tileReceived(cluster::RenderedTile tile) {
+void Coordinator::tileReceived(cluster::RenderedTile tile, const cluster::Caller& caller) {
     {
         std::lock_guard lk(mu_);
         ++stats_.tilesReceived;
+        Node* sender = find(tile.nodeId);
+        if (sender && (sender->caller.principal != caller.principal ||
+                       sender->caller.connection != caller.connection)) {
+            ++stats_.droppedForeign;
+            ++stats_.tilesDropped;
+            requireOwner(*sender, caller);
+        }
         // Any tile shows the node is rendering, even one of an epoch abandoned meanwhile: it
         // is working through its queue, not hung.
-        Node* sender = find(tile.nodeId);
         if (sender && sender->state != NodeState::Dead) sender->lastProgress = Clock::now();
         auto drop = [&](std::uint64_t& counter) {
             ++counter;
@@ -540,6 +595,7 @@ std::vector<NodeRow> Coordinator::nodeTable() const {
         NodeRow r;
         r.id = n->id;
         r.name = n->caps.name;
+        r.credential = n->caller.principal;
         r.state = n->state;
         if (newest) {
             for (std::size_t i = 0; i < newest->owner.size(); ++i)
@@ -620,6 +676,7 @@ void Coordinator::monitorLoop() {
                                 " ms while holding work");
             }
         }
+        pruneDead(now);
         if (!outbox_.empty()) {
             lk.unlock();
             flushOrders();

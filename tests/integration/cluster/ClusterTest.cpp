@@ -252,7 +252,8 @@ TEST_F(Cluster, FramesStayCoherentWhenANodeIsBehindASlowLossyLink) {
 
 // A node stalled past the deadline (SIGSTOP: a load spike, a swapping host) is declared dead
 // and its images go to the other; once it runs again it registers anew and gets work, instead
-// of taking the closed stream for a drain and leaving.
+// of taking the closed stream for a drain and leaving. Its new registration replaces its dead
+// row: the table keeps one row per node, however often it flaps.
 TEST_F(Cluster, StalledNodeDeclaredDeadRegistersAgainAndGetsWork) {
     const fs::path stats = dir_ / "stats.json";
     const int port = startServer({"--scene", dvrScene_.string(), "--frames", "40", "--stats",
@@ -260,31 +261,34 @@ TEST_F(Cluster, StalledNodeDeclaredDeadRegistersAgainAndGetsWork) {
                                  2);
     startNode("a", port);
     auto& b = startNode("b", port);
-    bool stalled = false;
-    for (int i = 0; i < 1200 && !stalled; ++i) {
+    // Events, not times: stop b once frames come, run it again once the server has declared
+    // it dead (the report is rewritten after every frame, which a renders alone meanwhile).
+    bool stopped = false, resumed = false;
+    for (int i = 0; i < 6000 && !resumed && !server_->exited(); ++i) {
         const json j = readJson(stats);
-        if (j.is_object() && j["frames"].size() >= 3) {
+        if (!stopped && j.is_object() && j["frames"].size() >= 3) {
             b.kill(SIGSTOP);
-            std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // dead after 400 ms
+            stopped = true;
+        } else if (stopped && j.is_object() && j["nodes_died"].get<int>() >= 1) {
             b.kill(SIGCONT);
-            stalled = true;
+            resumed = true;
         }
         std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
-    ASSERT_TRUE(stalled) << "no frames before the stall";
+    ASSERT_TRUE(resumed) << "no frames before the stall, or b was never declared dead";
     const auto s = server_->wait();
     ASSERT_EQ(s.exitCode, 0) << s.err;
     EXPECT_FALSE(b.exited()) << "the stalled node left: " << b.wait().err;
     const json j = readJson(stats);
     ASSERT_TRUE(j.is_object());
     EXPECT_GE(j["nodes_died"].get<int>(), 1);
-    int deadB = 0, activeB = 0;
+    int rowsB = 0, activeB = 0;
     for (const auto& n : j["nodes"]) {
         if (n["name"] != "b") continue;
-        if (n["state"] == 3) ++deadB;
+        ++rowsB;
         if (n["state"] == 1 && n["tiles"].get<int>() > 0) ++activeB;
     }
-    EXPECT_GE(deadB, 1) << j["nodes"].dump();
+    EXPECT_EQ(rowsB, 1) << "one row for b: " << j["nodes"].dump();
     EXPECT_EQ(activeB, 1) << "b registered again and rendered: " << j["nodes"].dump();
 }
 

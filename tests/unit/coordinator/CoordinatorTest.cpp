@@ -573,3 +573,99 @@ TEST(Coordinator, StartNowSendsWorkWithoutTheExpectedNodes) {
     EXPECT_TRUE(a.sink().ordersFor(e1).empty()) << "the superseded epoch is not sent";
     EXPECT_EQ(c.stats().epochsAbandoned, 1u);
 }
+
+// A node that keeps dying and registering again (a flapping link, a loaded host) leaves one
+// row: each registration replaces its dead row. The rule is by name and credential, so the
+// other node's row stays.
+TEST(Coordinator, FlappingNodeLeavesOneRow) {
+    auto opts = fastOptions(1);
+    Coordinator c(opts);
+    FakeNode a(c, "a", 0.1);
+    a.start();
+    std::string lastId;
+    for (int flap = 0; flap < 5; ++flap) {
+        FakeNode b(c, "b", 0.1);
+        b.start();
+        lastId = b.id();
+        ASSERT_TRUE(c.waitForActiveNodes(2, 5s));
+        b.silence();  // dead after 150 ms
+        ASSERT_TRUE(b.sink().waitClosed(5s)) << "flap " << flap << ": never declared dead";
+    }
+    FakeNode b(c, "b", 0.1);
+    b.start();
+    ASSERT_TRUE(c.waitForActiveNodes(2, 5s));
+    const auto table = c.nodeTable();
+    ASSERT_EQ(table.size(), 2u);
+    EXPECT_EQ(table[0].name, "a");
+    EXPECT_EQ(table[1].name, "b");
+    EXPECT_EQ(table[1].id, b.id());
+    EXPECT_EQ(table[1].state, NodeState::Active);
+    EXPECT_EQ(c.stats().nodesDied, 5u);
+    EXPECT_EQ(c.stats().deadRowsPruned, 5u);
+    // The dead ids stay dead: an old id cannot come back.
+    lightbox::cluster::Heartbeat hb;
+    hb.nodeId = lastId;
+    EXPECT_THROW(c.heartbeat(hb), lightbox::cluster::TransportError);
+}
+
+// Dead rows of nodes that never come back are pruned: at most maxDeadRows stay, the longest
+// dead go first, and none outlives deadRowLifetime.
+TEST(Coordinator, DeadRowsArePrunedByCountAndAge) {
+    auto opts = fastOptions(1);
+    opts.deadAfter = 60s;
+    opts.maxDeadRows = 3;
+    opts.deadRowLifetime = 400ms;
+    Coordinator c(opts);
+    std::vector<std::string> ids;
+    for (int i = 0; i < 6; ++i) {
+        lightbox::cluster::NodeCapabilities caps;
+        caps.name = "gone-" + std::to_string(i);
+        ids.push_back(c.registerNode(caps).nodeId);
+        c.workStreamOpened(ids.back(), std::make_shared<RecordingSink>());
+        c.workStreamClosed(ids.back());  // dead at once
+    }
+    // Over the cap at once; past the lifetime on the monitor's next poll after it (the bound
+    // of the wait is only a failure's).
+    const auto table = c.nodeTable();
+    ASSERT_EQ(table.size(), 3u);
+    EXPECT_EQ(table[0].id, ids[3]) << "the longest dead went first";
+    auto rows = [&] { return c.nodeTable().size(); };
+    for (int i = 0; i < 60000 && rows() > 0; ++i) std::this_thread::sleep_for(1ms);
+    EXPECT_EQ(rows(), 0u) << "dead rows outlived their lifetime";
+    EXPECT_EQ(c.stats().deadRowsPruned, 6u);
+}
+
+// A node row belongs to the caller that registered it: another connection or credential can
+// neither heartbeat, open its stream nor send its tiles; the owner's stream is untouched.
+TEST(Coordinator, ANodeIdIsBoundToItsCallersCredentialAndConnection) {
+    auto opts = fastOptions(1);
+    opts.deadAfter = 60s;
+    Coordinator c(opts);
+    const lightbox::cluster::Caller owner{"node-a", "ipv4:10.0.0.5:40001"};
+    lightbox::cluster::NodeCapabilities caps;
+    caps.name = "node-a";
+    const auto id = c.registerNode(caps, owner).nodeId;
+    auto sink = std::make_shared<RecordingSink>();
+    c.workStreamOpened(id, sink, owner);
+    for (const lightbox::cluster::Caller& other :
+         {lightbox::cluster::Caller{"node-a", "ipv4:10.0.0.9:40002"},
+          lightbox::cluster::Caller{"node-b", "ipv4:10.0.0.5:40001"}, lightbox::cluster::Caller{}}) {
+        lightbox::cluster::Heartbeat hb;
+        hb.nodeId = id;
+        EXPECT_THROW(c.heartbeat(hb, other), lightbox::cluster::ForeignNodeError);
+        auto thief = std::make_shared<RecordingSink>();
+        EXPECT_THROW(c.workStreamOpened(id, thief, other), lightbox::cluster::ForeignNodeError);
+        EXPECT_TRUE(thief->closed());
+        RenderedTile t;
+        t.nodeId = id;
+        EXPECT_THROW(c.tileReceived(t, other), lightbox::cluster::ForeignNodeError);
+    }
+    EXPECT_FALSE(sink->closed()) << "the owner's stream was taken";
+    EXPECT_EQ(c.stats().droppedForeign, 3u);
+    const auto e1 = submitSmall(c);
+    EXPECT_TRUE(sink->waitUntil([&](const auto& o) { return !o.empty() && o.back().order.scene.epoch == e1; }, 5s));
+    lightbox::cluster::Heartbeat hb;
+    hb.nodeId = id;
+    EXPECT_NO_THROW(c.heartbeat(hb, owner));
+    EXPECT_EQ(c.nodeTable()[0].credential, "node-a");
+}

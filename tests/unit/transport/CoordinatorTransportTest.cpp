@@ -18,15 +18,17 @@ namespace {
 /// Records what the transport hands it; knows the nodes it registered.
 class RecordingCoordinator : public cluster::CoordinatorService {
 public:
-    cluster::Registration registerNode(const cluster::NodeCapabilities& caps) override {
+    cluster::Registration registerNode(const cluster::NodeCapabilities& caps,
+                                       const cluster::Caller& caller) override {
         std::lock_guard lock(m);
         registered.push_back(caps);
+        callers.push_back(caller);
         const std::string id = "node-" + std::to_string(registered.size());
         known[id] = true;
         return {id, std::chrono::milliseconds(175)};
     }
-    void workStreamOpened(const std::string& nodeId,
-                          std::shared_ptr<cluster::WorkOrderSink> sink) override {
+    void workStreamOpened(const std::string& nodeId, std::shared_ptr<cluster::WorkOrderSink> sink,
+                          const cluster::Caller&) override {
         std::lock_guard lock(m);
         if (!known.count(nodeId)) throw cluster::TransportError("unknown node " + nodeId);
         sinks[nodeId] = std::move(sink);
@@ -37,12 +39,12 @@ public:
         closed.push_back(nodeId);
         cv.notify_all();
     }
-    void heartbeat(const cluster::Heartbeat& beat) override {
+    void heartbeat(const cluster::Heartbeat& beat, const cluster::Caller&) override {
         std::lock_guard lock(m);
         if (!known.count(beat.nodeId)) throw cluster::TransportError("unknown node " + beat.nodeId);
         beats.push_back(beat);
     }
-    void tileReceived(cluster::RenderedTile tile) override {
+    void tileReceived(cluster::RenderedTile tile, const cluster::Caller&) override {
         std::lock_guard lock(m);
         tiles.push_back(std::move(tile));
         cv.notify_all();
@@ -64,6 +66,7 @@ public:
     std::mutex m;
     std::condition_variable cv;
     std::vector<cluster::NodeCapabilities> registered;
+    std::vector<cluster::Caller> callers;
     std::map<std::string, bool> known;
     std::map<std::string, std::shared_ptr<cluster::WorkOrderSink>> sinks;
     std::vector<std::string> closed;

@@ -22,16 +22,18 @@ namespace {
 /// Counts the calls that reach the coordinator: a refused call must not.
 class CountingCoordinator : public cluster::CoordinatorService {
 public:
-    cluster::Registration registerNode(const cluster::NodeCapabilities&) override {
+    cluster::Registration registerNode(const cluster::NodeCapabilities&,
+                                       const cluster::Caller&) override {
         ++calls;
         return {"node-1", std::chrono::milliseconds(250)};
     }
-    void workStreamOpened(const std::string&, std::shared_ptr<cluster::WorkOrderSink>) override {
+    void workStreamOpened(const std::string&, std::shared_ptr<cluster::WorkOrderSink>,
+                          const cluster::Caller&) override {
         ++calls;
     }
     void workStreamClosed(const std::string&) override {}
-    void heartbeat(const cluster::Heartbeat&) override { ++calls; }
-    void tileReceived(cluster::RenderedTile) override { ++calls; }
+    void heartbeat(const cluster::Heartbeat&, const cluster::Caller&) override { ++calls; }
+    void tileReceived(cluster::RenderedTile, const cluster::Caller&) override { ++calls; }
     std::atomic<int> calls{0};
 };
 

@@ -15,6 +15,7 @@
 #include <fstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace lightbox::test {
 
@@ -31,15 +32,18 @@ struct DevCredentials {
     fs::path token() const { return dir / "token"; }
 };
 
-/// Runs the script into `dir` (once per folder and process).
-inline DevCredentials makeCredentials(const std::string& name) {
+/// Runs the script into `dir` (once per folder and process), with `extra` arguments.
+inline DevCredentials makeCredentials(const std::string& name,
+                                      const std::vector<std::string>& extra = {}) {
     const fs::path dir =
         fs::temp_directory_path() / ("lightbox-test-ca-" + name + "-" + std::to_string(::getpid()));
     if (!fs::exists(dir / "token")) {
         lightbox::test::removeAtExit(dir);
-        const auto r =
-            runProcess({"/bin/bash", std::string(LIGHTBOX_SOURCE_DIR) + "/deploy/make-dev-ca.sh",
-                        dir.string()});
+        std::vector<std::string> argv{"/bin/bash",
+                                      std::string(LIGHTBOX_SOURCE_DIR) + "/deploy/make-dev-ca.sh",
+                                      dir.string()};
+        argv.insert(argv.end(), extra.begin(), extra.end());
+        const auto r = runProcess(argv);
         if (r.exitCode != 0) throw std::runtime_error("make-dev-ca.sh failed: " + r.err);
     }
     return {dir};

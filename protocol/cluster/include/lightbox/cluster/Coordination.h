@@ -20,6 +20,14 @@ public:
     using std::runtime_error::runtime_error;
 };
 
+/// A call that names a node registered by another credential or over another connection: one
+/// node cannot heartbeat, open a stream or send tiles as another (the transport answers
+/// PERMISSION_DENIED; a node that gets it registers again).
+class ForeignNodeError : public TransportError {
+public:
+    using TransportError::TransportError;
+};
+
 /// The server ended a node's work stream on purpose (WorkOrderSink::close: drain or removal),
 /// as opposed to a failure or a server going away: the node should not register again at once.
 class StreamClosedError : public TransportError {
@@ -36,6 +44,17 @@ struct NodeCapabilities {
     std::uint64_t gpuPoolBudgetBytes = 0;  ///< brick pool budget the node will use
     std::uint64_t hostMemoryBytes = 0;
     int cpuThreads = 0;
+};
+
+/// Who makes a call, as the transport authenticated it. A node row is bound to the caller that
+/// registered it: later calls for that node id must come from the same principal over the same
+/// connection.
+struct Caller {
+    /// The credential's identity: a per-node token's name, else the client certificate's common
+    /// name under mTLS, else "" (a token shared by every node, or an in-process caller).
+    std::string principal;
+    /// The transport connection the call came on (gRPC: the peer address and port); "" in-process.
+    std::string connection;
 };
 
 struct Registration {
@@ -97,18 +116,23 @@ public:
 };
 
 /// The server's side: the transport calls these (credentials already checked), from its own
-/// threads, concurrently. The coordinator (server/coordinator) implements it.
+/// threads, concurrently. The coordinator (server/coordinator) implements it. `caller` is who
+/// the transport authenticated (empty for in-process callers); calls naming a node id that
+/// `caller` did not register throw ForeignNodeError.
 class CoordinatorService {
 public:
     virtual ~CoordinatorService() = default;
-    virtual Registration registerNode(const NodeCapabilities& caps) = 0;
+    virtual Registration registerNode(const NodeCapabilities& caps, const Caller& caller = {}) = 0;
     /// The node opened its work stream; orders go through `sink` until workStreamClosed.
-    virtual void workStreamOpened(const std::string& nodeId, std::shared_ptr<WorkOrderSink> sink) = 0;
+    virtual void workStreamOpened(const std::string& nodeId, std::shared_ptr<WorkOrderSink> sink,
+                                  const Caller& caller = {}) = 0;
+    /// The transport's stream for the node ended (only the transport calls it, for a stream
+    /// it had opened with workStreamOpened).
     virtual void workStreamClosed(const std::string& nodeId) = 0;
     /// Throws TransportError for an unknown node id (the transport answers NOT_FOUND, and the
     /// node registers again).
-    virtual void heartbeat(const Heartbeat& beat) = 0;
-    virtual void tileReceived(RenderedTile tile) = 0;
+    virtual void heartbeat(const Heartbeat& beat, const Caller& caller = {}) = 0;
+    virtual void tileReceived(RenderedTile tile, const Caller& caller = {}) = 0;
 };
 
 /// The node's side of the same conversation (the transport implements it). Calls throw

@@ -46,6 +46,7 @@ std::string_view nodeStateName(NodeState s);
 /// One row of the control page's node table.
 struct NodeRow {
     std::string id, name;
+    std::string credential;  ///< the principal that registered it (Caller::principal)
     NodeState state = NodeState::Joining;
     std::vector<int> images;  ///< assigned in the newest dispatched epoch
     double meanTileMs = 0;    ///< the coordinator's running mean of the node's tile times
@@ -66,9 +67,11 @@ struct CoordinatorStats {
     std::uint64_t droppedUnassigned = 0;  ///< image not assigned to that node for that epoch
     std::uint64_t droppedBadSize = 0;     ///< size or byte count not the display's
     std::uint64_t droppedDuplicate = 0;   ///< image already received for that epoch
+    std::uint64_t droppedForeign = 0;     ///< sent over another node's credential or connection
     std::uint64_t reassignments = 0;      ///< re-issue events (a node died holding work)
     std::uint64_t reassignedImages = 0;
     std::uint64_t nodesDied = 0;
+    std::uint64_t deadRowsPruned = 0;  ///< dead rows dropped (replaced, aged out or over the cap)
     /// Complete frames not handed to the consumer because it was still busy with older ones
     /// and newer ones had completed (the backlog is capped at maxPendingEpochs).
     std::uint64_t framesSkipped = 0;
@@ -81,6 +84,11 @@ struct CoordinatorOptions {
     int expectedNodes = 1;
     int maxPendingEpochs = 4;
     RebalanceConfig rebalance;
+    /// Dead rows stay in the node table (with their reason) until the same node registers
+    /// again, until they have been dead this long, or while more than maxDeadRows are dead
+    /// (the longest dead go first).
+    std::chrono::milliseconds deadRowLifetime{std::chrono::minutes(10)};
+    int maxDeadRows = 16;
 
     static CoordinatorOptions from(const ClusterConfig& c);
 };
@@ -96,14 +104,23 @@ public:
     Coordinator& operator=(const Coordinator&) = delete;
 
     // cluster::CoordinatorService
-    cluster::Registration registerNode(const cluster::NodeCapabilities& caps) override;
-    /// Throws TransportError for an unknown or dead node (its sink is closed).
-    void workStreamOpened(const std::string& nodeId,
-                          std::shared_ptr<cluster::WorkOrderSink> sink) override;
+    /// A node that registers again replaces its own rows: every dead row of the same name and
+    /// principal, and, for a per-node principal (non-empty), its living rows too (one
+    /// credential is one node: a restarted node's old row is gone at once, its images
+    /// re-issued).
+    cluster::Registration registerNode(const cluster::NodeCapabilities& caps,
+                                       const cluster::Caller& caller = {}) override;
+    /// Throws TransportError for an unknown or dead node (its sink is closed), ForeignNodeError
+    /// when `caller` is not the one that registered it (the sink is closed, the node's own
+    /// stream is untouched).
+    void workStreamOpened(const std::string& nodeId, std::shared_ptr<cluster::WorkOrderSink> sink,
+                          const cluster::Caller& caller = {}) override;
     void workStreamClosed(const std::string& nodeId) override;
-    /// Throws TransportError for an unknown or dead node: it must register again.
-    void heartbeat(const cluster::Heartbeat& beat) override;
-    void tileReceived(cluster::RenderedTile tile) override;
+    /// Throws TransportError for an unknown or dead node: it must register again;
+    /// ForeignNodeError for another caller's node.
+    void heartbeat(const cluster::Heartbeat& beat, const cluster::Caller& caller = {}) override;
+    /// ForeignNodeError for a tile naming another caller's node (dropped, counted).
+    void tileReceived(cluster::RenderedTile tile, const cluster::Caller& caller = {}) override;
 
     /// A new epoch (strictly increasing, from 1), sent to the active nodes at once (or once
     /// expectedNodes are active). Throws display::ConfigError for a display it cannot parse.
@@ -155,6 +172,8 @@ private:
         int epochTiles = 0;
         std::uint64_t tilesAccepted = 0;
         std::string reason;
+        cluster::Caller caller;  ///< who registered it: every later call must be the same
+        Clock::time_point diedAt;
     };
 
     struct Pending {
@@ -199,6 +218,10 @@ private:
     void closeDrained();
     void queueClose(Node& n, bool rejoin = false);
     void markDead(Node& n, const std::string& reason);
+    /// Throws ForeignNodeError unless `caller` registered `n`.
+    void requireOwner(const Node& n, const cluster::Caller& caller) const;
+    /// Drops dead rows by the rule of CoordinatorOptions::deadRowLifetime / maxDeadRows.
+    void pruneDead(Clock::time_point now);
 
     void flushOrders();
     void monitorLoop();
