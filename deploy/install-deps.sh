@@ -27,9 +27,9 @@ packages=(
   # iproute2 (tc netem in the failover tests)
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler openssl libssl-dev
   libglfw3-dev iproute2
-  # the control page: HTTPS (cpp-httplib over OpenSSL), password hashing (libsodium's Argon2id),
-  # the 3D mouse (libusb)
-  libcpp-httplib-dev libsodium-dev libusb-1.0-0-dev
+  # the control page: HTTPS (Boost.Beast over OpenSSL; cpp-httplib as the tests' client),
+  # password hashing (libsodium's Argon2id), the 3D mouse (libusb)
+  libboost-dev libcpp-httplib-dev libsodium-dev libusb-1.0-0-dev
   # the control page's browser tests: Debian's Chromium driven by playwright-core under node
   chromium nodejs
 )

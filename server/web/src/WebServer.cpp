@@ -1,15 +1,17 @@
-/// @brief WebServer: cpp-httplib SSLServer, a guarded router and the control API endpoints.
+/// @brief WebServer: a guarded router over HttpsServer, the page's files and the control API.
 #include "lightbox/web/WebServer.h"
 
 #include "lightbox/display/DisplayModel.h"
 #include "lightbox/display/Scene.h"
 #include "lightbox/web/Errors.h"
 
-#include <httplib.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <fstream>
+#include <sstream>
 #include <functional>
+#include <map>
 #include <optional>
 #include <regex>
 
@@ -31,18 +33,18 @@ std::string oneLine(std::string s) {
     return s;
 }
 
-void sendJson(httplib::Response& res, int status, const json& body) {
+void sendJson(HttpResponse& res, int status, const json& body) {
     res.status = status;
-    res.set_header("Cache-Control", "no-store");
-    res.set_content(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
+    res.setHeader("Cache-Control", "no-store");
+    res.setContent(body.dump(-1, ' ', false, json::error_handler_t::replace), "application/json");
 }
 
-void sendError(httplib::Response& res, int status, const std::string& message) {
+void sendError(HttpResponse& res, int status, const std::string& message) {
     sendJson(res, status, {{"error", oneLine(message)}});
 }
 
-std::string cookieValue(const httplib::Request& req, const std::string& name) {
-    const std::string header = req.get_header_value("Cookie");
+std::string cookieValue(const HttpRequest& req, const std::string& name) {
+    const std::string header = req.header("Cookie");
     std::size_t pos = 0;
     while (pos < header.size()) {
         std::size_t end = header.find(';', pos);
@@ -135,8 +137,8 @@ enum class Access { Public, User, Admin };
 
 /// One API request being served: its session and body, and what the audit line records.
 struct Call {
-    const httplib::Request& req;
-    httplib::Response& res;
+    const HttpRequest& req;
+    HttpResponse& res;
     std::optional<Session> session;
     json body;
     json audit = json::object();
@@ -144,48 +146,104 @@ struct Call {
     const std::string& user() const { return session->account.name; }
 };
 
+/// The page's files by extension; module scripts need a JavaScript type under nosniff.
+std::string contentTypeOf(const fs::path& file) {
+    static const std::map<std::string, std::string> types{
+        {".html", "text/html"},       {".js", "text/javascript"},  {".mjs", "text/javascript"},
+        {".css", "text/css"},         {".json", "application/json"}, {".png", "image/png"},
+        {".jpg", "image/jpeg"},       {".svg", "image/svg+xml"},   {".ico", "image/x-icon"},
+        {".txt", "text/plain"}};
+    auto it = types.find(file.extension().string());
+    return it == types.end() ? "application/octet-stream" : it->second;
+}
+
 struct WebServer::Impl {
     WebServer& owner;
     ControlBackend& backend;
     LoginThrottle throttle;
-    httplib::SSLServer server;
+    fs::path pageDir;
+    using Handler = std::function<void(Call&)>;
+    struct Route {
+        std::string method;
+        std::regex pattern;
+        std::function<void(HttpRequest&, HttpResponse&)> handler;
+    };
+    std::vector<Route> routes;
+    HttpsServer server;
 
     Impl(WebServer& o, ControlBackend& b, const WebConfig& c)
         : owner(o),
           backend(b),
           throttle(c.loginThrottle),
-          server(c.certFile.c_str(), c.keyFile.c_str()) {}
+          pageDir(c.pageDir),
+          server(c.certFile, c.keyFile, c.limits,
+                 [this](HttpRequest& req, HttpResponse& res) { handle(req, res); }) {}
 
-    using Handler = std::function<void(Call&)>;
+    /// Every request: the security headers, then the first route whose method and pattern
+    /// match, else the page's files, else 404.
+    void handle(HttpRequest& req, HttpResponse& res) {
+        res.setHeader("X-Content-Type-Options", "nosniff");
+        res.setHeader("X-Frame-Options", "DENY");
+        res.setHeader("Referrer-Policy", "no-referrer");
+        res.setHeader("Strict-Transport-Security", "max-age=31536000");
+        res.setHeader("Content-Security-Policy",
+                      "default-src 'self'; img-src 'self' blob: data:; frame-ancestors 'none'");
+        for (const auto& r : routes) {
+            std::smatch m;
+            if (r.method != req.method || !std::regex_match(req.path, m, r.pattern)) continue;
+            for (const auto& part : m) req.matches.push_back(part.str());
+            return r.handler(req, res);
+        }
+        if (req.method == "GET" && req.path.rfind("/api/", 0) != 0 && servePageFile(req, res))
+            return;
+        if (req.path.rfind("/api/", 0) == 0) return sendError(res, 404, "no such resource");
+        res.status = 404;
+        res.setContent("no such resource\n", "text/plain");
+    }
+
+    /// A file of the page folder (no "..", no hidden files); false when there is none.
+    bool servePageFile(const HttpRequest& req, HttpResponse& res) {
+        if (pageDir.empty()) return false;
+        std::string rel = req.path.substr(1);
+        if (rel.empty() || rel.back() == '/') rel += "index.html";
+        fs::path file = pageDir;
+        std::istringstream parts(rel);
+        for (std::string part; std::getline(parts, part, '/');) {
+            if (part.empty() || part[0] == '.' || part.find('\\') != std::string::npos)
+                return false;
+            file /= part;
+        }
+        std::error_code ec;
+        if (!fs::is_regular_file(file, ec)) return false;
+        std::ifstream in(file, std::ios::binary);
+        std::ostringstream content;
+        content << in.rdbuf();
+        if (!in) return false;
+        res.status = 200;
+        res.setContent(content.str(), contentTypeOf(file));
+        return true;
+    }
 
     /// Registers a route: session, CSRF and role checks first, then the handler; backend
     /// exceptions become JSON errors; `action` non-empty: an audit line with the outcome.
     void route(const std::string& method, const std::string& pattern, Access access,
                const std::string& action, Handler handler) {
-        auto wrapped = [this, method, access, action, handler](const httplib::Request& req,
-                                                               httplib::Response& res) {
-            serve(method, access, action, handler, req, res);
-        };
-        if (method == "GET")
-            server.Get(pattern, wrapped);
-        else if (method == "POST")
-            server.Post(pattern, wrapped);
-        else if (method == "DELETE")
-            server.Delete(pattern, wrapped);
-        else
-            throw std::logic_error("unsupported method " + method);
+        routes.push_back({method, std::regex(pattern),
+                          [this, method, access, action, handler](HttpRequest& req,
+                                                                  HttpResponse& res) {
+                              serve(method, access, action, handler, req, res);
+                          }});
     }
 
     void serve(const std::string& method, Access access, const std::string& action,
-               const Handler& handler, const httplib::Request& req, httplib::Response& res) {
+               const Handler& handler, const HttpRequest& req, HttpResponse& res) {
         Call call{req, res, std::nullopt, json(), json::object(), {}};
-        for (std::size_t i = 0; i < req.matches.size(); ++i)
-            call.matches.push_back(req.matches[i].str());
+        call.matches = req.matches;
         if (access != Access::Public) {
             call.session = owner.sessions_->touch(cookieValue(req, kCookie));
             if (!call.session) return sendError(res, 401, "not logged in or session expired");
             if (changesState(method) &&
-                !SessionStore::csrfMatches(*call.session, req.get_header_value("X-CSRF-Token")))
+                !SessionStore::csrfMatches(*call.session, req.header("X-CSRF-Token")))
                 return sendError(res, 403, "missing or wrong X-CSRF-Token header");
             if (access == Access::Admin && call.session->account.role != Role::Admin) {
                 if (!action.empty())
@@ -196,7 +254,7 @@ struct WebServer::Impl {
         int status = 200;
         try {
             if (method == "POST" && !req.body.empty()) {
-                const std::string type = req.get_header_value("Content-Type");
+                const std::string type = req.header("Content-Type");
                 if (type.rfind("application/json", 0) != 0)
                     throw BadRequestError("request body must be application/json");
                 call.body = json::parse(req.body);
@@ -244,15 +302,15 @@ struct WebServer::Impl {
                                  call.audit);
     }
 
-    void login(const httplib::Request& req, httplib::Response& res) {
-        const std::string& address = req.remote_addr;
+    void login(const HttpRequest& req, HttpResponse& res) {
+        const std::string& address = req.remoteAddress;
         if (!throttle.allowed(address)) {
             owner.audit_->record("", "login", "refused: throttled", {{"address", address}});
             return sendError(res, 429, "too many failed logins; try again later");
         }
         json body;
         try {
-            if (req.get_header_value("Content-Type").rfind("application/json", 0) != 0)
+            if (req.header("Content-Type").rfind("application/json", 0) != 0)
                 return sendError(res, 415, "request body must be application/json");
             body = json::parse(req.body);
             stringField(body, "name");
@@ -273,7 +331,7 @@ struct WebServer::Impl {
         throttle.succeeded(address);
         Session s = owner.sessions_->create(*account);
         owner.audit_->record(account->name, "login", "ok", {{"address", address}});
-        res.set_header("Set-Cookie",
+        res.setHeader("Set-Cookie",
                        sessionCookie(s.id, owner.sessions_->config().absoluteTimeout));
         sendJson(
             res, 200,
@@ -281,12 +339,11 @@ struct WebServer::Impl {
     }
 
     void registerRoutes(const WebConfig& config) {
-        server.Post("/api/login", [this](const httplib::Request& req, httplib::Response& res) {
-            login(req, res);
-        });
+        routes.push_back({"POST", std::regex("/api/login"),
+                          [this](HttpRequest& req, HttpResponse& res) { login(req, res); }});
         route("POST", "/api/logout", Access::User, "logout", [this](Call& c) {
             owner.sessions_->remove(c.session->id);
-            c.res.set_header("Set-Cookie", std::string(kCookie) +
+            c.res.setHeader("Set-Cookie", std::string(kCookie) +
                                                "=; Path=/; Max-Age=0; Secure; HttpOnly; "
                                                "SameSite=Strict");
             sendJson(c.res, 200, {{"ok", true}});
@@ -350,11 +407,12 @@ struct WebServer::Impl {
                 if (!jpeg || !jpeg->bytes || jpeg->bytes->empty())
                     throw NotFoundError("no image composed yet for output '" + c.matches[1] + "'");
                 c.res.status = 200;
-                c.res.set_header("Cache-Control", "no-store");
+                c.res.setHeader("Cache-Control", "no-store");
                 // The page compares it with the epoch it sent to know when a change shows.
-                c.res.set_header("X-Lightbox-Epoch", std::to_string(jpeg->epoch));
+                c.res.setHeader("X-Lightbox-Epoch", std::to_string(jpeg->epoch));
                 const auto& b = *jpeg->bytes;
-                c.res.set_content(reinterpret_cast<const char*>(b.data()), b.size(), "image/jpeg");
+                c.res.setContent(std::string(reinterpret_cast<const char*>(b.data()), b.size()),
+                                 "image/jpeg");
             });
         route("GET", "/api/outputs", Access::User, "", [this](Call& c) {
             json list = backend.outputs();
@@ -478,47 +536,9 @@ WebServer::WebServer(WebConfig config, ControlBackend& backend) : config_(std::m
     sessions_ = std::make_unique<SessionStore>(config_.sessions);
     audit_ = std::make_unique<AuditLog>(config_.dataDir / "audit.log");
     impl_ = std::make_unique<Impl>(*this, backend, config_);
-    auto& svr = impl_->server;
-    if (!svr.is_valid())
-        throw WebError("web server: cannot load certificate " + config_.certFile.string() +
-                       " with key " + config_.keyFile.string());
-    svr.set_payload_max_length(config_.maxBodyBytes);
-    svr.set_default_headers({
-        {"X-Content-Type-Options", "nosniff"},
-        {"X-Frame-Options", "DENY"},
-        {"Referrer-Policy", "no-referrer"},
-        {"Strict-Transport-Security", "max-age=31536000"},
-        {"Content-Security-Policy",
-         "default-src 'self'; img-src 'self' blob: data:; frame-ancestors 'none'"},
-    });
-    svr.set_error_handler(httplib::Server::HandlerWithResponse(
-        [](const httplib::Request& req, httplib::Response& res) {
-            if (!res.body.empty())
-                return httplib::Server::HandlerResponse::Unhandled;  // ours already
-            std::string message = res.status == 413   ? "request body too large"
-                                  : res.status == 404 ? "no such resource"
-                                                      : "HTTP error " + std::to_string(res.status);
-            if (req.path.rfind("/api/", 0) == 0 || res.status == 413)
-                sendError(res, res.status, message);
-            else
-                res.set_content(message + "\n", "text/plain");
-            return httplib::Server::HandlerResponse::Handled;
-        }));
-    svr.set_exception_handler(
-        [](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
-            sendError(res, 500, "internal error (see the server log)");
-        });
     impl_->registerRoutes(config_);
-    // The page's scripts are ES modules: with nosniff, browsers run them only with a
-    // JavaScript type.
-    svr.set_file_extension_and_mimetype_mapping("js", "text/javascript");
-    svr.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
-    svr.set_file_extension_and_mimetype_mapping("css", "text/css");
-    svr.set_file_extension_and_mimetype_mapping("html", "text/html");
-    if (!config_.pageDir.empty()) {
-        if (!svr.set_mount_point("/", config_.pageDir.string()))
-            throw WebError("web page folder not found: " + config_.pageDir.string());
-    }
+    if (!config_.pageDir.empty() && !fs::is_directory(config_.pageDir, ec))
+        throw WebError("web page folder not found: " + config_.pageDir.string());
 }
 
 WebServer::~WebServer() {
@@ -526,21 +546,16 @@ WebServer::~WebServer() {
 }
 
 void WebServer::start() {
-    auto& svr = impl_->server;
-    if (config_.port == 0)
-        port_ = svr.bind_to_any_port(config_.host);
-    else
-        port_ = svr.bind_to_port(config_.host, config_.port) ? config_.port : -1;
-    if (port_ <= 0)
-        throw WebError("web server cannot bind " + config_.host + ":" +
-                       std::to_string(config_.port));
-    thread_ = std::thread([&svr] { svr.listen_after_bind(); });
+    port_ = impl_->server.start(config_.host, config_.port);
     spdlog::info("control page on https://{}:{}/", config_.host, port_);
+}
+
+int WebServer::connections() const {
+    return impl_->server.connections();
 }
 
 void WebServer::stop() {
     if (impl_) impl_->server.stop();
-    if (thread_.joinable()) thread_.join();
 }
 
 }  // namespace lightbox::web

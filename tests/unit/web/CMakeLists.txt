@@ -8,6 +8,10 @@ lightbox_add_gtest(web_server_test SOURCES WebServerTest.cpp
   LIBS lightbox_web PkgConfig::HTTPLIB OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog
   LABELS web TIMEOUT 300)
 target_compile_definitions(web_server_test PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Hostile clients over raw TLS: bodies of every framing, slow heads, connection floods, suites.
+lightbox_add_gtest(web_http_limits_test SOURCES HttpLimitsTest.cpp
+  LIBS lightbox_web OpenSSL::SSL OpenSSL::Crypto LABELS web TIMEOUT 120)
+target_compile_definitions(web_http_limits_test PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # The page's pose maths and transfer-function point model, in node's own test runner (no
 # browser, no npm packages).
 find_program(LIGHTBOX_NODE_EXECUTABLE node)
@@ -31,3 +35,4 @@ if(LIGHTBOX_NODE_EXECUTABLE)
   set_tests_properties(web_page_browser_test PROPERTIES LABELS "web" TIMEOUT 240
     ENVIRONMENT "LIGHTBOX_PAGE_SERVER=$<TARGET_FILE:web_page_test_server>;LIGHTBOX_SOURCE_DIR=${CMAKE_SOURCE_DIR};PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1")
 endif()
+

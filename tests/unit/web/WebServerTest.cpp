@@ -143,7 +143,7 @@ protected:
         config.keyFile = caDir / "server.key";
         config.dataDir = dir / "data";
         config.ingestRoots = {root};
-        config.maxBodyBytes = 64 * 1024;
+        config.limits.maxBodyBytes = 64 * 1024;
         config.loginThrottle = {3, 300s};
         config.hashCost = HashCost::minimum();
     }

@@ -4,19 +4,21 @@
 #include "lightbox/web/AccountStore.h"
 #include "lightbox/web/AuditLog.h"
 #include "lightbox/web/ControlBackend.h"
+#include "lightbox/web/HttpServer.h"
 #include "lightbox/web/SessionStore.h"
 
 #include <cstddef>
 #include <filesystem>
 #include <memory>
 #include <string>
-#include <thread>
 #include <vector>
 
 namespace lightbox::web {
 
 struct WebConfig {
-    std::string host = "0.0.0.0";
+    /// The address to listen on; lightbox-server passes --web-host, by default the cluster
+    /// file's listen address.
+    std::string host = "127.0.0.1";
     int port = 8443;                 ///< 0: any free port (see WebServer::port())
     std::filesystem::path certFile;  ///< PEM server certificate (chain), e.g. server.pem
     std::filesystem::path keyFile;   ///< PEM private key
@@ -26,7 +28,8 @@ struct WebConfig {
     std::filesystem::path pageDir;
     /// Folders POST /api/ingest/folder may read from (after resolving symlinks).
     std::vector<std::filesystem::path> ingestRoots;
-    std::size_t maxBodyBytes = 1u << 20;  ///< larger request bodies: 413
+    /// Head and body sizes, deadlines, connection caps and threads (HttpServer.h).
+    HttpLimits limits;
     SessionConfig sessions;
     ThrottleConfig loginThrottle;
     HashCost hashCost;
@@ -47,6 +50,8 @@ public:
     void stop();
     /// The bound port (after start()).
     int port() const { return port_; }
+    /// Connections open now (accepted, not yet closed).
+    int connections() const;
 
     AccountStore& accounts() { return *accounts_; }
     SessionStore& sessions() { return *sessions_; }
@@ -59,7 +64,6 @@ private:
     std::unique_ptr<SessionStore> sessions_;
     std::unique_ptr<AuditLog> audit_;
     std::unique_ptr<Impl> impl_;
-    std::thread thread_;
     int port_ = 0;
 };
 
