@@ -208,6 +208,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         co.ingestBinary = jo.ingestBinary;
         control = std::make_unique<ServerControl>(co, library, coord, *driver, *latest, *jobs);
         web::WebConfig wc;
+        wc.host = o.webHost.empty() ? cfg.listenAddress : o.webHost;
         wc.port = *o.webPort;
         wc.certFile = cfg.tls.certFile;
         wc.keyFile = cfg.tls.keyFile;

@@ -27,6 +27,7 @@ struct ServerRunOptions {
 
     // The control page (issue 5); no page unless webPort is set.
     std::optional<int> webPort;                 ///< HTTPS port (0: a free one)
+    std::string webHost;                        ///< address the page listens on (default: the cluster's listen)
     std::filesystem::path webPortFile;          ///< the bound web port, for tests
     std::filesystem::path webData;              ///< accounts.json, audit.log (default: dataDir)
     std::filesystem::path webPage;              ///< the page's files (default: the source's)

@@ -67,6 +67,7 @@ int main(int argc, char** argv) {
     int webPort = -1;
     app.add_option("--web-port", webPort, "Serve the control page over HTTPS here (0: a free port)")
         ->check(CLI::Range(0, 65535));
+    app.add_option("--web-host", o.webHost, "Address the control page listens on (default: the cluster file's listen address)");
     app.add_option("--web-port-file", o.webPortFile, "Write the bound web port here");
     app.add_option("--web-data", o.webData, "Accounts and audit log folder (default: the data folder)");
     app.add_option("--web-page", o.webPage, "The page's files (default: the source tree's server/web/page)")

@@ -36,3 +36,11 @@ if(LIGHTBOX_NODE_EXECUTABLE)
     ENVIRONMENT "LIGHTBOX_PAGE_SERVER=$<TARGET_FILE:web_page_test_server>;LIGHTBOX_SOURCE_DIR=${CMAKE_SOURCE_DIR};PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1")
 endif()
 
+# lightbox-server's page listens on the cluster file's address (or --web-host) only.
+if(TARGET lightbox-server AND TARGET lightbox-ingest)
+  lightbox_add_gtest(web_listen_test SOURCES WebListenTest.cpp
+    LIBS OpenSSL::SSL OpenSSL::Crypto nlohmann_json::nlohmann_json LABELS web TIMEOUT 120)
+  target_compile_definitions(web_listen_test PRIVATE LIGHTBOX_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    LIGHTBOX_SERVER_BINARY="$<TARGET_FILE:lightbox-server>")
+  add_dependencies(web_listen_test lightbox-server lightbox-ingest)
+endif()
