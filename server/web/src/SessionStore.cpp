@@ -5,6 +5,8 @@
 
 #include <sodium.h>
 
+#include <algorithm>
+
 namespace lightbox::web {
 
 namespace {
@@ -87,34 +89,66 @@ bool SessionStore::csrfMatches(const Session& session, const std::string& presen
 LoginThrottle::LoginThrottle(ThrottleConfig config, ClockFn clock)
     : config_(config), clock_(std::move(clock)) {}
 
-bool LoginThrottle::allowed(const std::string& address) {
-    std::lock_guard lock(mutex_);
-    auto it = entries_.find(address);
-    if (it == entries_.end()) return true;
-    if (clock_() - it->second.windowStart >= config_.window) {
-        entries_.erase(it);
-        return true;
+namespace {
+// Bounds the tables: many addresses or made-up names cannot grow them without limit.
+constexpr std::size_t kMaxThrottleEntries = 4096;
+}  // namespace
+
+LoginThrottle::Entry* LoginThrottle::find(std::map<std::string, Entry>& map,
+                                          const std::string& key, Clock::time_point now) {
+    auto it = map.find(key);
+    if (it == map.end()) return nullptr;
+    if (now - it->second.last >= config_.forgetAfter) {
+        map.erase(it);
+        return nullptr;
     }
-    return it->second.failures < config_.maxFailures;
+    return &it->second;
 }
 
-void LoginThrottle::failed(const std::string& address) {
-    auto now = clock_();
-    std::lock_guard lock(mutex_);
-    if (entries_.size() >= 4096) {
-        // Many addresses failing: forget the ones whose window is over, so memory stays bounded.
-        for (auto it = entries_.begin(); it != entries_.end();)
-            it =
-                now - it->second.windowStart >= config_.window ? entries_.erase(it) : std::next(it);
-    }
-    auto& e = entries_[address];
-    if (e.failures == 0 || now - e.windowStart >= config_.window) e = {0, now};
-    ++e.failures;
+void LoginThrottle::prune(std::map<std::string, Entry>& map, int free, Clock::time_point now) {
+    if (map.size() < kMaxThrottleEntries) return;
+    for (auto it = map.begin(); it != map.end();)
+        it = now - it->second.last >= config_.forgetAfter ? map.erase(it) : std::next(it);
+    // Still full of recent keys: drop those that are not yet held back (they lose at most
+    // their free attempts), never the ones in backoff.
+    if (map.size() >= kMaxThrottleEntries)
+        for (auto it = map.begin(); it != map.end();)
+            it = it->second.attempts < free ? map.erase(it) : std::next(it);
 }
 
-void LoginThrottle::succeeded(const std::string& address) {
+std::optional<std::chrono::milliseconds> LoginThrottle::wait(const Entry* e, int free,
+                                                             Clock::time_point now) const {
+    if (!e || e->attempts < free) return std::nullopt;
+    const int doublings = std::min(e->attempts - free, 30);
+    auto delay = config_.baseDelay * (1LL << doublings);
+    if (delay > config_.maxDelay) delay = config_.maxDelay;
+    const auto until = e->last + delay;
+    if (now >= until) return std::nullopt;
+    return std::chrono::ceil<std::chrono::milliseconds>(until - now);
+}
+
+std::optional<std::chrono::milliseconds> LoginThrottle::begin(const std::string& address,
+                                                              const std::string& account) {
+    const auto now = clock_();
     std::lock_guard lock(mutex_);
-    entries_.erase(address);
+    const auto a = wait(find(addresses_, address, now), config_.freePerAddress, now);
+    const auto n = wait(find(accounts_, account, now), config_.freePerAccount, now);
+    if (a || n) return std::max(a.value_or(std::chrono::milliseconds(0)),
+                                n.value_or(std::chrono::milliseconds(0)));
+    prune(addresses_, config_.freePerAddress, now);
+    prune(accounts_, config_.freePerAccount, now);
+    for (Entry* e : {&addresses_[address], &accounts_[account]}) {
+        ++e->attempts;
+        e->last = now;
+    }
+    return std::nullopt;
+}
+
+void LoginThrottle::succeeded(const std::string& address, const std::string& account) {
+    std::lock_guard lock(mutex_);
+    accounts_.erase(account);
+    auto it = addresses_.find(address);
+    if (it != addresses_.end() && --it->second.attempts <= 0) addresses_.erase(it);
 }
 
 }  // namespace lightbox::web

@@ -302,12 +302,19 @@ struct WebServer::Impl {
                                  call.audit);
     }
 
+    /// 429 with Retry-After for a throttled attempt.
+    static void sendThrottled(HttpResponse& res, std::chrono::milliseconds wait) {
+        const long seconds = std::max<long>(1, static_cast<long>((wait.count() + 999) / 1000));
+        res.setHeader("Retry-After", std::to_string(seconds));
+        sendError(res, 429,
+                  "too many failed attempts; try again in " + std::to_string(seconds) + " s");
+    }
+
+    // The throttle's key for a typed name: bounded, since it is whatever the client sent.
+    static std::string nameKey(const std::string& name) { return name.substr(0, 128); }
+
     void login(const HttpRequest& req, HttpResponse& res) {
         const std::string& address = req.remoteAddress;
-        if (!throttle.allowed(address)) {
-            owner.audit_->record("", "login", "refused: throttled", {{"address", address}});
-            return sendError(res, 429, "too many failed logins; try again later");
-        }
         json body;
         try {
             if (req.header("Content-Type").rfind("application/json", 0) != 0)
@@ -320,15 +327,20 @@ struct WebServer::Impl {
         } catch (const BadRequestError& e) {
             return sendError(res, 400, e.what());
         }
-        auto account = owner.accounts_->verify(body["name"], body["password"]);
+        const std::string name = body["name"];
+        // Counted before the slow check, so parallel guesses cannot outrun the limit.
+        if (auto wait = throttle.begin(address, nameKey(name))) {
+            owner.audit_->record("", "login", "refused: throttled", {{"address", address}});
+            return sendThrottled(res, *wait);
+        }
+        auto account = owner.accounts_->verify(name, body["password"]);
         if (!account) {
-            throttle.failed(address);
             // The typed name is not recorded: users type passwords into it by mistake.
             owner.audit_->record("", "login", "refused: wrong name or password",
                                  {{"address", address}});
             return sendError(res, 401, "wrong name or password");
         }
-        throttle.succeeded(address);
+        throttle.succeeded(address, nameKey(name));
         Session s = owner.sessions_->create(*account);
         owner.audit_->record(account->name, "login", "ok", {{"address", address}});
         res.setHeader("Set-Cookie",
@@ -357,8 +369,12 @@ struct WebServer::Impl {
         route("POST", "/api/me/password", Access::User, "account.password", [this](Call& c) {
             const std::string& old = stringField(c.body, "old");
             const std::string& next = stringField(c.body, "new");
+            // The same throttle as logins: a stolen session must not become a password oracle.
+            if (auto wait = throttle.begin(c.req.remoteAddress, nameKey(c.user())))
+                return sendThrottled(c.res, *wait);
             if (!owner.accounts_->verify(c.user(), old))
                 throw BadRequestError("the current password is wrong");
+            throttle.succeeded(c.req.remoteAddress, nameKey(c.user()));
             owner.accounts_->setPassword(c.user(), next);
             owner.sessions_->removeAccount(c.user());
             sendJson(c.res, 200, {{"ok", true}});

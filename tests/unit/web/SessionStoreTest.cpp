@@ -91,26 +91,52 @@ TEST(SessionStore, CsrfMatchesOnlyTheSessionsToken) {
     EXPECT_FALSE(SessionStore::csrfMatches(a, a.id));
 }
 
-TEST(LoginThrottle, RefusesAfterFailuresUntilTheWindowEnds) {
+// The documented schedule: 5 free attempts per account, then 2 s, 4 s, 8 s, ... at most 5 min
+// after the last one; never longer, so the right password gets through.
+TEST(LoginThrottle, AccountsBackOffExponentiallyUpToACap) {
     ManualClock clock;
-    LoginThrottle t({3, 60s}, clock.fn());
-    for (int i = 0; i < 3; ++i) {
-        EXPECT_TRUE(t.allowed("10.0.0.1")) << i;
-        t.failed("10.0.0.1");
+    LoginThrottle t({}, clock.fn());
+    int address = 0;
+    auto from = [&] { return "10.0.0." + std::to_string(++address); };  // one per attempt
+    for (int i = 0; i < 5; ++i) EXPECT_FALSE(t.begin(from(), "admin")) << i;
+    std::vector<long> waits;
+    for (int i = 0; i < 10; ++i) {
+        auto w = t.begin(from(), "admin");
+        ASSERT_TRUE(w) << i;
+        waits.push_back(static_cast<long>(w->count()));
+        clock.now += *w - 1ms;
+        EXPECT_TRUE(t.begin(from(), "admin"));  // still held back, and not counted
+        clock.now += 1ms;
+        EXPECT_FALSE(t.begin(from(), "admin")) << i;  // the next attempt, counted
     }
-    EXPECT_FALSE(t.allowed("10.0.0.1"));
-    EXPECT_TRUE(t.allowed("10.0.0.2"));  // per address
-    clock.now += 59s;
-    EXPECT_FALSE(t.allowed("10.0.0.1"));
-    clock.now += 1s;
-    EXPECT_TRUE(t.allowed("10.0.0.1"));
-    // A success clears the count.
-    t.failed("10.0.0.2");
-    t.failed("10.0.0.2");
-    t.succeeded("10.0.0.2");
-    t.failed("10.0.0.2");
-    t.failed("10.0.0.2");
-    EXPECT_TRUE(t.allowed("10.0.0.2"));
+    EXPECT_EQ(waits, (std::vector<long>{2000, 4000, 8000, 16000, 32000, 64000, 128000, 256000,
+                                         300000, 300000}));
+    // Other accounts are not affected; the right password clears the account.
+    EXPECT_FALSE(t.begin(from(), "rad1"));
+    clock.now += 300s;
+    EXPECT_FALSE(t.begin(from(), "admin"));
+    t.succeeded("10.0.0.99", "admin");
+    for (int i = 0; i < 5; ++i) EXPECT_FALSE(t.begin(from(), "admin")) << i;
+    // An hour without attempts: forgotten.
+    EXPECT_TRUE(t.begin(from(), "admin"));
+    clock.now += 3600s;
+    EXPECT_FALSE(t.begin(from(), "admin"));
+}
+
+TEST(LoginThrottle, AddressesHaveTheirOwnLimitAndSuccessesDoNotResetIt) {
+    ManualClock clock;
+    LoginThrottle t({}, clock.fn());
+    // Guessing across names from one address: 20 free, then the address waits.
+    for (int i = 0; i < 20; ++i) EXPECT_FALSE(t.begin("10.0.0.1", "name" + std::to_string(i)));
+    auto w = t.begin("10.0.0.1", "fresh");
+    ASSERT_TRUE(w);
+    EXPECT_EQ(w->count(), 2000);
+    EXPECT_FALSE(t.begin("10.0.0.2", "fresh"));  // other addresses go on
+    // A right password from the address undoes only its own attempt.
+    clock.now += 2s;
+    EXPECT_FALSE(t.begin("10.0.0.1", "mine"));
+    t.succeeded("10.0.0.1", "mine");
+    EXPECT_TRUE(t.begin("10.0.0.1", "mine"));
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include "RecordingBackend.h"
 #include "TestData.h"
+#include "TlsTestClient.h"
 
 #include <httplib.h>
 #include <spdlog/sinks/ringbuffer_sink.h>
@@ -144,7 +145,8 @@ protected:
         config.dataDir = dir / "data";
         config.ingestRoots = {root};
         config.limits.maxBodyBytes = 64 * 1024;
-        config.loginThrottle = {3, 300s};
+        config.loginThrottle.freePerAccount = 3;
+        config.loginThrottle.freePerAddress = 6;
         config.hashCost = HashCost::minimum();
     }
     void TearDown() override {
@@ -629,7 +631,25 @@ TEST_F(WebServerTest, EveryAdminActionIsAuditedWithoutPatientData) {
             EXPECT_EQ(m.find(secret), std::string::npos) << m;
 }
 
-TEST_F(WebServerTest, FailedLoginsAreThrottledPerAddress) {
+/// POST /api/login from a chosen loopback source address: the status and Retry-After.
+std::pair<int, std::string> loginFrom(int port, const std::string& source, const std::string& name,
+                                      const std::string& password) {
+    lightbox::web::test::TlsOptions o;
+    o.source = source;
+    auto c = lightbox::web::test::TlsTestClient::connect(port, o);
+    if (!c) return {0, ""};
+    const std::string body = json{{"name", name}, {"password", password}}.dump();
+    c->write("POST /api/login HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\n"
+             "Content-Length: " +
+             std::to_string(body.size()) + "\r\n\r\n" + body);
+    const std::string res = c->readResponse();
+    std::string retry;
+    if (auto at = res.find("Retry-After: "); at != std::string::npos)
+        retry = res.substr(at + 13, res.find("\r\n", at) - at - 13);
+    return {lightbox::web::test::statusOf(res), retry};
+}
+
+TEST_F(WebServerTest, FailedLoginsAreThrottledAndTheAnswerSaysWhenToRetry) {
     start();
     Client c = client();
     for (int i = 0; i < 3; ++i) EXPECT_EQ(c.login("admin", "not the password"), 401) << i;
@@ -637,7 +657,59 @@ TEST_F(WebServerTest, FailedLoginsAreThrottledPerAddress) {
                       json{{"name", "admin"}, {"password", "admin password"}}.dump());
     EXPECT_EQ(res->status, 429);
     EXPECT_FALSE(res->has_header("Set-Cookie"));
-    errorOf(res);
+    EXPECT_EQ(res->get_header_value("Retry-After"), "2");  // the first backoff step
+    EXPECT_NE(errorOf(res).find("try again in 2 s"), std::string::npos);
+}
+
+// Sixteen wrong guesses at once from one address: each is counted before its Argon2 check, so
+// exactly the limit (3) is checked and the rest are refused unchecked.
+TEST_F(WebServerTest, ParallelWrongLoginsEvaluateAtMostTheLimit) {
+    config.hashCost = {3, 8u << 20};  // slow enough (tens of ms) that the guesses overlap
+    start();
+    std::vector<int> status(16);
+    std::vector<std::thread> guesses;
+    for (int i = 0; i < 16; ++i)
+        guesses.emplace_back([&, i] { status[i] = client().login("admin", "guess " + std::to_string(i)); });
+    for (auto& t : guesses) t.join();
+    EXPECT_EQ(std::count(status.begin(), status.end(), 401), 3);
+    EXPECT_EQ(std::count(status.begin(), status.end(), 429), 13);
+    int checked = 0;
+    for (const auto& line : auditLines())
+        checked += line["result"] == "refused: wrong name or password";
+    EXPECT_EQ(checked, 3);
+}
+
+TEST_F(WebServerTest, LoginLimitsHoldPerAccountAndPerAddress) {
+    start();
+    const int port = server->port();
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(loginFrom(port, "127.0.0.2", "admin", "wrong").first, 401);
+    // The account is held back from every address; other accounts from there are not.
+    EXPECT_EQ(loginFrom(port, "127.0.0.3", "admin", "admin password").first, 429);
+    EXPECT_EQ(loginFrom(port, "127.0.0.3", "rad1", "viewer password").first, 200);
+    // One address guessing across names: 6 free, then the right password from it waits too.
+    for (int i = 0; i < 6; ++i)
+        EXPECT_EQ(loginFrom(port, "127.0.0.4", "name" + std::to_string(i), "wrong").first, 401);
+    auto [status, retry] = loginFrom(port, "127.0.0.4", "rad1", "viewer password");
+    EXPECT_EQ(status, 429);
+    EXPECT_EQ(retry, "2");
+    EXPECT_EQ(loginFrom(port, "127.0.0.5", "rad1", "viewer password").first, 200);
+}
+
+// A session's owner (or whoever took the session) cannot try old passwords without limit.
+TEST_F(WebServerTest, TheOldPasswordCheckIsThrottledLikeLogins) {
+    start();
+    Client a = admin();
+    for (int i = 0; i < 3; ++i) {
+        auto res = a.send("POST", "/api/me/password",
+                          json{{"old", "guess " + std::to_string(i)}, {"new", "a new password"}}.dump());
+        EXPECT_EQ(res->status, 400) << i;
+    }
+    auto res = a.send("POST", "/api/me/password",
+                      json{{"old", "admin password"}, {"new", "a new password"}}.dump());
+    EXPECT_EQ(res->status, 429);
+    EXPECT_FALSE(res->get_header_value("Retry-After").empty());
+    EXPECT_EQ(client().login("admin", "admin password"), 429);  // one count per account
+    EXPECT_TRUE(server->accounts().verify("admin", "admin password"));  // unchanged
 }
 
 TEST_F(WebServerTest, PreviewEpochPresetsAndThePage) {

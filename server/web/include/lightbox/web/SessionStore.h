@@ -1,5 +1,5 @@
 /// @brief Login sessions (random 256-bit ids, idle and absolute expiry, CSRF tokens) and
-/// per-address login throttling.
+/// login throttling per address and per account.
 #pragma once
 
 #include "lightbox/web/AccountStore.h"
@@ -54,29 +54,45 @@ private:
     std::map<std::string, Session> sessions_;  // keyed by a hash of the id
 };
 
+/// Login throttling, per client address and per account name. Each attempt is counted when it
+/// starts, before the password is checked, and stays counted unless it succeeds. A key (an address
+/// or a name) that has `free` counted attempts may try again only after
+/// baseDelay * 2^(attempts - free), at most maxDelay, since its last attempt; a key whose last
+/// attempt is `forgetAfter` old starts over. With the defaults an account gets 5 free attempts,
+/// then waits 2 s, 4 s, 8 s, ... up to 5 min between attempts: never locked for longer than
+/// 5 min after the last wrong guess, and an online guesser gets at most 12 guesses an hour.
 struct ThrottleConfig {
-    int maxFailures = 5;                  ///< failed logins allowed per address per window
-    std::chrono::seconds window{5 * 60};  ///< counted from the first failure of the window
+    int freePerAccount = 5;
+    int freePerAddress = 20;  ///< higher: a ward behind one NAT address shares it
+    std::chrono::milliseconds baseDelay{2000};
+    std::chrono::milliseconds maxDelay{5 * 60 * 1000};
+    std::chrono::seconds forgetAfter{60 * 60};
 };
 
-/// Failed-login counting per client address: after maxFailures failures in a window, every
-/// login from that address is refused (even a right password) until the window ends.
 class LoginThrottle {
 public:
     explicit LoginThrottle(ThrottleConfig config = {}, ClockFn clock = Clock::now);
-    bool allowed(const std::string& address);
-    void failed(const std::string& address);
-    void succeeded(const std::string& address);
+    /// Counts one attempt for this address and account name before its password is checked.
+    /// Returns nullopt when it may go ahead, else how long until one may (nothing is counted).
+    std::optional<std::chrono::milliseconds> begin(const std::string& address,
+                                                   const std::string& account);
+    /// The attempt begun for these keys had the right password: the account's count is
+    /// cleared and the address's count no longer includes it.
+    void succeeded(const std::string& address, const std::string& account);
 
 private:
     struct Entry {
-        int failures = 0;
-        Clock::time_point windowStart;
+        int attempts = 0;
+        Clock::time_point last;
     };
+    std::optional<std::chrono::milliseconds> wait(const Entry* e, int free,
+                                                  Clock::time_point now) const;
+    Entry* find(std::map<std::string, Entry>& map, const std::string& key, Clock::time_point now);
+    void prune(std::map<std::string, Entry>& map, int free, Clock::time_point now);
     ThrottleConfig config_;
     ClockFn clock_;
     std::mutex mutex_;
-    std::map<std::string, Entry> entries_;
+    std::map<std::string, Entry> addresses_, accounts_;
 };
 
 }  // namespace lightbox::web
