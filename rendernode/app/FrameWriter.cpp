@@ -84,6 +84,7 @@ FrameWriter::FrameWriter(fs::path dir, const display::DisplayModel& d, RenderMod
       mode_(mode),
       window_(window),
       writeFloat_(writeFloat),
+      writeDepth_(writeFloat && mode == RenderMode::Endoscopy),
       grey_(isGrey(mode)),
       channels_(isGrey(mode) ? 1 : 3),
       outputOfImage_(std::size_t(d.imageCount()), -1),
@@ -93,6 +94,7 @@ FrameWriter::FrameWriter(fs::path dir, const display::DisplayModel& d, RenderMod
     if (d.kind == display::DisplayKind::Quilt) {
         Output o;
         o.stem = stem + "-000";
+        if (writeDepth_) o.depthStem = "depth-000";
         o.width = d.quilt.columns * d.quilt.viewWidth;
         o.height = d.quilt.rows * d.quilt.viewHeight;
         o.pending = int(images.size());
@@ -103,6 +105,7 @@ FrameWriter::FrameWriter(fs::path dir, const display::DisplayModel& d, RenderMod
     for (int i : images) {
         Output o;
         o.stem = stem + "-" + threeDigits(i);
+        if (writeDepth_) o.depthStem = "depth-" + threeDigits(i);
         o.width = d.imageWidth();
         o.height = d.imageHeight();
         o.pending = 1;
@@ -136,6 +139,7 @@ void FrameWriter::add(int image, const raycast::RenderedImage& r) {
     const std::size_t n = std::size_t(o.width) * std::size_t(o.height);
     const bool deferPng = grey_ && !window_;
     if (writeFloat_ && o.linear.empty()) o.linear.assign(n * std::size_t(channels_), 0.0f);
+    if (writeDepth_ && o.depth.empty()) o.depth.assign(n, -1.0f);
     if (deferPng && o.value.empty()) {
         o.value.assign(n, 0.0);
         o.hit.assign(n, 0);
@@ -157,6 +161,8 @@ void FrameWriter::add(int image, const raycast::RenderedImage& r) {
             } else {
                 o.rgba[dst] = raycast::toRgba8(px, mode_, w);
             }
+            if (writeDepth_ && px.hit && std::isfinite(px.depth) && px.depth >= 0)
+                o.depth[dst] = static_cast<float>(px.depth);
             if (writeFloat_) {
                 float* f = o.linear.data() + dst * std::size_t(channels_);
                 if (grey_) {
@@ -177,6 +183,12 @@ void FrameWriter::complete(Output& o) {
         brick::writeFileAtomically(path, encodePfm(o.width, o.height, channels_, o.linear));
         written_.push_back(path);
         o.linear = {};
+    }
+    if (!o.depth.empty()) {
+        const fs::path path = dir_ / (o.depthStem + ".pfm");
+        brick::writeFileAtomically(path, encodePfm(o.width, o.height, 1, o.depth));
+        written_.push_back(path);
+        o.depth = {};
     }
     if (!o.rgba.empty()) writePng(o, {});
 }

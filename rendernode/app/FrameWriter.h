@@ -33,7 +33,9 @@ public:
                 const std::vector<int>& images);
 
     /// Takes one rendered image. Its PFM, and its PNG where the grey window is already known
-    /// (colour modes, or a scene window), are written as soon as its output is complete.
+    /// (colour modes, or a scene window), are written as soon as its output is complete. With
+    /// writeFloat, the endoscopy mode also writes depth-NNN.pfm: one channel, the hit's
+    /// distance in mm along the ray, -1 where nothing is hit or the pixel has no ray.
     void add(int image, const raycast::RenderedImage& r);
     /// Writes the PNGs that waited for the frame's grey window.
     void finish();
@@ -56,6 +58,8 @@ private:
         std::vector<std::uint8_t> hit;
         std::vector<std::array<std::uint8_t, 4>> rgba;
         std::vector<float> linear;  ///< PFM values, top row first
+        std::string depthStem;      ///< "depth-NNN" where depth is written
+        std::vector<float> depth;   ///< mm along the ray, -1 where nothing is hit
         bool pngDone = false;
     };
     struct Placement {
@@ -71,6 +75,7 @@ private:
     display::RenderMode mode_;
     std::optional<display::WindowLevel> window_;
     bool writeFloat_;
+    bool writeDepth_;
     bool grey_;
     int channels_;
     std::vector<Output> outputs_;

@@ -14,7 +14,8 @@ using display::RenderMode;
 raycast::DenseVolume loadVolume(const RenderInputs& in) {
     const RenderMode mode = in.scene.mode;
     const bool labels = mode == RenderMode::Labels;
-    const bool gradients = mode == RenderMode::Dvr || mode == RenderMode::Iso;
+    const bool gradients =
+        mode == RenderMode::Dvr || mode == RenderMode::Iso || mode == RenderMode::Endoscopy;
     try {
         return raycast::loadLevel0(in.store, labels, gradients);
     } catch (const brick::StoreError& e) {

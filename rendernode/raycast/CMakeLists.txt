@@ -5,6 +5,7 @@ add_library(lightbox_raycast
   src/RayGeneration.cpp
   src/RayFrame.cpp
   src/EndoscopeCamera.cpp
+  src/FirstHit.cpp
   src/LevelOfDetail.cpp
   src/TransferFunction.cpp
   src/DenseVolume.cpp

@@ -33,6 +33,7 @@ std::string_view renderModeName(RenderMode mode) {
     case RenderMode::Xray: return "xray";
     case RenderMode::Iso: return "iso";
     case RenderMode::Labels: return "labels";
+    case RenderMode::Endoscopy: return "endoscopy";
     }
     return "?";
 }
@@ -100,7 +101,7 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
     const JsonReader r(j, source, "");
     r.allowOnly({"name", "description", "mode", "camera", "model", "transfer_function",
                  "window", "clip_planes", "quality", "shading", "iso", "labels",
-                 "boundary_enhancement", "view_dependent_transparency"});
+                 "boundary_enhancement", "view_dependent_transparency", "foreground"});
     Scene s;
     const std::string mode = r.string("mode", "dvr");
     if (mode == "dvr")
@@ -113,8 +114,11 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
         s.mode = RenderMode::Iso;
     else if (mode == "labels")
         s.mode = RenderMode::Labels;
+    else if (mode == "endoscopy")
+        s.mode = RenderMode::Endoscopy;
     else
-        r.fail("mode", "must be dvr, mip, xray, iso or labels (got \"" + mode + "\")");
+        r.fail("mode",
+               "must be dvr, mip, xray, iso, labels or endoscopy (got \"" + mode + "\")");
 
     if (r.has("camera")) s.camera = parseCamera(r.raw("camera"), source);
 
@@ -205,6 +209,18 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
         if (i.has("color")) {
             const auto c = i.numbers("color", 3);
             s.iso.color = {c[0], c[1], c[2]};
+        }
+    }
+
+    if (r.has("foreground")) {
+        const JsonReader f = r.child("foreground");
+        f.allowOnly({"threshold", "color"});
+        s.foreground.threshold = f.number("threshold", s.foreground.threshold);
+        if (f.has("color")) {
+            const auto c = f.numbers("color", 3);
+            for (double x : c)
+                if (x < 0 || x > 1) f.fail("color", "components must lie in [0, 1]");
+            s.foreground.color = {c[0], c[1], c[2]};
         }
     }
 

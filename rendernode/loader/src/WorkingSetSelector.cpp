@@ -27,7 +27,8 @@ ChannelNeeds channelsForMode(RenderMode mode, const brick::StoreMetadata& store)
     ChannelNeeds n;
     switch (mode) {
     case RenderMode::Dvr:
-    case RenderMode::Iso: n.gradient = store.hasGradient; break;
+    case RenderMode::Iso:
+    case RenderMode::Endoscopy: n.gradient = store.hasGradient; break;
     case RenderMode::Mip:
     case RenderMode::Xray: break;
     case RenderMode::Labels:

@@ -40,6 +40,9 @@ std::array<std::uint8_t, 4> toRgba8(const RayResult& r, display::RenderMode mode
         const std::uint8_t g = unorm8((r.value - w.lo) / (w.hi - w.lo));
         return {g, g, g, 255};
     }
+    // An endoscope image is opaque: black where nothing is hit or no ray leaves the lens.
+    if (mode == display::RenderMode::Endoscopy)
+        return {unorm8(r.color.r), unorm8(r.color.g), unorm8(r.color.b), 255};
     return {unorm8(r.color.r), unorm8(r.color.g), unorm8(r.color.b), unorm8(r.color.a)};
 }
 

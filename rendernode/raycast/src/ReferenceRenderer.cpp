@@ -3,6 +3,7 @@
 #include "lightbox/raycast/ReferenceRenderer.h"
 
 #include "lightbox/raycast/EndoscopeCamera.h"
+#include "lightbox/raycast/FirstHit.h"
 #include "lightbox/raycast/RayGeneration.h"
 
 #include <algorithm>
@@ -135,6 +136,23 @@ RayResult traceIso(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
     return r;
 }
 
+// The first crossing of the foreground threshold, exact inside its cell (FirstHit.h); a tip
+// inside tissue (at or above the threshold where the ray starts) hits at the start.
+RayResult traceEndoscopy(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
+                         const Interval& iv) {
+    RayResult r;
+    r.depth = -1;
+    const auto t = firstHit(v, ov, dv, iv.t0, iv.t1, s.foreground.threshold);
+    if (!t) return r;
+    const Vec3 pv = ov + dv * *t;
+    const auto& c = s.foreground.color;
+    r.color = shade(s.shading, {c[0], c[1], c[2], 1}, worldGradient(s, v, pv), dir);
+    r.value = sampleTrilinear(v, pv);
+    r.depth = *t;
+    r.hit = true;
+    return r;
+}
+
 RayResult traceDvr(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
                    Marching m) {
     // TF alpha is per reference step (one voxel); correct it for the actual step.
@@ -251,6 +269,7 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
     linear.m[3] = linear.m[7] = linear.m[11] = 0;
     s.axisGradientToWorld = display::transposeLinear(display::inverseAffine(linear));
     s.iso = scene.iso;
+    s.foreground = scene.foreground;
     s.labels = labelStyles(storeLabels ? *storeLabels : std::vector<brick::LabelInfo>{},
                            scene.labels);
     return s;
@@ -267,6 +286,12 @@ Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& r
                      {double(d[0]) - 0.5, double(d[1]) - 0.5, double(d[2]) - 0.5}, iv);
 }
 
+Vec3 surfaceNormal(const RenderSetup& s, const DenseVolume& v, Vec3 worldPoint) {
+    const Vec3 g = worldGradient(s, v, s.worldToVoxel.transformPoint(worldPoint));
+    const double n = length(g);
+    return n > 1e-12 ? g / n : Vec3{0, 0, 0};
+}
+
 RayResult noRayResult() {
     RayResult r;
     r.depth = -1;
@@ -276,7 +301,7 @@ RayResult noRayResult() {
 RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
     if (ray.empty()) return noRayResult();
     const Interval iv = volumeInterval(s, v, ray);
-    if (iv.empty()) return {};
+    if (iv.empty()) return s.mode == display::RenderMode::Endoscopy ? noRayResult() : RayResult{};
     const Vec3 ov = s.worldToVoxel.transformPoint(ray.origin);
     const Vec3 dv = s.worldToVoxel.transformVector(ray.dir);
     const Marching m = marching(iv, s.stepMm);
@@ -286,6 +311,7 @@ RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
     case display::RenderMode::Iso: return traceIso(s, v, ov, dv, ray.dir, m);
     case display::RenderMode::Dvr: return traceDvr(s, v, ov, dv, ray.dir, m);
     case display::RenderMode::Labels: return traceLabels(s, v, ov, dv, m);
+    case display::RenderMode::Endoscopy: return traceEndoscopy(s, v, ov, dv, ray.dir, iv);
     }
     return {};
 }

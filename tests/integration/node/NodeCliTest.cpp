@@ -1,5 +1,6 @@
 /// @brief lightbox-node end to end, as a process: the contract X-ray scene and MCOP projectors
 /// against closed-form line integrals (through the PFM files), the 96-projector frame, bad input.
+#include "BundledCt.h"
 #include "Subprocess.h"
 #include "TestData.h"
 #include "lightbox/brick/BrickStoreReader.h"
@@ -13,6 +14,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 #include <cstring>
 #include <fstream>
 #include <functional>
@@ -606,6 +608,111 @@ TEST_F(NodeCli, ColourModesWriteRgbPfmAndPresetsFollowTheSearchOrder) {
         EXPECT_GT(lit, 500);
         EXPECT_LE(worst, 1);
     }
+}
+
+TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
+    // A tube about x = y = 24 mm of radius 8 mm: air (-1000 .. -500) inside, tissue outside.
+    const double radius = 8;
+    const fs::path store = makeStore("tube", {48, 48, 48}, {1, 1, 1}, [&](V3 p) {
+        return -500 + 100 * (std::hypot(p[0] - 24, p[1] - 24) - radius);
+    });
+    // A 70 degree scope on the axis looking at the wall (every lens ray meets it in the grid).
+    const V3 eye{24.5, 23.5, 20};
+    const fs::path scene = writeText("endoscopy.json", R"({"mode": "endoscopy",
+        "camera": {"type": "endoscope", "eye": [24.5, 23.5, 20], "look_at": [24.5, 23.5, 30],
+                   "up": [0, 1, 0], "fov_deg": 60, "view_angle_deg": 70,
+                   "distortion": {"k1": -0.1, "k2": 0}},
+        "foreground": {"threshold": -500}})");
+    const fs::path display = sourceConfig() / "displays/endoscope-512.json";
+    const fs::path out = dir_ / "endo";
+    const auto r = render(store, display, scene, out, {"--reference", "--float"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    EXPECT_EQ(filesIn(out), (std::set<std::string>{"view-000.png", "view-000.pfm",
+                                                    "depth-000.pfm", "render-stats.json"}));
+    const Pfm depth = readPfm(out / "depth-000.pfm");
+    const Pfm colour = readPfm(out / "view-000.pfm");
+    const cv::Mat png = readPng(out / "view-000.png");
+    ASSERT_EQ(depth.channels, 1);
+    ASSERT_EQ(depth.width, 512);
+    ASSERT_EQ(colour.channels, 3);
+    // Outside the lens circle: black, opaque, depth -1. Inside: the wall, at a depth between
+    // the nearest and farthest points of the wall a ray from the tip can meet.
+    int inside = 0;
+    for (int y = 0; y < 512; y += 3)
+        for (int x = 0; x < 512; x += 3) {
+            const double cx = x + 0.5 - 256, cy = y + 0.5 - 256;
+            const cv::Vec4b c = png.at<cv::Vec4b>(y, x);
+            ASSERT_EQ(c[3], 255);
+            if (cx * cx + cy * cy > 256.0 * 256.0) {
+                EXPECT_EQ(depth.at(x, y), -1.0f) << x << " " << y;
+                EXPECT_EQ(c, cv::Vec4b(0, 0, 0, 255));
+                continue;
+            }
+            ++inside;
+            const double off = std::hypot(eye[0] - 24, eye[1] - 24);
+            EXPECT_GE(depth.at(x, y), radius - off - 0.05) << x << " " << y;
+            EXPECT_LE(depth.at(x, y), 3 * radius) << x << " " << y;
+            EXPECT_GT(colour.at(x, y, 0), 0.05f);
+        }
+    EXPECT_GT(inside, 20000);
+    // The image centre looks 70 degrees off the axis (+z) towards up (+y): it meets the wall
+    // where the line from the tip along (0, sin 70, cos 70) reaches r = 8, closed form.
+    const double s = std::sin(70 * std::numbers::pi / 180);
+    const double dy = eye[1] - 24, dx = eye[0] - 24;
+    const double t = (-dy * s + std::sqrt(dy * dy * s * s - s * s * (dx * dx + dy * dy - 64))) /
+                     (s * s);
+    const double centre = 0.25 * (depth.at(255, 255) + depth.at(256, 255) + depth.at(255, 256) +
+                                  depth.at(256, 256));
+    EXPECT_NEAR(centre, t, 0.1);  // the four centre pixels straddle the exact centre ray
+
+    // The GPU caster has no endoscopy mode yet: a one-line refusal, no files.
+    const auto gpu = render(store, display, scene, dir_ / "gpu");
+    EXPECT_NE(gpu.exitCode, 0);
+    EXPECT_NE(gpu.err.find("--reference"), std::string::npos) << gpu.err;
+    EXPECT_TRUE(filesIn(dir_ / "gpu").empty());
+    // The endoscope display and camera only go together.
+    const fs::path pinhole = writeText("pinhole.json", R"({"mode": "endoscopy",
+        "camera": {"eye": [24, 24, 20], "look_at": [24, 24, 30]}})");
+    const auto bad = render(store, display, pinhole, dir_ / "bad", {"--reference"});
+    EXPECT_NE(bad.exitCode, 0);
+    EXPECT_NE(bad.err.find("needs a camera of type \"endoscope\""), std::string::npos) << bad.err;
+    EXPECT_TRUE(filesIn(dir_ / "bad").empty());
+    const auto mono = render(store, sourceConfig() / "displays/mono-256.json", scene,
+                             dir_ / "mono", {"--reference"});
+    EXPECT_NE(mono.exitCode, 0);
+    EXPECT_NE(mono.err.find("an endoscope camera needs the endoscope display"), std::string::npos)
+        << mono.err;
+}
+
+TEST_F(NodeCli, ShippedEndoscopySceneLooksDownTheTracheaOfTheBundledCt) {
+    test::ProcessResult in;
+    const fs::path store = test::ingestBundledCt(dir_, {"--no-gradients"}, in);
+    ASSERT_EQ(in.exitCode, 0) << in.err;
+    const fs::path out = dir_ / "endo";
+    const auto r = render(store, sourceConfig() / "displays/endoscope-512.json",
+                          sourceConfig() / "scenes/ct-endoscopy.json", out,
+                          {"--reference", "--float"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const Pfm depth = readPfm(out / "depth-000.pfm");
+    // The tip is in air well inside the lumen: every lens pixel meets the airway wall, none at
+    // the tip (a tip in tissue would hit at depth 0) and none closer than 5 mm.
+    std::vector<float> centre, rim;
+    for (int y = 0; y < 512; ++y)
+        for (int x = 0; x < 512; ++x) {
+            const double rho = std::hypot(x + 0.5 - 256, y + 0.5 - 256) / 256;
+            if (rho > 1) continue;
+            ASSERT_GT(depth.at(x, y), 5.0f) << x << " " << y;
+            if (rho < 0.1) centre.push_back(depth.at(x, y));
+            if (rho > 0.9) rim.push_back(depth.at(x, y));
+        }
+    // Looking down the airway: the centre of the view sees far along it, the rim the near
+    // wall.
+    auto median = [](std::vector<float> v) {
+        std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+        return v[v.size() / 2];
+    };
+    EXPECT_GT(median(centre), 40.0f);
+    EXPECT_GT(median(centre), 2.5f * median(rim));
 }
 
 TEST_F(NodeCli, InterruptedRunRemovesItsImages) {

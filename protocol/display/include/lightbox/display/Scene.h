@@ -12,7 +12,7 @@
 
 namespace lightbox::display {
 
-enum class RenderMode { Dvr, Mip, Xray, Iso, Labels };
+enum class RenderMode { Dvr, Mip, Xray, Iso, Labels, Endoscopy };
 
 std::string_view renderModeName(RenderMode mode);
 
@@ -65,6 +65,13 @@ struct IsoSurface {
     std::array<double, 3> color{0.9, 0.85, 0.78};
 };
 
+/// Endoscopy's foreground: the first crossing of `threshold` (real units) along each ray, the
+/// inner wall of the cavity the tip sits in (air against mucosa at -500 HU in CT).
+struct Foreground {
+    double threshold = -500;
+    std::array<double, 3> color{0.86, 0.55, 0.5};
+};
+
 struct LabelStyle {
     std::uint32_t id = 0;
     std::array<double, 4> rgba{1, 1, 1, 1};
@@ -83,6 +90,7 @@ struct Scene {
     OpacityModulation boundaryEnhancement;
     OpacityModulation viewDependentTransparency;
     IsoSurface iso;
+    Foreground foreground;
     std::vector<LabelStyle> labels;  ///< overrides of the store's label table
 };
 

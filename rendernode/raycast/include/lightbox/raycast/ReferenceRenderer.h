@@ -31,6 +31,7 @@ struct RenderSetup {
     /// Maps stored gradients (per mm along the voxel axes) to world: (model * D)^-T.
     display::Mat4 axisGradientToWorld;
     display::IsoSurface iso;
+    display::Foreground foreground;
     std::vector<display::LabelStyle> labels;  ///< index = label id; absent ids are hidden
 };
 
@@ -47,8 +48,10 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
                             const std::vector<brick::LabelInfo>* storeLabels = nullptr);
 
 /// What one ray returns. value: X-ray line integral (units * mm), MIP maximum, iso value at
-/// the hit, or accumulated opacity for DVR/labels. depth: t (mm) of the iso hit or of the MIP
-/// maximum. hit: the ray met the (clipped) volume and, for iso, the surface.
+/// the hit, or accumulated opacity for DVR/labels. depth: t (mm) of the iso or endoscopy hit
+/// (mm along the ray from its origin, the tip for an endoscope; -1 where endoscopy hits
+/// nothing) or of the MIP maximum. hit: the ray met the (clipped) volume and, for iso and
+/// endoscopy, the surface.
 struct RayResult {
     Rgba color;
     double value = 0;
@@ -58,6 +61,10 @@ struct RayResult {
 
 /// The part of the ray inside the volume box and every clip plane, in world t.
 Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
+
+/// The unit surface normal the shading uses at world point p: the world gradient (stored when
+/// loaded, else central differences), normalised; (0, 0, 0) where the gradient vanishes.
+Vec3 surfaceNormal(const RenderSetup& s, const DenseVolume& v, Vec3 worldPoint);
 
 /// A pixel without a ray (outside an endoscope's lens circle): black, not hit, depth -1.
 RayResult noRayResult();
