@@ -109,6 +109,16 @@ TEST(Scene, EndoscopeCameraContractParses) {
     EXPECT_EQ(d.distortion.k2, 0);
 }
 
+TEST(Scene, EndoscopyModeAndForeground) {
+    const Scene s = parseSceneText(
+        R"({"mode": "endoscopy", "foreground": {"threshold": -420, "color": [1, 0.5, 0]}})", "e");
+    EXPECT_EQ(s.mode, RenderMode::Endoscopy);
+    EXPECT_EQ(renderModeName(s.mode), "endoscopy");
+    EXPECT_EQ(s.foreground.threshold, -420);
+    EXPECT_EQ(s.foreground.color[1], 0.5);
+    EXPECT_EQ(parseSceneText(R"({"mode": "endoscopy"})", "e").foreground.threshold, -500);
+}
+
 TEST(Scene, BadScenesGiveOneLineErrors) {
     const std::vector<std::pair<std::string, std::string>> cases = {
         {"{\"mode\": \"xray\"", "not valid JSON"},
@@ -146,6 +156,9 @@ TEST(Scene, BadScenesGiveOneLineErrors) {
         {"{\"camera\": {\"type\": \"endoscope\", \"fov_y_deg\": 30}}",
          "fov_y_deg is not a known field"},
         {"{\"camera\": {\"type\": \"pinhole\", \"fov_deg\": 30}}", "fov_deg is not a known field"},
+        {"{\"foreground\": {\"threshold\": \"air\"}}", "foreground.threshold must be a number"},
+        {"{\"foreground\": {\"color\": [2, 0, 0]}}", "foreground.color components"},
+        {"{\"foreground\": {\"level\": 1}}", "foreground.level is not a known field"},
     };
     for (const auto& [text, expected] : cases) {
         const std::string e = errorOf(text);

@@ -193,6 +193,14 @@ TEST(RendererStability, EveryShippedDisplayInEveryModeRendersFiniteImages) {
             }
     display::Camera cam;
     cam.eye = {0, 0, 300};
+    // The endoscope display takes only an endoscope camera: a wide angled scope with barrel
+    // distortion, its tip outside the volume.
+    display::Camera scope = cam;
+    scope.type = display::CameraType::Endoscope;
+    scope.eye = {0, -20, 60};
+    scope.fovDeg = 140;
+    scope.viewAngleDeg = 30;
+    scope.distortion = {-0.2, 0.02};
     const TransferFunction tf = loadPreset(config / "presets", "ct-bone");
     int images = 0;
     for (const auto& e : std::filesystem::directory_iterator(config / "displays")) {
@@ -206,15 +214,18 @@ TEST(RendererStability, EveryShippedDisplayInEveryModeRendersFiniteImages) {
         d.lenticular.height = 27;
         d.quilt.viewWidth = 16;
         d.quilt.viewHeight = 9;
+        d.endoscope.width = d.endoscope.height = 16;
+        const display::Camera* camera =
+            d.kind == display::DisplayKind::Endoscope ? &scope : &cam;
         for (auto mode : {display::RenderMode::Xray, display::RenderMode::Mip,
                           display::RenderMode::Dvr, display::RenderMode::Iso,
-                          display::RenderMode::Labels}) {
+                          display::RenderMode::Labels, display::RenderMode::Endoscopy}) {
             display::Scene scene;
             scene.mode = mode;
             scene.labels = {{1, {1, 0, 0, 0.5}, true}};
             const RenderSetup s = makeRenderSetup(scene, v.geometry, tf, &d);
             for (int image : {0, d.imageCount() - 1}) {
-                const RenderedImage img = renderImage(s, v, d, &cam, image, 2);
+                const RenderedImage img = renderImage(s, v, d, camera, image, 2);
                 int hits = 0;
                 for (const RayResult& r : img.pixels) {
                     expectFinite(r);
@@ -227,7 +238,7 @@ TEST(RendererStability, EveryShippedDisplayInEveryModeRendersFiniteImages) {
             }
         }
     }
-    EXPECT_GE(images, 5 * 5 * 2);
+    EXPECT_GE(images, 6 * 6 * 2);
 }
 
 TEST(OpacityModulation, BoundaryEnhancementAndViewDependentTransparencyClosedForm) {
