@@ -296,7 +296,11 @@ struct WebServer::Impl {
                 sendError(res, 500, "internal error (see the server log)");
             }
         }
-        if (!action.empty() && call.session)
+        if (!action.empty() && call.session && status == 429)
+            owner.audit_->recordCoalesced(action + " throttled " + call.user() + " " +
+                                              req.remoteAddress,
+                                          call.user(), action, "refused: throttled", call.audit);
+        else if (!action.empty() && call.session)
             owner.audit_->record(call.user(), action,
                                  status < 300 ? "ok" : "error " + std::to_string(status),
                                  call.audit);
@@ -330,7 +334,9 @@ struct WebServer::Impl {
         const std::string name = body["name"];
         // Counted before the slow check, so parallel guesses cannot outrun the limit.
         if (auto wait = throttle.begin(address, nameKey(name))) {
-            owner.audit_->record("", "login", "refused: throttled", {{"address", address}});
+            // One line per address and interval, with a count: a flood cannot fill the disk.
+            owner.audit_->recordCoalesced("login throttled " + address, "", "login",
+                                          "refused: throttled", {{"address", address}});
             return sendThrottled(res, *wait);
         }
         auto account = owner.accounts_->verify(name, body["password"]);
@@ -550,7 +556,7 @@ WebServer::WebServer(WebConfig config, ControlBackend& backend) : config_(std::m
         throw WebError("web data folder not found: " + config_.dataDir.string());
     accounts_ = std::make_unique<AccountStore>(config_.dataDir / "accounts.json", config_.hashCost);
     sessions_ = std::make_unique<SessionStore>(config_.sessions);
-    audit_ = std::make_unique<AuditLog>(config_.dataDir / "audit.log");
+    audit_ = std::make_unique<AuditLog>(config_.dataDir / "audit.log", config_.audit);
     impl_ = std::make_unique<Impl>(*this, backend, config_);
     impl_->registerRoutes(config_);
     if (!config_.pageDir.empty() && !fs::is_directory(config_.pageDir, ec))

@@ -2,7 +2,7 @@ if(NOT TARGET lightbox_web)
   return()
 endif()
 find_package(OpenSSL REQUIRED)
-lightbox_add_gtest(web_accounts_test SOURCES AccountStoreTest.cpp SessionStoreTest.cpp
+lightbox_add_gtest(web_accounts_test SOURCES AccountStoreTest.cpp SessionStoreTest.cpp AuditLogTest.cpp
   LIBS lightbox_web PkgConfig::SODIUM LABELS web TIMEOUT 120)
 lightbox_add_gtest(web_server_test SOURCES WebServerTest.cpp
   LIBS lightbox_web PkgConfig::HTTPLIB OpenSSL::SSL OpenSSL::Crypto spdlog::spdlog

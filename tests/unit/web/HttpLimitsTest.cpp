@@ -124,6 +124,8 @@ TEST_F(HttpLimitsTest, BodiesOfEveryFramingAreRefusedBeforeTheyAreRead) {
     const long peak = procStatusKiB("VmHWM");
     std::printf("resident memory: %ld KiB before, peak %ld KiB\n", before, peak);
     for (int i = 0; i < 4; ++i) {
+        std::printf("client %d: %zu KiB of body sent, answer %d\n", i, outcomes[i].sent >> 10,
+                    outcomes[i].status);
         EXPECT_EQ(outcomes[i].status, 413) << "client " << i;
         EXPECT_LT(outcomes[i].sent, kBody / 4) << "client " << i << " sent most of its body";
     }

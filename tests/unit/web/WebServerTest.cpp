@@ -661,6 +661,30 @@ TEST_F(WebServerTest, FailedLoginsAreThrottledAndTheAnswerSaysWhenToRetry) {
     EXPECT_NE(errorOf(res).find("try again in 2 s"), std::string::npos);
 }
 
+// A flood of throttled logins from one address: one audit line while it lasts, and the
+// counts written at the latest when the log closes add up to the requests.
+TEST_F(WebServerTest, ThrottledFloodsAreOneAuditLinePerAddress) {
+    start();
+    Client c = client();
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(c.login("admin", "wrong"), 401);
+    for (int i = 0; i < 50; ++i) ASSERT_EQ(c.login("admin", "wrong"), 429) << i;
+    auto throttled = [&] {
+        std::vector<json> out;
+        for (const auto& l : auditLines())
+            if (l["result"] == "refused: throttled") out.push_back(l);
+        return out;
+    };
+    EXPECT_EQ(throttled().size(), 1u);
+    server.reset();
+    long events = 0;
+    for (const auto& l : throttled()) {
+        EXPECT_EQ(l["address"], "127.0.0.1");
+        events += l.value("count", 1L);
+    }
+    EXPECT_EQ(events, 50);
+    EXPECT_LE(throttled().size(), 2u);
+}
+
 // Sixteen wrong guesses at once from one address: each is counted before its Argon2 check, so
 // exactly the limit (3) is checked and the rest are refused unchecked.
 TEST_F(WebServerTest, ParallelWrongLoginsEvaluateAtMostTheLimit) {

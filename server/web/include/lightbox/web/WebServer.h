@@ -31,6 +31,7 @@ struct WebConfig {
     /// Head and body sizes, deadlines, connection caps and threads (HttpServer.h).
     HttpLimits limits;
     SessionConfig sessions;
+    AuditConfig audit;  ///< rotation size and count, coalescing interval
     ThrottleConfig loginThrottle;
     HashCost hashCost;
 };
