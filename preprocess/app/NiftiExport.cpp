@@ -1,11 +1,12 @@
 #include "app/NiftiExport.h"
 
+#include "lightbox/brick/AtomicFile.h"
 #include "lightbox/brick/StoreVerifier.h"
 
 #include <array>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <unistd.h>
 
 namespace lightbox::ingest {
@@ -152,26 +153,50 @@ void exportNifti(const brick::BrickStoreReader& reader, int level, brick::Channe
     }
     std::snprintf(h.descrip, sizeof h.descrip, "lightbox level %d", level);
 
-    auto tmp = out;
-    tmp += ".tmp-" + std::to_string(::getpid());
-    {
-        std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-        if (!f) throw brick::StoreError("cannot create " + tmp.string());
-        f.write(reinterpret_cast<const char*>(&h), sizeof h);
-        const char ext[4] = {0, 0, 0, 0};
-        f.write(ext, 4);
+    // An exclusive, unguessable temporary, renamed into place once whole.
+    brick::TemporaryFile tmp;
+    try {
+        tmp = brick::createTemporaryBeside(out, 0640);
+    } catch (const std::runtime_error& e) {
+        throw brick::StoreError(e.what());
+    }
+    bool ok = true;
+    const auto put = [&](const void* data, std::size_t size) {
+        const auto* p = static_cast<const char*>(data);
+        while (ok && size > 0) {
+            const ssize_t n = ::write(tmp.fd, p, size);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) ok = false;
+            else p += n, size -= std::size_t(n);
+        }
+    };
+    put(&h, sizeof h);
+    const char ext[4] = {0, 0, 0, 0};
+    put(ext, 4);
+    try {
         brick::decodeLevel(reader, level, channel,
                            [&](std::int64_t, std::int64_t, std::span<const std::byte> v) {
-                               f.write(reinterpret_cast<const char*>(v.data()),
-                                       static_cast<std::streamsize>(v.size()));
+                               put(v.data(), v.size());
                            });
-        f.flush();
-        if (!f) {
-            std::filesystem::remove(tmp);
-            throw brick::StoreError("cannot write " + out.string());
-        }
+    } catch (...) {
+        ::close(tmp.fd);
+        std::error_code ec;
+        std::filesystem::remove(tmp.path, ec);
+        throw;
     }
-    std::filesystem::rename(tmp, out);
+    ok = ok && ::fsync(tmp.fd) == 0;
+    ok = ::close(tmp.fd) == 0 && ok;
+    if (!ok) {
+        std::error_code ec;
+        std::filesystem::remove(tmp.path, ec);
+        throw brick::StoreError("cannot write " + out.string());
+    }
+    std::error_code ec;
+    std::filesystem::rename(tmp.path, out, ec);
+    if (ec) {
+        std::filesystem::remove(tmp.path, ec);
+        throw brick::StoreError("cannot write " + out.string() + ": " + ec.message());
+    }
 }
 
 }  // namespace lightbox::ingest

@@ -25,15 +25,6 @@ bool isGrey(RenderMode m) {
     return m == RenderMode::Mip || m == RenderMode::Xray;
 }
 
-void renameInto(const fs::path& tmp, const fs::path& path) {
-    std::error_code ec;
-    fs::rename(tmp, path, ec);
-    if (ec) {
-        fs::remove(tmp, ec);
-        throw std::runtime_error("cannot write " + path.string() + ": " + ec.message());
-    }
-}
-
 std::string threeDigits(int i) {
     char buf[16];
     std::snprintf(buf, sizeof buf, "%03d", i);
@@ -212,20 +203,19 @@ void FrameWriter::writePng(Output& o, const raycast::GreyWindow& w) {
         }
     }
     const fs::path path = dir_ / (o.stem + ".png");
-    const fs::path tmp = brick::atomicTemporaryName(path);
+    // Encoded in memory, then written like every other file: an exclusive, unguessable
+    // temporary renamed into place.
+    std::vector<std::uint8_t> png;
     bool ok = false;
     std::string why = "the PNG encoder failed";
     try {
-        ok = cv::imwrite(tmp.string(), bgra);
+        ok = cv::imencode(".png", bgra, png);
     } catch (const cv::Exception& e) {
         why = e.what();
     }
-    if (!ok) {
-        std::error_code ec;
-        fs::remove(tmp, ec);
-        throw std::runtime_error("cannot write " + path.string() + ": " + why);
-    }
-    renameInto(tmp, path);
+    if (!ok) throw std::runtime_error("cannot write " + path.string() + ": " + why);
+    brick::writeFileAtomically(
+        path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
     written_.push_back(path);
     o.pngDone = true;
     o.rgba = {};

@@ -16,4 +16,4 @@ target_include_directories(lightbox_sinks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/inc
 target_include_directories(lightbox_sinks SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(lightbox_sinks
   PUBLIC lightbox_compose
-  PRIVATE ${OpenCV_LIBS} PkgConfig::GLFW3 OpenGL::GL Threads::Threads)
+  PRIVATE lightbox_brick ${OpenCV_LIBS} PkgConfig::GLFW3 OpenGL::GL Threads::Threads)

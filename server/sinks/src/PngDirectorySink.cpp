@@ -1,27 +1,16 @@
-/// @brief PNG files via OpenCV, temp file + rename.
+/// @brief PNG files via OpenCV, written through an exclusive temporary and a rename.
 #include "lightbox/sinks/PngDirectorySink.h"
+
+#include "lightbox/brick/AtomicFile.h"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include <unistd.h>
-#include <atomic>
+#include <string_view>
 
 namespace fs = std::filesystem;
 
 namespace lightbox::sinks {
-
-namespace {
-
-std::atomic<unsigned> gTempCounter{0};
-
-fs::path temporaryName(const fs::path& path) {
-    // Hidden, unique per process and call, and keeping .png (OpenCV picks the codec by it).
-    return path.parent_path() / ("." + path.stem().string() + ".tmp-" + std::to_string(::getpid()) +
-                                 "-" + std::to_string(gTempCounter++) + ".png");
-}
-
-}  // namespace
 
 PngDirectorySink::PngDirectorySink(fs::path dir) : dir_(std::move(dir)) {
     std::error_code ec;
@@ -43,19 +32,22 @@ void PngDirectorySink::present(const std::vector<compose::ComposedOutput>& outpu
         cv::cvtColor(
             rgba, out,
             o.spec.kind == compose::OutputKind::Dvi ? cv::COLOR_RGBA2BGR : cv::COLOR_RGBA2BGRA);
-        const fs::path path = pathOf(o.spec.name), tmp = temporaryName(path);
+        const fs::path path = pathOf(o.spec.name);
+        // Encoded in memory, then an exclusive, unguessable temporary renamed into place.
+        std::vector<std::uint8_t> png;
         bool ok = false;
         std::string why = "the PNG encoder failed";
         try {
-            ok = cv::imwrite(tmp.string(), out);
+            ok = cv::imencode(".png", out, png);
         } catch (const cv::Exception& e) {
             why = e.what();
         }
-        std::error_code ec;
-        if (ok) fs::rename(tmp, path, ec);
-        if (!ok || ec) {
-            fs::remove(tmp, ec);
-            throw SinkError("cannot write " + path.string() + ": " + (ok ? ec.message() : why));
+        if (!ok) throw SinkError("cannot write " + path.string() + ": " + why);
+        try {
+            brick::writeFileAtomically(
+                path, std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
+        } catch (const std::runtime_error& e) {
+            throw SinkError(e.what());
         }
     }
 }
