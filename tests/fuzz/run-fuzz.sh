@@ -28,6 +28,24 @@ for name, dims, dtype in (("a", (20, 17, 9), "int16"), ("b", (40, 8, 33), "uint8
 PY
   "$ingest" "$work/a.raw" -o "$work/corpus/a.lbx" --brick 16 --progress none >/dev/null
   "$ingest" "$work/b.raw" -o "$work/corpus/b.lbx" --brick 16 --no-gradients --progress none >/dev/null
+  # Their skeletons too (header, node table, metadata: what a server sends a node), and one
+  # whose header sizes wrap around 2^64, so the remote reader's checks are fuzzed from the start.
+  # (The target corrects the header checksum of a copy of every input itself.)
+  python3 - "$work/corpus" <<'PY'
+import struct, sys
+d = sys.argv[1]
+HEADER = "<8sIIQQQQQQQII40sQ"  # FileHeader, 128 bytes
+for name in ("a", "b"):
+    raw = open(f"{d}/{name}.lbx", "rb").read()
+    f = list(struct.unpack_from(HEADER, raw))
+    meta_off, meta_size, table_off, count = f[4], f[5], f[7], f[8]
+    table = raw[table_off:table_off + count * 192]
+    open(f"{d}/{name}.skeleton", "wb").write(raw[:128] + table + raw[meta_off:meta_off + meta_size])
+# 384 bytes: 128 + 2 * 192 + (2^64 - 128) wraps to 384.
+f = list(struct.unpack_from(HEADER, open(f"{d}/a.lbx", "rb").read()))
+f[3], f[4], f[5], f[7], f[8] = 2**64 - 1, 0, 2**64 - 128, 0, 2
+open(f"{d}/wrap.skeleton", "wb").write(struct.pack(HEADER, *f) + bytes(256))
+PY
 fi
 "$build/bin/fuzz_store_reader" -max_total_time="$seconds" -rss_limit_mb=2048 -max_len=262144 \
   -print_final_stats=1 "$work/corpus" 2>&1 | tail -n 12

@@ -16,6 +16,30 @@ std::uint64_t nodeKey(int level, std::uint64_t morton) {
 bool within(std::uint64_t offset, std::uint64_t size, std::uint64_t limit) {
     return offset <= limit && size <= limit - offset;
 }
+// Header fields come from the file or a server: every sum and product of them is checked, so
+// a crafted header cannot wrap a bounds check into passing.
+std::uint64_t checkedAdd(std::uint64_t a, std::uint64_t b, const char* what) {
+    std::uint64_t r = 0;
+    if (__builtin_add_overflow(a, b, &r)) throw StoreError(std::string(what) + " overflows");
+    return r;
+}
+std::uint64_t checkedMul(std::uint64_t a, std::uint64_t b, const char* what) {
+    std::uint64_t r = 0;
+    if (__builtin_mul_overflow(a, b, &r)) throw StoreError(std::string(what) + " overflows");
+    return r;
+}
+/// Bytes of the node table, refusing a count no valid store has.
+std::uint64_t nodeTableBytes(const FileHeader& h) {
+    if (h.nodeCount == 0 || h.nodeCount > kMaxNodeCount)
+        throw StoreError("node count " + std::to_string(h.nodeCount) + " is outside 1.." +
+                         std::to_string(kMaxNodeCount));
+    return checkedMul(h.nodeCount, sizeof(NodeRecord), "node table size");
+}
+void checkMetadataSize(const FileHeader& h) {
+    if (h.metadataSize > kMaxMetadataBytes)
+        throw StoreError("metadata size " + std::to_string(h.metadataSize) + " exceeds " +
+                         std::to_string(kMaxMetadataBytes) + " bytes");
+}
 }  // namespace
 
 std::size_t channelElementSize(const StoreMetadata& m, Channel channel) {
@@ -66,10 +90,14 @@ BrickStoreReader::BrickStoreReader(std::span<const std::byte> skeleton, BlobFetc
     if (skeleton_.size() < sizeof(FileHeader)) throw StoreError("store skeleton is too small");
     FileHeader h{};
     std::memcpy(&h, skeleton_.data(), sizeof h);
-    const std::uint64_t table = std::uint64_t(h.nodeCount) * sizeof(NodeRecord);
-    if (h.nodeCount > skeleton_.size() / sizeof(NodeRecord) ||
-        skeleton_.size() != sizeof(FileHeader) + table + h.metadataSize)
-        throw StoreError("store skeleton has the wrong size");
+    // Each term is bounded before the sum, and the sum itself is checked.
+    const std::uint64_t table = nodeTableBytes(h);
+    checkMetadataSize(h);
+    const std::uint64_t expected = checkedAdd(checkedAdd(sizeof(FileHeader), table, "skeleton size"),
+                                              h.metadataSize, "skeleton size");
+    if (skeleton_.size() != expected)
+        throw StoreError("store skeleton is " + std::to_string(skeleton_.size()) +
+                         " bytes, its header says " + std::to_string(expected));
     const std::byte* t = skeleton_.data() + sizeof(FileHeader);
     validate(h.fileSize, t, t + table);
 }
@@ -104,10 +132,11 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
     if (h.fileSize != size)
         throw StoreError("file is " + std::to_string(size) + " bytes, header says " +
                          std::to_string(h.fileSize) + " (truncated?)");
+    checkMetadataSize(h);
     if (!within(h.metadataOffset, h.metadataSize, size))
         throw StoreError("metadata lies outside the file");
-    if (h.nodeCount == 0 || h.nodeCount > (size / sizeof(NodeRecord)) ||
-        !within(h.nodeTableOffset, h.nodeCount * sizeof(NodeRecord), size))
+    const std::uint64_t tableBytes = nodeTableBytes(h);
+    if (!within(h.nodeTableOffset, tableBytes, size))
         throw StoreError("node table lies outside the file");
 
     if (!table || !metaBytes) throw StoreError("node table lies outside the file");
@@ -121,10 +150,10 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
         throw StoreError("metadata and header disagree on the brick size");
     layout_ = OctreeLayout(metadata_.geometry.dims, metadata_.brickSize);
 
-    if (h.nodeTableChecksum != checksum64(table, h.nodeCount * sizeof(NodeRecord)))
+    if (h.nodeTableChecksum != checksum64(table, tableBytes))
         throw StoreError("node table checksum mismatch");
     nodes_.resize(h.nodeCount);
-    std::memcpy(nodes_.data(), table, h.nodeCount * sizeof(NodeRecord));
+    std::memcpy(nodes_.data(), table, tableBytes);
 
     std::int64_t expected = 0;
     for (int l = 0; l < layout_.levelCount(); ++l) expected += layout_.level(l).brickCount();
@@ -172,7 +201,8 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
             const bool bit = n.childMask >> oct & 1;
             if (bit != child.has_value()) throw StoreError("child mask disagrees with the octree");
             if (!child) continue;
-            if (*child != n.firstChild + static_cast<std::uint32_t>(k++) ||
+            // In 64 bits: firstChild near 2^32 must not wrap onto a real index.
+            if (std::uint64_t{*child} != std::uint64_t{n.firstChild} + std::uint64_t(k++) ||
                 nodes_[*child].parent != i)
                 throw StoreError("child links are inconsistent");
         }

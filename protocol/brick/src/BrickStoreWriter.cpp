@@ -1,5 +1,7 @@
 #include "lightbox/brick/BrickStoreWriter.h"
 
+#include "lightbox/brick/AtomicFile.h"
+
 #include <algorithm>
 #include <cerrno>
 #include <csignal>
@@ -41,10 +43,15 @@ std::uint64_t nodeKey(int level, std::uint64_t morton) {
 BrickStoreWriter::BrickStoreWriter(fs::path finalPath, int brickSize)
     : finalPath_(std::move(finalPath)), brickSize_(brickSize) {
     removeStaleTemporaries(finalPath_);
+    // The pid lets a later ingest remove what a killed one left; the random part and O_EXCL
+    // keep another user from planting a file or link where the store is written.
     tmpPath_ = finalPath_;
-    tmpPath_ += ".tmp-" + std::to_string(::getpid());
-    fd_ = ::open(tmpPath_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-    if (fd_ < 0) throw StoreError("cannot create " + tmpPath_.string() + ": " + errnoText());
+    tmpPath_ += ".tmp-" + std::to_string(::getpid()) + "-" + randomToken();
+    try {
+        fd_ = createExclusive(tmpPath_, kStoreFileMode);
+    } catch (const std::runtime_error& e) {
+        throw StoreError(e.what());
+    }
     buffer_.reserve(kWriteBuffer);
     // The header is written last: until then the first page is zeros, which no reader accepts.
     std::vector<std::byte> zeros(kFirstBlobOffset);
@@ -150,9 +157,15 @@ void BrickStoreWriter::commit(const StoreMetadata& metadata) {
         }
     }
 
+    if (nodes_.size() > kMaxNodeCount)
+        throw StoreError("the octree has " + std::to_string(nodes_.size()) + " bricks, more than a " +
+                         "store may hold (" + std::to_string(kMaxNodeCount) + "): use larger bricks");
     const std::uint64_t tableOffset = offset_;
     append(nodes_.data(), nodes_.size() * sizeof(NodeRecord));
     const std::string meta = toJson(metadata).dump();
+    if (meta.size() > kMaxMetadataBytes)
+        throw StoreError("the store's metadata is " + std::to_string(meta.size()) +
+                         " bytes, more than a store may hold (" + std::to_string(kMaxMetadataBytes) + ")");
     const std::uint64_t metaOffset = offset_;
     append(meta.data(), meta.size());
     flush();

@@ -21,6 +21,11 @@ inline constexpr std::uint32_t kFormatVersion = 1;
 inline constexpr std::uint32_t kApron = 1;
 inline constexpr std::uint64_t kBlobAlignment = 8;
 inline constexpr std::uint64_t kFirstBlobOffset = 4096;
+/// Octree nodes a store may hold: a 3000^3 volume at the default 32^3 bricks (1500^3 at 16^3).
+/// Bounds the skeleton a node receives and the reader's allocations.
+inline constexpr std::uint64_t kMaxNodeCount = std::uint64_t{1} << 20;
+/// Metadata bytes a store may hold (its JSON: geometry, histogram, label table).
+inline constexpr std::uint64_t kMaxMetadataBytes = std::uint64_t{16} << 20;
 
 enum class Channel : std::uint8_t { Scalar = 0, Gradient = 1, Label = 2 };
 inline constexpr int kChannelCount = 3;
@@ -87,6 +92,10 @@ struct FileHeader {
     std::uint64_t headerChecksum = 0;  ///< XXH3-64 of the 120 bytes before it
 };
 static_assert(sizeof(FileHeader) == 128);
+
+/// The largest skeleton (header, node table, metadata) a valid store can have.
+inline constexpr std::uint64_t kMaxSkeletonBytes =
+    sizeof(FileHeader) + kMaxNodeCount * sizeof(NodeRecord) + kMaxMetadataBytes;
 
 /// 64-bit Morton code of brick coordinates (21 bits each).
 std::uint64_t mortonEncode(std::uint32_t x, std::uint32_t y, std::uint32_t z);

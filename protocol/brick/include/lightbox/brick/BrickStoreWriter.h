@@ -7,13 +7,19 @@
 
 #include <array>
 #include <filesystem>
+#include <sys/types.h>
 #include <vector>
 
 namespace lightbox::brick {
 
+/// A store's file mode: owner and group (the service's) read it, nobody else; set exactly,
+/// whatever the umask.
+inline constexpr mode_t kStoreFileMode = 0640;
+
 class BrickStoreWriter {
 public:
-    /// Opens `<finalPath>.tmp-<pid>` beside finalPath; stale temporaries of dead ingests are removed.
+    /// Creates `<finalPath>.tmp-<pid>-<random>` beside finalPath (O_EXCL | O_NOFOLLOW, mode
+    /// kStoreFileMode); stale temporaries of dead ingests are removed.
     BrickStoreWriter(std::filesystem::path finalPath, int brickSize);
     ~BrickStoreWriter();  ///< removes the temporary file unless commit() succeeded
     BrickStoreWriter(const BrickStoreWriter&) = delete;

@@ -1,0 +1,188 @@
+/// @brief The store file itself: the writer's temporary cannot be redirected, stores are mode
+/// 0640, and the reader refuses crafted headers whose sizes would wrap its bounds checks.
+#include "TestData.h"
+#include "lightbox/brick/BlobCodec.h"
+#include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/brick/BrickStoreWriter.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <sys/stat.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+using namespace lightbox::brick;
+
+namespace {
+
+constexpr std::uint64_t kU64Max = std::numeric_limits<std::uint64_t>::max();
+
+/// A one-brick int16 store (10^3 voxels, 16^3 bricks): a ramp, so its blob is zstd, not constant.
+void writeOneBrickStore(const fs::path& path) {
+    StoreMetadata m;
+    m.geometry.dims = {10, 10, 10};
+    m.scalarType = ScalarType::Int16;
+    m.brickSize = 16;
+    m.units = "HU";
+    m.modality = "CT";
+    m.sourceFormat = "memory";
+    m.createdBy = "brick_test";
+    const std::size_t n = 18 * 18 * 18;
+    std::vector<std::int16_t> v(n);
+    for (std::size_t i = 0; i < n; ++i) v[i] = static_cast<std::int16_t>(i % 700);
+    m.storedMin = 0;
+    m.storedMax = 699;
+    BrickStoreWriter w(path, 16);
+    NodeRecord node;
+    node.maxValue = 699;
+    std::array<EncodedBlob, kChannelCount> blobs;
+    blobs[0] = encodeBlob(std::as_bytes(std::span(v)), 2, {});
+    w.addNode(node, std::move(blobs));
+    w.commit(m);
+}
+
+std::vector<std::byte> bytesOf(const fs::path& p) {
+    const std::string s = lightbox::test::readFile(p);
+    const auto* b = reinterpret_cast<const std::byte*>(s.data());
+    return {b, b + s.size()};
+}
+
+FileHeader headerOf(std::span<const std::byte> bytes) {
+    FileHeader h{};
+    std::memcpy(&h, bytes.data(), sizeof h);
+    return h;
+}
+
+/// Writes `h` with a correct header checksum: only the bounds checks stand in the way.
+void putHeader(std::vector<std::byte>& bytes, FileHeader h) {
+    h.headerChecksum = checksum64(&h, offsetof(FileHeader, headerChecksum));
+    std::memcpy(bytes.data(), &h, sizeof h);
+}
+
+/// The StoreError a reader over `bytes` throws, or "" when it opens.
+std::string fileError(const std::vector<std::byte>& bytes) {
+    try {
+        BrickStoreReader r(std::span<const std::byte>(bytes.data(), bytes.size()));
+        return "";
+    } catch (const StoreError& e) {
+        return e.what();
+    }
+}
+
+std::string skeletonError(const std::vector<std::byte>& skeleton) {
+    try {
+        BrickStoreReader r(std::span<const std::byte>(skeleton.data(), skeleton.size()),
+                           [](std::uint32_t, Channel) { return std::vector<std::byte>{}; });
+        return "";
+    } catch (const StoreError& e) {
+        return e.what();
+    }
+}
+
+mode_t modeOf(const fs::path& p) {
+    struct stat st {};
+    EXPECT_EQ(::lstat(p.c_str(), &st), 0) << p;
+    return st.st_mode & 07777;
+}
+
+}  // namespace
+
+TEST(BrickStoreFile, IsWrittenMode0640WhateverTheUmask) {
+    const fs::path dir = lightbox::test::scratchDir("store-mode");
+    const mode_t old = ::umask(0);
+    writeOneBrickStore(dir / "lax.lbx");
+    ::umask(0077);
+    writeOneBrickStore(dir / "strict.lbx");
+    ::umask(old);
+    EXPECT_EQ(modeOf(dir / "lax.lbx"), 0640u);
+    EXPECT_EQ(modeOf(dir / "strict.lbx"), 0640u);
+    const BrickStoreReader r(dir / "strict.lbx");
+    EXPECT_EQ(r.decode(0, Channel::Scalar).size(), 18u * 18 * 18 * 2);
+}
+
+TEST(BrickStoreFile, APlantedLinkAtThePredictableTemporaryCannotRedirectTheStore) {
+    // The name a process-id-only scheme uses, linked by another user to a file we may write.
+    const fs::path dir = lightbox::test::scratchDir("store-planted");
+    const fs::path victim = dir / "victim.txt";
+    { std::ofstream(victim) << "precious\n"; }
+    const fs::path planted = dir / ("ct.lbx.tmp-" + std::to_string(::getpid()));
+    fs::create_symlink(victim, planted);
+    writeOneBrickStore(dir / "ct.lbx");
+    EXPECT_EQ(lightbox::test::readFile(victim), "precious\n") << "the store went through the link";
+    EXPECT_TRUE(fs::is_symlink(planted));
+    EXPECT_FALSE(fs::is_symlink(dir / "ct.lbx"));
+    EXPECT_NO_THROW(BrickStoreReader(dir / "ct.lbx"));
+    // Nothing else was left beside the store: the victim, the link and the store.
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 3);
+}
+
+TEST(BrickStoreFile, ASkeletonWhoseSizesWrapIsRefused) {
+    const fs::path dir = lightbox::test::scratchDir("store-wrap");
+    writeOneBrickStore(dir / "ct.lbx");
+    const BrickStoreReader file(dir / "ct.lbx");
+    const std::vector<std::byte> good = file.skeleton();
+    ASSERT_EQ(skeletonError(good), "") << "the real skeleton must open";
+
+    // 384 bytes: header, two node records' worth, and a metadata size that makes
+    // 128 + 2 * 192 + metadataSize wrap around to 384 in 64 bits.
+    std::vector<std::byte> crafted(384);
+    FileHeader h = headerOf(good);
+    h.nodeCount = 2;
+    h.metadataSize = kU64Max - 127;  // 2^64 - 128
+    h.fileSize = kU64Max;
+    h.metadataOffset = 0;
+    h.nodeTableOffset = 0;
+    ASSERT_EQ(std::uint64_t(sizeof(FileHeader) + 2 * sizeof(NodeRecord) + h.metadataSize),
+              crafted.size())
+        << "the crafted sizes do wrap";
+    putHeader(crafted, h);
+    const std::string e = skeletonError(crafted);
+    EXPECT_NE(e, "") << "a wrapping skeleton was accepted";
+    EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    EXPECT_NE(e.find("metadata size"), std::string::npos) << e;
+
+    // A node count whose table size wraps on its own.
+    h = headerOf(good);
+    h.nodeCount = (kU64Max / sizeof(NodeRecord)) + 2;
+    std::vector<std::byte> big = good;
+    putHeader(big, h);
+    EXPECT_NE(skeletonError(big).find("node count"), std::string::npos) << skeletonError(big);
+}
+
+TEST(BrickStoreFile, AFileWhoseHeaderSizesWrapOrOverreachIsRefused) {
+    const fs::path dir = lightbox::test::scratchDir("store-file-wrap");
+    writeOneBrickStore(dir / "ct.lbx");
+    const std::vector<std::byte> good = bytesOf(dir / "ct.lbx");
+    ASSERT_EQ(fileError(good), "");
+    const FileHeader g = headerOf(good);
+
+    struct Case {
+        const char* what;
+        std::function<void(FileHeader&)> edit;
+        const char* says;
+    };
+    const std::vector<Case> cases = {
+        {"metadata size wrapping past the offset",
+         [](FileHeader& h) { h.metadataSize = kU64Max - h.metadataOffset + 2; }, "metadata size"},
+        {"metadata offset past the end", [](FileHeader& h) { h.metadataOffset = kU64Max - 4; },
+         "metadata lies outside"},
+        {"node count whose table wraps",
+         [](FileHeader& h) { h.nodeCount = kU64Max / sizeof(NodeRecord) + 2; }, "node count"},
+        {"node count of zero", [](FileHeader& h) { h.nodeCount = 0; }, "node count"},
+        {"node table offset near 2^64", [](FileHeader& h) { h.nodeTableOffset = kU64Max - 100; },
+         "node table lies outside"},
+    };
+    for (const auto& c : cases) {
+        std::vector<std::byte> bytes = good;
+        FileHeader h = g;
+        c.edit(h);
+        putHeader(bytes, h);
+        const std::string e = fileError(bytes);
+        EXPECT_NE(e.find(c.says), std::string::npos) << c.what << ": " << e;
+        EXPECT_EQ(e.find('\n'), std::string::npos) << c.what << ": " << e;
+    }
+}
