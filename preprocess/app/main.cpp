@@ -106,18 +106,21 @@ void addBuildOptions(CLI::App& app, BuildArgs& a) {
 }
 
 /// The patient/study sidecar of a DICOM store: temp file (mode 600) + rename, like the store.
-void writePatientInfo(const fs::path& dicomInput, const BuildArgs& a) {
+/// It holds what identifies the patient, the study and the series, UIDs included: the store
+/// goes to every render node and carries none of it.
+void writePatientInfo(const fs::path& dicomInput, const std::vector<std::string>& seriesUids,
+                      const BuildArgs& a) {
     if (a.patientInfo.empty()) return;
-    const brick::BrickStoreReader store(a.output);
-    const auto& uids = store.metadata().seriesUids;
     for (const auto& s : dicom::scanDicomFolder(dicomInput)) {
-        if (s.files.empty() || std::find(uids.begin(), uids.end(), s.seriesUid) == uids.end()) continue;
+        if (s.files.empty() ||
+            std::find(seriesUids.begin(), seriesUids.end(), s.seriesUid) == seriesUids.end())
+            continue;
         const auto p = dicom::readPatientStudy(s.files.front());
         const nlohmann::json j = {{"name", p.patientName},          {"id", p.patientId},
                                   {"birth_date", p.birthDate},      {"sex", p.sex},
                                   {"study_date", p.studyDate},      {"study_description", p.studyDescription},
                                   {"accession", p.accession},       {"study_uid", p.studyUid},
-                                  {"series_description", s.description}};
+                                  {"series_uids", seriesUids},      {"series_description", s.description}};
         try {  // mode 600: it names the patient
             brick::writeFileAtomically(a.patientInfo, j.dump(2) + "\n", 0600);
         } catch (const std::runtime_error& e) {
@@ -410,7 +413,7 @@ int main(int argc, char** argv) {
             if (got.filesReceived == 0) throw volume::InputError("the PACS sent no instances");
             auto source = dicom::openDicomSeries(folder, {ser, resample});
             const int rc = buildStore(*source, build, progress, t0);
-            if (rc == 0) writePatientInfo(folder, build);
+            if (rc == 0) writePatientInfo(folder, source->info().seriesUids, build);
             return rc;
         }
         if (input.empty()) {
@@ -425,7 +428,7 @@ int main(int argc, char** argv) {
         if (rc == 0 && !build.patientInfo.empty()) {
             if (source->info().sourceFormat != "dicom")
                 throw volume::InputError("--patient-info applies to DICOM input only");
-            writePatientInfo(input, build);
+            writePatientInfo(input, source->info().seriesUids, build);
         }
         return rc;
     } catch (const Interrupted& e) {

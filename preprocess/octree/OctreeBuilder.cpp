@@ -473,7 +473,6 @@ BuildSummary Builder::run() {
     m.modality = info_.modality;
     m.sourceFormat = info_.sourceFormat;
     m.description = info_.description;
-    m.seriesUids = info_.seriesUids;
     m.brickSize = opt_.brickSize;
     m.storedMin = storedMin_;
     m.storedMax = storedMax_;

@@ -39,7 +39,6 @@ json toJson(const StoreMetadata& m) {
         {"modality", m.modality},
         {"sourceFormat", m.sourceFormat},
         {"description", m.description},
-        {"seriesUids", m.seriesUids},
         {"brickSize", m.brickSize},
         {"apron", kApron},
         {"valueRange",
@@ -83,7 +82,7 @@ StoreMetadata metadataFromJson(const json& j) {
     m.modality = field<std::string>(j, "modality");
     m.sourceFormat = field<std::string>(j, "sourceFormat");
     m.description = field<std::string>(j, "description");
-    m.seriesUids = field<std::vector<std::string>>(j, "seriesUids");
+    // Stores before UIDs left them carried "seriesUids": it is ignored, never passed on.
     m.brickSize = field<int>(j, "brickSize");
     const auto range = field<json>(j, "valueRange");
     const auto stored = field<std::array<double, 2>>(range, "stored");

@@ -12,6 +12,8 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
+#include <sys/stat.h>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -310,8 +312,31 @@ TEST_F(IngestCli, NoPatientIdentityInOutputOrStore) {
         if (a != std::string::npos && b > a + 1) identity.push_back(line.substr(a + 1, b - a - 1));
     }
     ASSERT_FALSE(identity.empty()) << dump.out;
+    // Every UID of the series, as dcmdump reads them from every file: study, series, frame of
+    // reference and each instance. None may reach the store that every render node receives.
+    std::vector<std::string> dumpArgs{"dcmdump", "+P", "StudyInstanceUID", "+P", "SeriesInstanceUID",
+                                      "+P", "FrameOfReferenceUID", "+P", "SOPInstanceUID"};
+    std::set<std::string> uids;
+    for (const auto& e : fs::directory_iterator(ct))
+        if (e.path().extension() == ".dcm") dumpArgs.push_back(e.path().string());
+    auto uidDump = runProcess(dumpArgs, dir_);
+    ASSERT_EQ(uidDump.exitCode, 0) << uidDump.err;
+    std::istringstream uidLines(uidDump.out);
+    std::string seriesUid, studyUid;
+    for (std::string line; std::getline(uidLines, line);) {
+        const auto a = line.find('['), b = line.find(']');
+        if (a == std::string::npos || b <= a + 1) continue;
+        const std::string uid = line.substr(a + 1, b - a - 1);
+        uids.insert(uid);
+        if (line.rfind("(0020,000e)", 0) == 0) seriesUid = uid;
+        if (line.rfind("(0020,000d)", 0) == 0) studyUid = uid;
+    }
+    ASSERT_GT(uids.size(), 275u) << "one SOP instance UID per slice, plus study and series";
+    ASSERT_FALSE(seriesUid.empty());
     const auto store = dir_ / "ct.lbx";
-    auto r = runProcess({ingest(), ct.string(), "-o", store.string(), "--progress", "json", "--no-gradients"}, dir_);
+    const auto sidecar = dir_ / "ct.patient.json";
+    auto r = runProcess({ingest(), ct.string(), "-o", store.string(), "--progress", "json",
+                         "--no-gradients", "--patient-info", sidecar.string()}, dir_);
     ASSERT_EQ(r.exitCode, 0) << r.err;
     auto info = runProcess({ingest(), "info", store.string()}, dir_);
     std::ifstream f(store, std::ios::binary);
@@ -323,6 +348,21 @@ TEST_F(IngestCli, NoPatientIdentityInOutputOrStore) {
         EXPECT_EQ(info.out.find(id), std::string::npos);
         EXPECT_EQ(bytes.find(id), std::string::npos) << "the store holds " << id;
     }
+    int uidsInStore = 0;
+    for (const auto& uid : uids) {
+        if (bytes.find(uid) != std::string::npos && uidsInStore++ < 3)
+            ADD_FAILURE() << "the store holds the UID " << uid;
+        EXPECT_EQ(info.out.find(uid), std::string::npos) << "info shows " << uid;
+        EXPECT_EQ(r.out.find(uid), std::string::npos) << "ingest output shows " << uid;
+    }
+    EXPECT_EQ(uidsInStore, 0) << "of " << uids.size() << " UIDs";
+    // They live in the sidecar instead, which only its owner may read.
+    struct stat st {};
+    ASSERT_EQ(::stat(sidecar.c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0600u);
+    const auto patient = nlohmann::json::parse(test::readFile(sidecar));
+    EXPECT_EQ(patient["study_uid"], studyUid);
+    EXPECT_EQ(patient["series_uids"], nlohmann::json::array({seriesUid}));
     // --progress json: every line parses, and the last one is the summary.
     std::istringstream out(r.out);
     std::string last;

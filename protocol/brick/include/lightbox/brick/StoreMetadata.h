@@ -21,6 +21,8 @@ struct LabelInfo {
 inline constexpr const char* kGradientEncoding =
     "snorm8x4:xyz=unit-direction-ijk*127,w=64+4*log2(magnitude)";
 
+/// Sent to every render node: no patient identity and no DICOM UID (StudyInstanceUID,
+/// SeriesInstanceUID, SOP and frame-of-reference UIDs), which live in the server's sidecar.
 struct StoreMetadata {
     VolumeGeometry geometry;
     ScalarType scalarType = ScalarType::Int16;
@@ -30,7 +32,6 @@ struct StoreMetadata {
     std::string modality;
     std::string sourceFormat;
     std::string description;
-    std::vector<std::string> seriesUids;
     int brickSize = 32;
     /// min/max over all voxels, in stored units.
     double storedMin = 0, storedMax = 0;
