@@ -3,6 +3,7 @@
 
 #include "dicom/DicomCodecs.h"
 #include "dicom/SiemensCsaHeader.h"
+#include "volume/VolumeSource.h"
 
 #include <dcmtk/config/osconfig.h>
 #include <dcmtk/dcmdata/dcdeftag.h>
@@ -317,18 +318,53 @@ std::int64_t groupSliceCount(const ScanResult& scan, const VolumeGroup& group) {
     return static_cast<std::int64_t>(group.frames.size());
 }
 
+namespace {
+
+bool isWithin(const fs::path& path, const fs::path& folder) {
+    const auto [f, p] = std::mismatch(folder.begin(), folder.end(), path.begin(), path.end());
+    return f == folder.end();
+}
+
+std::vector<fs::path> filesUnder(const fs::path& folder) {
+    std::error_code ec;
+    const fs::path root = fs::canonical(folder, ec);
+    if (ec) throw volume::InputError(folder.string() + ": " + ec.message());
+    std::vector<fs::path> paths;
+    // Folder links are never descended into (the iterator's default); a link to a file is read
+    // only when it resolves inside the folder given, so an ingest root cannot be widened by
+    // whoever may write into it.
+    for (fs::recursive_directory_iterator
+             it(folder, fs::directory_options::skip_permission_denied, ec),
+         end;
+         !ec && it != end; it.increment(ec)) {
+        std::error_code eec;  // an unreadable entry is skipped, not the end of the walk
+        if (it->is_symlink(eec)) {
+            std::error_code tec;
+            const fs::path target = fs::canonical(it->path(), tec);
+            if (tec) continue;  // dangling: nothing to read
+            if (!isWithin(target, root))
+                throw volume::InputError(
+                    "refusing to follow symbolic link " +
+                    it->path().lexically_relative(folder).string() + ": it leads to a " +
+                    (fs::is_directory(target, tec) ? "folder" : "file") + " outside " +
+                    folder.string());
+            if (fs::is_regular_file(target, tec)) paths.push_back(it->path());
+        } else if (it->is_regular_file(eec)) {
+            paths.push_back(it->path());
+        }
+    }
+    std::sort(paths.begin(), paths.end());
+    return paths;
+}
+
+}  // namespace
+
 ScanResult scanFiles(const fs::path& folderOrFile) {
     ScanResult out;
     std::vector<fs::path> paths;
     std::error_code ec;
     if (fs::is_directory(folderOrFile, ec)) {
-        for (fs::recursive_directory_iterator
-                 it(folderOrFile, fs::directory_options::skip_permission_denied, ec),
-             end;
-             !ec && it != end; it.increment(ec)) {
-            if (it->is_regular_file(ec)) paths.push_back(it->path());
-        }
-        std::sort(paths.begin(), paths.end());
+        paths = filesUnder(folderOrFile);
     } else if (fs::is_regular_file(folderOrFile, ec)) {
         paths.push_back(folderOrFile);
     }

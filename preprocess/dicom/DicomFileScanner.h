@@ -81,6 +81,8 @@ struct ScanResult {
 };
 
 /// Recursively reads every regular file under folderOrFile (or that file) and groups them.
+/// Links to folders are not descended into; a link to a file is read only when it resolves
+/// inside the folder (a link leading out of it throws volume::InputError, one line, naming it).
 ScanResult scanFiles(const std::filesystem::path& folderOrFile);
 
 /// Slices a group contributes: its frame count, or the mosaic tile count.

@@ -24,6 +24,6 @@ lightbox_add_gtest(dicom_multiframe_test
   LABELS dicom TIMEOUT 300)
 
 lightbox_add_gtest(dicom_bad_input_test
-  SOURCES DicomBadInputTest.cpp
+  SOURCES DicomBadInputTest.cpp DicomSymlinkTest.cpp
   LIBS lightbox_dicom DCMTK::dcmdata
   LABELS dicom TIMEOUT 300)
