@@ -404,6 +404,10 @@ void GrpcBrickClient::request(const std::string& datasetId,
                               const std::vector<cluster::BlobKey>& keys, int priority) {
     std::vector<cluster::BlobKey> ask;
     std::lock_guard lock(impl_->m);
+    // The server ends a stream with more queued than this; refuse here, where it is clearer.
+    if (impl_->slots.size() + keys.size() > kMaxQueuedBlobKeys)
+        throw TransportError("brick stream: more than " + std::to_string(kMaxQueuedBlobKeys) +
+                             " blobs requested and not yet taken");
     for (const auto& k : keys) {
         auto [it, fresh] = impl_->slots.try_emplace({datasetId, k.node, k.channel});
         // A key already asked for is asked again only to raise its priority.

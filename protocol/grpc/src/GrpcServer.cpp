@@ -10,6 +10,7 @@
 
 #include <grpcpp/ext/health_check_service_server_builder_option.h>
 #include <grpcpp/health_check_service_interface.h>
+#include <grpcpp/resource_quota.h>
 #include <grpcpp/security/auth_metadata_processor.h>
 #include <spdlog/spdlog.h>
 
@@ -115,7 +116,13 @@ Status internal(const std::exception& e) {
 struct GrpcServer::Impl {
     std::atomic<bool> stopping{false};
     std::atomic<std::uint64_t> refused{0}, brickRequests{0}, blobsSent{0}, blobBytes{0},
-        cancelled{0};
+        cancelled{0}, overQueueBound{0}, queuedKeysPeak{0}, workOrdersPeak{0};
+    /// Raises `peak` to `v` if larger (several streams at once).
+    static void notePeak(std::atomic<std::uint64_t>& peak, std::uint64_t v) {
+        std::uint64_t p = peak.load();
+        while (v > p && !peak.compare_exchange_weak(p, v)) {
+        }
+    }
     std::unique_ptr<grpc::Server> server;
     int port = 0;
     std::mutex waitMutex;
@@ -185,15 +192,31 @@ struct GrpcServer::Impl {
             std::mutex m;
             std::condition_variable cv;
             bool readerDone = false;
+            // Why the stream is refused (a queue past its bound, a bad dataset id), or empty.
+            std::string refusal;
 
             std::thread reader([&] {
                 pb_bricks::ClientMessage msg;
                 while (stream->Read(&msg)) {
                     ++s_.brickRequests;
                     std::lock_guard lock(m);
+                    const std::string& dataset =
+                        msg.has_fetch() ? msg.fetch().dataset() : msg.cancel().dataset();
+                    if (dataset.size() > kMaxDatasetIdBytes) {
+                        refusal = "dataset id longer than " + std::to_string(kMaxDatasetIdBytes) +
+                                  " bytes";
+                        break;
+                    }
                     if (msg.has_fetch()) {
                         const auto& f = msg.fetch();
                         for (const auto& k : f.keys()) {
+                            // Checked per key: one message may carry millions.
+                            if (queue.size() >= kMaxQueuedBlobKeys &&
+                                index.find(Key{f.dataset(), k.node(), k.channel()}) == index.end()) {
+                                refusal = "more than " + std::to_string(kMaxQueuedBlobKeys) +
+                                          " blob requests queued on one stream";
+                                break;
+                            }
                             Key key{f.dataset(), k.node(), k.channel()};
                             const Entry e{-static_cast<std::int64_t>(f.priority()), seq++, key};
                             if (const auto it = index.find(key); it != index.end()) {
@@ -205,6 +228,8 @@ struct GrpcServer::Impl {
                             }
                             queue.insert(e);
                         }
+                        Impl::notePeak(s_.queuedKeysPeak, queue.size());
+                        if (!refusal.empty()) break;
                     } else if (msg.has_cancel()) {
                         const auto& c = msg.cancel();
                         for (const auto& k : c.keys()) {
@@ -218,6 +243,11 @@ struct GrpcServer::Impl {
                     cv.notify_one();
                 }
                 std::lock_guard lock(m);
+                if (!refusal.empty()) {
+                    ++s_.overQueueBound;
+                    queue.clear();
+                    index.clear();
+                }
                 readerDone = true;
                 cv.notify_one();
             });
@@ -279,6 +309,7 @@ struct GrpcServer::Impl {
             if (broken) ctx->TryCancel();  // unblocks the reader's Read
             reader.join();
             if (s_.stopping) return Status(StatusCode::UNAVAILABLE, "server shutting down");
+            if (!refusal.empty()) return Status(StatusCode::RESOURCE_EXHAUSTED, refusal);
             return broken ? Status(StatusCode::CANCELLED, "stream ended") : Status::OK;
         }
 
@@ -291,10 +322,22 @@ struct GrpcServer::Impl {
     /// Adapts a work stream to the coordinator's WorkOrderSink.
     class StreamSink final : public cluster::WorkOrderSink {
     public:
+        explicit StreamSink(Impl& s) : s_(s) {}
         bool push(const cluster::WorkOrder& order) override {
             std::lock_guard lock(m);
             if (closed) return false;
+            if (orders.size() >= kMaxQueuedWorkOrders) {
+                // The node takes none of its work: treat it as dead, so that it registers
+                // again, rather than queue without end.
+                rejoin = true;
+                closed = true;
+                overBound = true;
+                if (ctx) ctx->TryCancel();  // its handler may be blocked writing to the node
+                cv.notify_one();
+                return false;
+            }
             orders.push_back(order);
+            Impl::notePeak(s_.workOrdersPeak, orders.size());
             cv.notify_one();
             return true;
         }
@@ -309,6 +352,11 @@ struct GrpcServer::Impl {
         std::deque<cluster::WorkOrder> orders;
         bool closed = false;
         bool rejoin = false;
+        bool overBound = false;
+        grpc::ServerContext* ctx = nullptr;  ///< set while the stream's handler runs
+
+    private:
+        Impl& s_;
     };
 
     class CoordinatorImpl final : public pb_coord::Coordinator::Service {
@@ -331,7 +379,8 @@ struct GrpcServer::Impl {
 
         Status WorkStream(ServerContext* ctx, const pb_coord::WorkStreamRequest* req,
                           grpc::ServerWriter<pb_coord::WorkOrder>* writer) override {
-            auto sink = std::make_shared<StreamSink>();
+            auto sink = std::make_shared<StreamSink>(s_);
+            sink->ctx = ctx;
             // A node that reopens its stream must not be reported closed when the old
             // stream's handler ends after the new one opened: only the newest one reports.
             std::uint64_t previous = 0;
@@ -369,6 +418,11 @@ struct GrpcServer::Impl {
                 }
             }
             sink->close();
+            {
+                std::lock_guard lock(sink->m);
+                sink->ctx = nullptr;  // the coordinator may keep the sink past this handler
+                sink->orders.clear();
+            }
             if (end(req->node_id(), generation)) {
                 try {
                     service_.workStreamClosed(req->node_id());
@@ -376,13 +430,20 @@ struct GrpcServer::Impl {
                     spdlog::warn("workStreamClosed: {}", e.what());
                 }
             }
-            if (s_.stopping) return Status(StatusCode::UNAVAILABLE, "server shutting down");
-            if (cancelled) return Status(StatusCode::CANCELLED, "work stream cancelled");
-            bool rejoin = false;
+            bool rejoin = false, overBound = false;
             {
                 std::lock_guard lock(sink->m);
                 rejoin = sink->rejoin;
+                overBound = sink->overBound;
             }
+            if (s_.stopping) return Status(StatusCode::UNAVAILABLE, "server shutting down");
+            if (overBound) {
+                ++s_.overQueueBound;
+                return Status(StatusCode::RESOURCE_EXHAUSTED,
+                              "more than " + std::to_string(kMaxQueuedWorkOrders) +
+                                  " work orders not taken: register again");
+            }
+            if (cancelled) return Status(StatusCode::CANCELLED, "work stream cancelled");
             // Not OK: the client then takes it as a failure and registers again.
             if (rejoin) return Status(StatusCode::ABORTED, "declared dead (silent past the deadline): register again");
             return Status::OK;
@@ -482,8 +543,13 @@ GrpcServer::GrpcServer(const GrpcServerOptions& options, cluster::BrickCatalog* 
     grpc::EnableDefaultHealthCheckService(options.healthService);
     grpc::ServerBuilder builder;
     builder.AddListeningPort(options.listenAddress, creds, &impl_->port);
-    builder.SetMaxReceiveMessageSize(static_cast<int>(options.maxMessageBytes));
-    builder.SetMaxSendMessageSize(static_cast<int>(options.maxMessageBytes));
+    builder.SetMaxReceiveMessageSize(static_cast<int>(options.maxReceiveMessageBytes));
+    builder.SetMaxSendMessageSize(static_cast<int>(options.maxSendMessageBytes));
+    // Every open stream holds a handler thread: bound them, and the streams per connection.
+    grpc::ResourceQuota quota("lightbox-server");
+    quota.SetMaxThreads(kMaxServerThreads);
+    builder.SetResourceQuota(quota);
+    builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, kMaxConcurrentStreamsPerConnection);
     // Nodes ping every 2 s; allow it without data so keepalive does not earn GOAWAYs.
     builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 1000);
     builder.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PING_STRIKES, 0);
@@ -545,6 +611,9 @@ GrpcServerStats GrpcServer::stats() const {
     s.blobsSent = impl_->blobsSent;
     s.blobBytesSent = impl_->blobBytes;
     s.blobsCancelled = impl_->cancelled;
+    s.streamsOverBound = impl_->overQueueBound;
+    s.queuedKeysPeak = impl_->queuedKeysPeak;
+    s.workOrdersQueuedPeak = impl_->workOrdersPeak;
     return s;
 }
 

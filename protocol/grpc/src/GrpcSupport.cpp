@@ -111,8 +111,8 @@ std::shared_ptr<grpc::Channel> makeChannel(const GrpcClientOptions& options) {
     args.SetInt(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 4000);  // slack for netem-delayed links
     args.SetInt(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
     args.SetInt(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
-    args.SetMaxReceiveMessageSize(static_cast<int>(options.maxMessageBytes));
-    args.SetMaxSendMessageSize(static_cast<int>(options.maxMessageBytes));
+    args.SetMaxReceiveMessageSize(static_cast<int>(options.maxReceiveMessageBytes));
+    args.SetMaxSendMessageSize(static_cast<int>(options.maxSendMessageBytes));
     if (!options.serverNameOverride.empty())
         args.SetSslTargetNameOverride(options.serverNameOverride);
     return grpc::CreateCustomChannel(options.target, grpc::SslCredentials(ssl), args);

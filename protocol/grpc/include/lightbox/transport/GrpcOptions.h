@@ -1,5 +1,8 @@
-/// @brief TLS, token and timing options of the gRPC transport's server and clients.
+/// @brief TLS, token and timing options of the gRPC transport's server and clients, and the
+/// bounds on every message and queue.
 #pragma once
+
+#include "lightbox/brick/BrickFormat.h"
 
 #include <chrono>
 #include <cstddef>
@@ -7,6 +10,42 @@
 #include <string>
 
 namespace lightbox::transport {
+
+// ---------------------------------------------------------------- message bounds
+// Each direction is limited to the largest message it really carries; gRPC refuses a larger
+// one with RESOURCE_EXHAUSTED before any handler sees it.
+
+/// Room for a message's fields besides its one large payload (ids, sizes, epochs).
+inline constexpr std::size_t kMessageEnvelopeBytes = 64u << 10;
+/// The largest image a node renders as one tile: a 4K UHD panel (3840 x 2160). Every pixel is
+/// 4 bytes (RGBA8 or float32), so a tile is at most 31.6 MiB. Displays with larger images need
+/// this raised (GrpcServerOptions::maxReceiveMessageBytes, GrpcClientOptions::maxSendMessageBytes).
+inline constexpr std::size_t kMaxTileImagePixels = std::size_t{3840} * 2160;
+/// Nodes to server: a RenderedTile is the largest (fetch requests, heartbeats and registrations
+/// are a few hundred bytes; a fetch of every key of the largest store is 8 bytes per key).
+inline constexpr std::size_t kMaxTileMessageBytes = kMaxTileImagePixels * 4 + kMessageEnvelopeBytes;
+/// The largest stored blob: a raw 64^3 brick with its apron, 4 bytes per sample (gradients).
+inline constexpr std::size_t kMaxBlobBytes = std::size_t{66} * 66 * 66 * 4;
+/// Server to nodes: a skeleton is the largest (header, node table, metadata of the largest store
+/// the format allows: 208 MiB); a BlobBatch is at most 1 MiB plus one blob; a work order is a scene.
+inline constexpr std::size_t kMaxSkeletonMessageBytes =
+    static_cast<std::size_t>(brick::kMaxSkeletonBytes) + kMessageEnvelopeBytes;
+
+// ---------------------------------------------------------------- queue bounds
+
+/// Blob keys one brick stream may have queued on the server (requested, not yet sent). A node
+/// asks for one key per decode worker; a stream with more is ended with RESOURCE_EXHAUSTED.
+inline constexpr std::size_t kMaxQueuedBlobKeys = 65536;
+/// Longest dataset id a fetch may name (ids are file stems); a longer one ends the stream.
+inline constexpr std::size_t kMaxDatasetIdBytes = 256;
+/// Work orders queued for one node whose stream does not drain them: past this the node is
+/// treated as dead (its stream ends; it registers again).
+inline constexpr std::size_t kMaxQueuedWorkOrders = 256;
+/// Concurrent calls on one connection (a node uses about five: work, tiles, bricks, unary calls).
+inline constexpr int kMaxConcurrentStreamsPerConnection = 32;
+/// Threads the server may run handlers on, all connections together: each open stream holds
+/// one, so this bounds the streams of the whole cluster (about 50 nodes of five streams).
+inline constexpr int kMaxServerThreads = 256;
 
 /// lightbox-server's one port: catalog, brick service, coordinator and grpc.health.v1.
 struct GrpcServerOptions {
@@ -19,8 +58,10 @@ struct GrpcServerOptions {
     bool healthService = true;        ///< grpc.health.v1 (token required like every RPC)
     /// Open streams get this long to end on shutdown before they are cancelled.
     std::chrono::milliseconds shutdownGrace{500};
-    /// Largest message: a skeleton is 192 bytes per octree node (a 2048^3 volume: ~60 MB).
-    std::size_t maxMessageBytes = 512u << 20;
+    /// Largest message from a node (a tile); larger ones are refused with RESOURCE_EXHAUSTED.
+    std::size_t maxReceiveMessageBytes = kMaxTileMessageBytes;
+    /// Largest message to a node (a skeleton).
+    std::size_t maxSendMessageBytes = kMaxSkeletonMessageBytes;
 };
 
 /// A node's connection to lightbox-server.
@@ -34,8 +75,10 @@ struct GrpcClientOptions {
     std::string serverNameOverride;
     /// Deadline of unary calls and of waiting for one blob.
     std::chrono::milliseconds callTimeout{5000};
-    /// Largest message: a skeleton is 192 bytes per octree node (a 2048^3 volume: ~60 MB).
-    std::size_t maxMessageBytes = 512u << 20;
+    /// Largest message from the server (a skeleton).
+    std::size_t maxReceiveMessageBytes = kMaxSkeletonMessageBytes;
+    /// Largest message to the server (a tile).
+    std::size_t maxSendMessageBytes = kMaxTileMessageBytes;
 };
 
 }  // namespace lightbox::transport

@@ -17,6 +17,11 @@ struct GrpcServerStats {
     std::uint64_t blobsSent = 0;
     std::uint64_t blobBytesSent = 0;
     std::uint64_t blobsCancelled = 0;  ///< queued keys dropped by a cancellation
+    /// Streams ended with RESOURCE_EXHAUSTED: a queue past its bound (kMaxQueuedBlobKeys,
+    /// kMaxQueuedWorkOrders) or a dataset id past kMaxDatasetIdBytes.
+    std::uint64_t streamsOverBound = 0;
+    std::uint64_t queuedKeysPeak = 0;        ///< most blob keys one stream had queued
+    std::uint64_t workOrdersQueuedPeak = 0;  ///< most work orders one node had waiting
 };
 
 class GrpcServer {
