@@ -38,9 +38,21 @@ std::vector<raycast::RenderedImage> ReferenceImageRenderer::render(const std::ve
     std::vector<raycast::RenderedImage> out;
     out.reserve(images.size());
     const display::Camera* camera = scene_.camera ? &*scene_.camera : nullptr;
-    for (int i : images)
-        out.push_back(raycast::renderImage(setup_, volume_, display_, camera, i, threads_));
+    const auto& coherence = scene_.quality.pixelCoherence;
+    for (int i : images) {
+        out.push_back(raycast::renderImage(setup_, volume_, display_, camera, i, threads_,
+                                           coherence.enabled ? &coherence : nullptr));
+        raysCast_ += out.back().raysCast;
+        pixels_ += long(out.back().pixels.size());
+    }
     return out;
+}
+
+nlohmann::json ReferenceImageRenderer::details() const {
+    return {{"pixel_coherence", scene_.quality.pixelCoherence.enabled},
+            {"rays_cast", raysCast_},
+            {"pixels", pixels_},
+            {"fraction_cast", pixels_ > 0 ? double(raysCast_) / double(pixels_) : 0.0}};
 }
 
 }  // namespace lightbox::node

@@ -16,6 +16,8 @@ public:
 
     std::string_view kind() const override { return "reference"; }
     std::vector<raycast::RenderedImage> render(const std::vector<int>& images) override;
+    /// {"pixel_coherence": bool, "rays_cast", "pixels", "fraction_cast"} over the images so far.
+    nlohmann::json details() const override;
 
 private:
     const display::DisplayModel& display_;
@@ -23,6 +25,7 @@ private:
     int threads_;
     raycast::DenseVolume volume_;
     raycast::RenderSetup setup_;
+    long raysCast_ = 0, pixels_ = 0;
 };
 
 }  // namespace lightbox::node

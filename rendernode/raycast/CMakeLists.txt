@@ -6,6 +6,7 @@ add_library(lightbox_raycast
   src/RayFrame.cpp
   src/EndoscopeCamera.cpp
   src/FirstHit.cpp
+  src/PixelCoherence.cpp
   src/LevelOfDetail.cpp
   src/TransferFunction.cpp
   src/DenseVolume.cpp

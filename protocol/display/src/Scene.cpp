@@ -171,12 +171,26 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
 
     if (r.has("quality")) {
         const JsonReader q = r.child("quality");
-        q.allowOnly({"step_voxels", "lod_bias", "early_termination"});
+        q.allowOnly({"step_voxels", "lod_bias", "early_termination", "pixel_coherence"});
         s.quality.stepVoxels = q.positive("step_voxels", s.quality.stepVoxels);
         s.quality.lodBias = q.number("lod_bias", s.quality.lodBias);
         s.quality.earlyTermination = q.number("early_termination", s.quality.earlyTermination);
         if (!(s.quality.earlyTermination > 0 && s.quality.earlyTermination <= 1))
             q.fail("early_termination", "must lie in (0, 1]");
+        if (q.has("pixel_coherence")) {
+            const JsonReader c = q.child("pixel_coherence");
+            c.allowOnly({"tile", "color_tolerance", "depth_tolerance_mm", "value_tolerance"});
+            auto& pc = s.quality.pixelCoherence;
+            pc.enabled = true;
+            pc.tile = c.positiveInt("tile", pc.tile);
+            if ((pc.tile & (pc.tile - 1)) != 0 || pc.tile > 64)
+                c.fail("tile", "must be a power of two up to 64");
+            pc.colorTolerance = c.number("color_tolerance", pc.colorTolerance);
+            pc.depthToleranceMm = c.number("depth_tolerance_mm", pc.depthToleranceMm);
+            pc.valueTolerance = c.number("value_tolerance", pc.valueTolerance);
+            if (pc.colorTolerance < 0 || pc.depthToleranceMm < 0 || pc.valueTolerance < 0)
+                c.fail("color_tolerance", "and the other tolerances must be >= 0");
+        }
     }
 
     if (r.has("shading")) {

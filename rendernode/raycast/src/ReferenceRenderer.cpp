@@ -4,6 +4,7 @@
 
 #include "lightbox/raycast/EndoscopeCamera.h"
 #include "lightbox/raycast/FirstHit.h"
+#include "lightbox/raycast/PixelCoherence.h"
 #include "lightbox/raycast/RayGeneration.h"
 
 #include <algorithm>
@@ -318,45 +319,31 @@ RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
 
 RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
                           const display::DisplayModel& d, const display::Camera* sceneCamera,
-                          int image, int threads) {
-    RenderedImage out;
-    out.width = d.imageWidth();
-    out.height = d.imageHeight();
-    out.pixels.resize(std::size_t(out.width) * out.height);
+                          int image, int threads, const display::PixelCoherence* coherence) {
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
     // Fail on a missing camera here, not inside a worker thread.
     (void)displayRay(d, sceneCamera, image, 0, 0);
     std::optional<EndoscopeLens> lens;
     if (d.kind == display::DisplayKind::Endoscope)
         lens = endoscopeLens(*sceneCamera, d.endoscope.width, d.endoscope.height);
-    auto rows = [&](int y0, int y1) {
-        for (int y = y0; y < y1; ++y)
-            for (int x = 0; x < out.width; ++x) {
-                RayResult& px = out.pixels[std::size_t(y) * out.width + x];
-                if (lens) {
-                    const auto ray = endoscopeRay(*lens, x, y);
-                    px = ray ? traceRay(s, v, *ray) : noRayResult();
-                    continue;
-                }
-                if (!lenticular) {
-                    px = traceRay(s, v, displayRay(d, sceneCamera, image, x, y));
-                    continue;
-                }
-                // Each subpixel is its own ray; keep that ray's own channel.
-                const RayResult r = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 0));
-                const RayResult g = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 1));
-                const RayResult b = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 2));
-                px = g;
-                px.color = {r.color.r, g.color.g, b.color.b,
-                            std::max({r.color.a, g.color.a, b.color.a})};
-            }
+    const std::function<RayResult(int, int)> pixel = [&](int x, int y) -> RayResult {
+        if (lens) {
+            const auto ray = endoscopeRay(*lens, x, y);
+            return ray ? traceRay(s, v, *ray) : noRayResult();
+        }
+        if (!lenticular) return traceRay(s, v, displayRay(d, sceneCamera, image, x, y));
+        // Each subpixel is its own ray; keep that ray's own channel.
+        const RayResult r = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 0));
+        const RayResult g = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 1));
+        const RayResult b = traceRay(s, v, displayRay(d, sceneCamera, image, x, y, 2));
+        RayResult px = g;
+        px.color = {r.color.r, g.color.g, b.color.b, std::max({r.color.a, g.color.a, b.color.a})};
+        return px;
     };
-    int n = threads > 0 ? threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    n = std::min(n, out.height);
-    std::vector<std::thread> pool;
-    for (int t = 0; t < n; ++t)
-        pool.emplace_back(rows, out.height * t / n, out.height * (t + 1) / n);
-    for (auto& t : pool) t.join();
+    long rays = 0;
+    RenderedImage out = castImage(d.imageWidth(), d.imageHeight(), pixel,
+                                  lenticular ? nullptr : coherence, threads, &rays);
+    out.raysCast = lenticular ? 3 * rays : rays;
     return out;
 }
 

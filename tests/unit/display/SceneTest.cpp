@@ -117,6 +117,13 @@ TEST(Scene, EndoscopyModeAndForeground) {
     EXPECT_EQ(s.foreground.threshold, -420);
     EXPECT_EQ(s.foreground.color[1], 0.5);
     EXPECT_EQ(parseSceneText(R"({"mode": "endoscopy"})", "e").foreground.threshold, -500);
+    EXPECT_FALSE(parseSceneText("{}", "e").quality.pixelCoherence.enabled);
+    const auto pc = parseSceneText(R"({"quality": {"pixel_coherence": {"tile": 4}}})", "e")
+                        .quality.pixelCoherence;
+    EXPECT_TRUE(pc.enabled);
+    EXPECT_EQ(pc.tile, 4);
+    EXPECT_EQ(pc.colorTolerance, 0.03);
+    EXPECT_EQ(pc.depthToleranceMm, 1.0);
 }
 
 TEST(Scene, BadScenesGiveOneLineErrors) {
@@ -159,6 +166,8 @@ TEST(Scene, BadScenesGiveOneLineErrors) {
         {"{\"foreground\": {\"threshold\": \"air\"}}", "foreground.threshold must be a number"},
         {"{\"foreground\": {\"color\": [2, 0, 0]}}", "foreground.color components"},
         {"{\"foreground\": {\"level\": 1}}", "foreground.level is not a known field"},
+        {"{\"quality\": {\"pixel_coherence\": {\"tile\": 6}}}", "tile must be a power of two"},
+        {"{\"quality\": {\"pixel_coherence\": {\"color_tolerance\": -1}}}", "must be >= 0"},
     };
     for (const auto& [text, expected] : cases) {
         const std::string e = errorOf(text);

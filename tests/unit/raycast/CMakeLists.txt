@@ -1,6 +1,6 @@
 find_package(ZLIB REQUIRED)  # the engine CT test data is gzip'd raw
 lightbox_add_gtest(raycast_test
-  SOURCES RayBoxTest.cpp RayGenerationTest.cpp EndoscopeCameraTest.cpp EndoscopyRenderTest.cpp RayFrameTest.cpp TransferFunctionTest.cpp AnalyticRenderTest.cpp
+  SOURCES RayBoxTest.cpp RayGenerationTest.cpp EndoscopeCameraTest.cpp EndoscopyRenderTest.cpp PixelCoherenceTest.cpp RayFrameTest.cpp TransferFunctionTest.cpp AnalyticRenderTest.cpp
           RendererStabilityTest.cpp DenseVolumeTest.cpp ImageMappingTest.cpp RealDataTest.cpp
   LIBS lightbox_raycast lightbox_octree ZLIB::ZLIB LABELS raycast unit TIMEOUT 300)
 target_compile_definitions(raycast_test PRIVATE

@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -39,10 +40,22 @@ struct ClipPlane {
     double offset = 0;
 };
 
+/// Pixel-space coherence (SCENE.md): rays at the corners of tile x tile blocks, bilinear fill
+/// where the corners agree within the tolerances. Off unless given: a knob for moving views,
+/// not for still frames.
+struct PixelCoherence {
+    bool enabled = false;
+    int tile = 8;
+    double colorTolerance = 0.03;   ///< per RGBA channel of the premultiplied colour
+    double depthToleranceMm = 1.0;  ///< between hit depths
+    double valueTolerance = std::numeric_limits<double>::infinity();  ///< grey modes' value
+};
+
 struct Quality {
     double stepVoxels = 0.5;         ///< step in voxels of the level sampled
     double lodBias = 0;              ///< added to the LOD level the display rule gives
     double earlyTermination = 0.99;  ///< stop compositing once opacity reaches this
+    PixelCoherence pixelCoherence;
 };
 
 /// Phong terms; the light is a headlight along the view ray.

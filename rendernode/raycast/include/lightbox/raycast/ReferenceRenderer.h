@@ -75,13 +75,18 @@ RayResult traceRay(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
 struct RenderedImage {
     int width = 0, height = 0;
     std::vector<RayResult> pixels;  ///< row 0 at the top
+    long raysCast = 0;              ///< rays traced for it (fewer than pixels with coherence)
     const RayResult& at(int x, int y) const { return pixels[std::size_t(y) * width + x]; }
 };
 
 /// Renders image `image` of the display; lenticular panels trace one ray per subpixel and
-/// keep each ray's own channel; the endoscope display resolves its lens once per image. threads <= 0 uses the hardware concurrency.
+/// keep each ray's own channel; the endoscope display resolves its lens once per image.
+/// threads <= 0 uses the hardware concurrency. With `coherence` (not for lenticular panels,
+/// whose subpixels have their own rays) pixels go through castImage's tile-corner scheme
+/// (PixelCoherence.h); without it every pixel is traced.
 RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
                           const display::DisplayModel& d, const display::Camera* sceneCamera,
-                          int image, int threads = 0);
+                          int image, int threads = 0,
+                          const display::PixelCoherence* coherence = nullptr);
 
 }  // namespace lightbox::raycast
