@@ -17,7 +17,7 @@ add_library(lightbox_web
 target_include_directories(lightbox_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_web
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE lightbox_display Boost::headers PkgConfig::SODIUM OpenSSL::SSL OpenSSL::Crypto
+  PRIVATE lightbox_display lightbox_brick Boost::headers PkgConfig::SODIUM OpenSSL::SSL OpenSSL::Crypto
           spdlog::spdlog Threads::Threads)
 # The page's static files are served from a folder: this one unless WebConfig::pageDir says
 # otherwise (lightbox-server passes it).

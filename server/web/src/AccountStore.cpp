@@ -3,6 +3,8 @@
 
 #include "lightbox/web/Errors.h"
 
+#include "lightbox/brick/AtomicFile.h"
+
 #include <fcntl.h>
 #include <sodium.h>
 #include <sys/stat.h>
@@ -106,11 +108,16 @@ void AccountStore::save() const {
         accounts.push_back({{"name", e.name}, {"role", roleName(e.role)}, {"hash", e.hash}});
     const std::string text = nlohmann::json{{"version", 1}, {"accounts", accounts}}.dump(2) + "\n";
 
-    auto tmp = file_;
-    tmp += ".tmp." + std::to_string(::getpid());
-    int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
-    if (fd < 0) throw WebError(tmp.string() + ": cannot be created: " + std::strerror(errno));
-    ::fchmod(fd, 0600);  // an older file of that name may have had a wider mode
+    // An exclusive, unguessable temporary (O_EXCL | O_NOFOLLOW, exactly 0600): nothing planted
+    // beside the file can redirect the hashes.
+    brick::TemporaryFile t;
+    try {
+        t = brick::createTemporaryBeside(file_, 0600);
+    } catch (const std::runtime_error& e) {
+        throw WebError(e.what());
+    }
+    const std::filesystem::path tmp = t.path;
+    const int fd = t.fd;
     std::size_t done = 0;
     while (done < text.size()) {
         ssize_t n = ::write(fd, text.data() + done, text.size() - done);

@@ -47,7 +47,8 @@ AuditLog::~AuditLog() {
 }
 
 void AuditLog::openLocked() {
-    fd_ = ::open(file_.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0600);
+    // Never through a link: appends must land in the log, not where a link points.
+    fd_ = ::open(file_.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_NOFOLLOW | O_CLOEXEC, 0600);
     if (fd_ < 0)
         throw WebError(file_.string() +
                        ": cannot be opened for appending: " + std::strerror(errno));

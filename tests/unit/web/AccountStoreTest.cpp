@@ -6,6 +6,7 @@
 
 #include <sodium.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <fstream>
 #include <sstream>
@@ -140,6 +141,19 @@ TEST_F(AccountStoreTest, EnsureAdminCreatesOnceAndReturnsThePassword) {
     auto second = other.ensureAdmin();
     ASSERT_TRUE(second);
     EXPECT_NE(*second, *password);
+}
+
+TEST_F(AccountStoreTest, APlantedLinkAtThePredictableTemporaryCannotRedirectTheHashes) {
+    // A process-id-only temporary name, linked by another user to a file of theirs.
+    const fs::path victim = dir / "victim.txt";
+    std::ofstream(victim) << "precious\n";
+    fs::create_symlink(victim, dir / ("accounts.json.tmp." + std::to_string(::getpid())));
+    AccountStore store(dir / "accounts.json", HashCost::minimum());
+    store.createAccount("rad1", "correct horse battery", Role::Viewer);
+    EXPECT_EQ(lightbox::test::readFile(victim), "precious\n") << "the hashes went through the link";
+    EXPECT_TRUE(store.verify("rad1", "correct horse battery"));
+    AccountStore reloaded(dir / "accounts.json", HashCost::minimum());
+    EXPECT_TRUE(reloaded.verify("rad1", "correct horse battery"));
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 /// @brief AuditLog: repeated refusals coalesced per key with counts that add up, rotation at
 /// the size bound with nothing lost but the oldest file.
 #include "lightbox/web/AuditLog.h"
+#include "lightbox/web/Errors.h"
 
 #include "TestData.h"
 
@@ -89,6 +90,14 @@ TEST_F(AuditLogTest, RotatesAtTheSizeBoundKeepingTheNewestFiles) {
     EXPECT_GT(seqs.front(), 0);
     for (std::size_t i = 1; i < seqs.size(); ++i) ASSERT_EQ(seqs[i], seqs[i - 1] + 1) << i;
     EXPECT_GT(seqs.size(), 2 * 4096 / 120u);  // at least two files' worth (lines ~90 bytes)
+}
+
+TEST_F(AuditLogTest, ALinkPlantedAtTheLogIsNotAppendedThrough) {
+    const fs::path victim = dir / "victim.txt";
+    std::ofstream(victim) << "precious\n";
+    fs::create_symlink(victim, dir / "audit.log");
+    EXPECT_THROW(AuditLog(dir / "audit.log", {}, clock()), WebError);
+    EXPECT_EQ(lightbox::test::readFile(victim), "precious\n");
 }
 
 }  // namespace
