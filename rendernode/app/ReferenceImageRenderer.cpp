@@ -32,7 +32,11 @@ ReferenceImageRenderer::ReferenceImageRenderer(const RenderInputs& in)
       threads_(in.threads),
       volume_(loadVolume(in)),
       setup_(raycast::makeRenderSetup(in.scene, volume_.geometry, in.transferFunction, &in.display,
-                                      &in.store.metadata().labels)) {}
+                                      &in.store.metadata().labels)) {
+    // Background objects need their labels' distance fields, which the store does not
+    // provide to this renderer yet: refuse before anything is rendered.
+    if (in.scene.mode == RenderMode::Endoscopy) raycast::requireBackgroundFields(setup_, volume_);
+}
 
 std::vector<raycast::RenderedImage> ReferenceImageRenderer::render(const std::vector<int>& images) {
     std::vector<raycast::RenderedImage> out;

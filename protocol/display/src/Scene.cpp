@@ -26,6 +26,11 @@ const nlohmann::json& arrayField(const JsonReader& r, const char* key) {
 
 }  // namespace
 
+double Fusion::opacity(double dz) const {
+    if (!(dz > 0)) return opacityNear;
+    return opacityFar - (opacityFar - opacityNear) * std::exp(-dz / distanceMm);
+}
+
 std::string_view renderModeName(RenderMode mode) {
     switch (mode) {
     case RenderMode::Dvr: return "dvr";
@@ -101,7 +106,8 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
     const JsonReader r(j, source, "");
     r.allowOnly({"name", "description", "mode", "camera", "model", "transfer_function",
                  "window", "clip_planes", "quality", "shading", "iso", "labels",
-                 "boundary_enhancement", "view_dependent_transparency", "foreground"});
+                 "boundary_enhancement", "view_dependent_transparency", "foreground",
+                 "background", "fusion"});
     Scene s;
     const std::string mode = r.string("mode", "dvr");
     if (mode == "dvr")
@@ -236,6 +242,39 @@ Scene parseScene(const nlohmann::json& j, const std::string& source) {
                 if (x < 0 || x > 1) f.fail("color", "components must lie in [0, 1]");
             s.foreground.color = {c[0], c[1], c[2]};
         }
+    }
+
+    if (r.has("background")) {
+        const auto& list = arrayField(r, "background");
+        for (std::size_t i = 0; i < list.size(); ++i) {
+            const JsonReader b(list[i], source, "background[" + std::to_string(i) + "]");
+            b.allowOnly({"label", "color", "threshold_mm", "visible"});
+            const double id = b.number("label");
+            if (id < 1 || id > 65535 || id != std::floor(id))
+                b.fail("label", "must be an integer label id in [1, 65535]");
+            BackgroundObject o;
+            o.label = static_cast<std::uint32_t>(id);
+            if (b.has("color")) {
+                const auto c = b.numbers("color", 3);
+                for (double x : c)
+                    if (x < 0 || x > 1) b.fail("color", "components must lie in [0, 1]");
+                o.color = {c[0], c[1], c[2]};
+            }
+            o.thresholdMm = b.number("threshold_mm", 0);
+            o.visible = b.boolean("visible", true);
+            s.background.push_back(o);
+        }
+    }
+
+    if (r.has("fusion")) {
+        const JsonReader f = r.child("fusion");
+        f.allowOnly({"opacity_near", "opacity_far", "distance_mm"});
+        s.fusion.opacityNear = f.number("opacity_near", s.fusion.opacityNear);
+        s.fusion.opacityFar = f.number("opacity_far", s.fusion.opacityFar);
+        s.fusion.distanceMm = f.positive("distance_mm", s.fusion.distanceMm);
+        if (!(s.fusion.opacityNear >= 0 && s.fusion.opacityNear <= s.fusion.opacityFar &&
+              s.fusion.opacityFar <= 1))
+            f.fail("opacity_near", "and opacity_far must satisfy 0 <= near <= far <= 1");
     }
 
     if (r.has("labels")) {

@@ -40,8 +40,7 @@ std::uint16_t DenseVolume::labelAt(std::int64_t i, std::int64_t j, std::int64_t 
     return labels[linearIndex(d, i, j, k)];
 }
 
-double sampleTrilinear(const DenseVolume& v, Vec3 p) {
-    const auto& d = v.geometry.dims;
+double sampleTrilinear(const brick::Index3& d, const float* field, Vec3 p) {
     // Clamp to the outer voxel centres first: that is CLAMP_TO_EDGE, and it keeps floor()
     // finite for far-away points.
     const double x = std::clamp(p.x, 0.0, double(d[0] - 1));
@@ -51,12 +50,20 @@ double sampleTrilinear(const DenseVolume& v, Vec3 p) {
     const auto j = static_cast<std::int64_t>(std::floor(y));
     const auto k = static_cast<std::int64_t>(std::floor(z));
     const double fx = x - i, fy = y - j, fz = z - k;
+    auto at = [&](std::int64_t a, std::int64_t b, std::int64_t c) {
+        return double(field[linearIndex(d, clampIndex(a, d[0]), clampIndex(b, d[1]),
+                                        clampIndex(c, d[2]))]);
+    };
     auto lerp = [](double a, double b, double t) { return a + t * (b - a); };
-    const double c00 = lerp(v.at(i, j, k), v.at(i + 1, j, k), fx);
-    const double c10 = lerp(v.at(i, j + 1, k), v.at(i + 1, j + 1, k), fx);
-    const double c01 = lerp(v.at(i, j, k + 1), v.at(i + 1, j, k + 1), fx);
-    const double c11 = lerp(v.at(i, j + 1, k + 1), v.at(i + 1, j + 1, k + 1), fx);
+    const double c00 = lerp(at(i, j, k), at(i + 1, j, k), fx);
+    const double c10 = lerp(at(i, j + 1, k), at(i + 1, j + 1, k), fx);
+    const double c01 = lerp(at(i, j, k + 1), at(i + 1, j, k + 1), fx);
+    const double c11 = lerp(at(i, j + 1, k + 1), at(i + 1, j + 1, k + 1), fx);
     return lerp(lerp(c00, c10, fy), lerp(c01, c11, fy), fz);
+}
+
+double sampleTrilinear(const DenseVolume& v, Vec3 p) {
+    return sampleTrilinear(v.geometry.dims, v.values.data(), p);
 }
 
 Vec3 gradientVoxel(const DenseVolume& v, Vec3 p) {

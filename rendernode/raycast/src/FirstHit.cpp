@@ -69,8 +69,18 @@ std::optional<double> firstCubicCrossing(const CellCubic& c, double length, doub
 
 std::optional<double> firstHit(const DenseVolume& v, Vec3 ov, Vec3 dv, double t0, double t1,
                                double threshold) {
+    return firstHit(v.geometry.dims, v.values.data(), false, ov, dv, t0, t1, threshold);
+}
+
+std::optional<double> firstHit(const brick::Index3& dims, const float* field, bool below,
+                               Vec3 ov, Vec3 dv, double t0, double t1, double level) {
     if (!(t0 <= t1)) return std::nullopt;
-    const auto& dims = v.geometry.dims;
+    // Searching field <= level is searching -field >= -level.
+    const double sign = below ? -1.0 : 1.0;
+    const double threshold = sign * level;
+    auto at = [&](std::int64_t i, std::int64_t j, std::int64_t k) {
+        return sign * double(field[std::size_t((k * dims[1] + j) * dims[0] + i)]);
+    };
     const double o[3] = {ov.x, ov.y, ov.z}, d[3] = {dv.x, dv.y, dv.z};
     const std::int64_t n[3] = {dims[0], dims[1], dims[2]};
     // Cell c spans [c, c + 1] along an axis, c in [-1, n - 1]: -1 and n - 1 are the
@@ -107,7 +117,7 @@ std::optional<double> firstHit(const DenseVolume& v, Vec3 ov, Vec3 dv, double t0
         for (int z = 0; z < 2; ++z)
             for (int y = 0; y < 2; ++y)
                 for (int x = 0; x < 2; ++x) {
-                    c[z][y][x] = v.at(x ? hi[0] : lo[0], y ? hi[1] : lo[1], z ? hi[2] : lo[2]);
+                    c[z][y][x] = at(x ? hi[0] : lo[0], y ? hi[1] : lo[1], z ? hi[2] : lo[2]);
                     cMax = std::max(cMax, c[z][y][x]);
                 }
         if (cMax >= threshold) {  // a void cell (all corners below) cannot hold the surface

@@ -9,6 +9,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <thread>
 
 namespace lightbox::raycast {
@@ -137,20 +139,85 @@ RayResult traceIso(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv,
     return r;
 }
 
+const DenseVolume::LabelDistanceField* distanceField(const DenseVolume& v, std::uint32_t label) {
+    for (const auto& f : v.labelDistances)
+        if (f.label == label) return &f;
+    return nullptr;
+}
+
+// World gradient of a field on the volume's grid: central differences at +-0.5 voxel.
+Vec3 fieldWorldGradient(const RenderSetup& s, const DenseVolume& v, const float* field, Vec3 pv) {
+    const auto& d = v.geometry.dims;
+    const double h = 0.5;
+    const Vec3 g{sampleTrilinear(d, field, pv + Vec3{h, 0, 0}) -
+                     sampleTrilinear(d, field, pv - Vec3{h, 0, 0}),
+                 sampleTrilinear(d, field, pv + Vec3{0, h, 0}) -
+                     sampleTrilinear(d, field, pv - Vec3{0, h, 0}),
+                 sampleTrilinear(d, field, pv + Vec3{0, 0, h}) -
+                     sampleTrilinear(d, field, pv - Vec3{0, 0, h})};
+    const auto& m = s.worldToVoxel.m;
+    return {m[0] * g.x + m[4] * g.y + m[8] * g.z, m[1] * g.x + m[5] * g.y + m[9] * g.z,
+            m[2] * g.x + m[6] * g.y + m[10] * g.z};
+}
+
+// The nearest background object's surface along the ray, shaded; empty colour (a = 0) when
+// none is met. Background objects are seen through the foreground, so the search does not
+// stop at it.
+Rgba traceBackground(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
+                     const Interval& iv, double& depth) {
+    depth = kInfinity;
+    const DenseVolume::LabelDistanceField* nearest = nullptr;
+    const display::BackgroundObject* object = nullptr;
+    for (const auto& o : s.background) {
+        const auto* f = distanceField(v, o.label);
+        if (!f) continue;  // requireBackgroundFields refused this up front
+        const auto t = firstHit(v.geometry.dims, f->distanceMm.data(), true, ov, dv, iv.t0,
+                                std::min(iv.t1, depth), o.thresholdMm);
+        if (t && *t < depth) {
+            depth = *t;
+            nearest = f;
+            object = &o;
+        }
+    }
+    if (!nearest) return {};
+    const Vec3 pv = ov + dv * depth;
+    const auto& c = object->color;
+    return shade(s.shading, {c[0], c[1], c[2], 1},
+                 fieldWorldGradient(s, v, nearest->distanceMm.data(), pv), dir);
+}
+
 // The first crossing of the foreground threshold, exact inside its cell (FirstHit.h); a tip
-// inside tissue (at or above the threshold where the ray starts) hits at the start.
+// inside tissue (at or above the threshold where the ray starts) hits at the start. With
+// background objects, the fusion of Neubauer et al. 2004, section 4.2.4: the foreground with
+// opacity a(dz) over the nearest object dz behind it; the object alone where no foreground is
+// hit or where it lies in front of the foreground; the foreground alone where none is behind.
 RayResult traceEndoscopy(const RenderSetup& s, const DenseVolume& v, Vec3 ov, Vec3 dv, Vec3 dir,
                          const Interval& iv) {
     RayResult r;
     r.depth = -1;
     const auto t = firstHit(v, ov, dv, iv.t0, iv.t1, s.foreground.threshold);
-    if (!t) return r;
-    const Vec3 pv = ov + dv * *t;
-    const auto& c = s.foreground.color;
-    r.color = shade(s.shading, {c[0], c[1], c[2], 1}, worldGradient(s, v, pv), dir);
-    r.value = sampleTrilinear(v, pv);
-    r.depth = *t;
-    r.hit = true;
+    Rgba fg;
+    if (t) {
+        const Vec3 pv = ov + dv * *t;
+        const auto& c = s.foreground.color;
+        fg = shade(s.shading, {c[0], c[1], c[2], 1}, worldGradient(s, v, pv), dir);
+        r.value = sampleTrilinear(v, pv);
+        r.depth = *t;
+        r.hit = true;
+    }
+    double tb = kInfinity;
+    const Rgba bg = s.background.empty() ? Rgba{} : traceBackground(s, v, ov, dv, dir, iv, tb);
+    const bool behind = bg.a > 0 && t && tb >= *t;
+    if (bg.a > 0 && !behind) {
+        r.color = bg;  // no foreground in front of it
+        r.hit = true;
+    } else if (behind) {
+        const double a = s.fusion.opacity(tb - *t);
+        r.color = {a * fg.r + (1 - a) * bg.r, a * fg.g + (1 - a) * bg.g,
+                   a * fg.b + (1 - a) * bg.b, 1};
+    } else {
+        r.color = fg;
+    }
     return r;
 }
 
@@ -271,9 +338,25 @@ RenderSetup makeRenderSetup(const display::Scene& scene, const brick::VolumeGeom
     s.axisGradientToWorld = display::transposeLinear(display::inverseAffine(linear));
     s.iso = scene.iso;
     s.foreground = scene.foreground;
+    for (const auto& o : scene.background)
+        if (o.visible) s.background.push_back(o);
+    s.fusion = scene.fusion;
     s.labels = labelStyles(storeLabels ? *storeLabels : std::vector<brick::LabelInfo>{},
                            scene.labels);
     return s;
+}
+
+void requireBackgroundFields(const RenderSetup& s, const DenseVolume& v) {
+    const std::size_t voxels = v.values.size();
+    for (const auto& o : s.background) {
+        const auto* f = distanceField(v, o.label);
+        if (!f)
+            throw std::invalid_argument("background object label " + std::to_string(o.label) +
+                                        " has no signed distance field in the volume");
+        if (f->distanceMm.size() != voxels)
+            throw std::invalid_argument("the distance field of label " +
+                                        std::to_string(o.label) + " is not on the volume's grid");
+    }
 }
 
 Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray) {
@@ -321,8 +404,9 @@ RenderedImage renderImage(const RenderSetup& s, const DenseVolume& v,
                           const display::DisplayModel& d, const display::Camera* sceneCamera,
                           int image, int threads, const display::PixelCoherence* coherence) {
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
-    // Fail on a missing camera here, not inside a worker thread.
+    // Fail on a missing camera or field here, not inside a worker thread.
     (void)displayRay(d, sceneCamera, image, 0, 0);
+    if (s.mode == display::RenderMode::Endoscopy) requireBackgroundFields(s, v);
     std::optional<EndoscopeLens> lens;
     if (d.kind == display::DisplayKind::Endoscope)
         lens = endoscopeLens(*sceneCamera, d.endoscope.width, d.endoscope.height);

@@ -682,6 +682,15 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
     EXPECT_NE(mono.exitCode, 0);
     EXPECT_NE(mono.err.find("an endoscope camera needs the endoscope display"), std::string::npos)
         << mono.err;
+    // Background objects need distance fields the store does not give the reference yet.
+    const fs::path withBackground = writeText("background.json", R"({"mode": "endoscopy",
+        "camera": {"type": "endoscope", "eye": [24.5, 23.5, 20], "look_at": [24.5, 23.5, 30]},
+        "background": [{"label": 2}]})");
+    const auto bg = render(store, display, withBackground, dir_ / "bg", {"--reference"});
+    EXPECT_NE(bg.exitCode, 0);
+    EXPECT_NE(bg.err.find("label 2 has no signed distance field"), std::string::npos) << bg.err;
+    EXPECT_EQ(std::count(bg.err.begin(), bg.err.end(), '\n'), 1) << bg.err;
+    EXPECT_TRUE(filesIn(dir_ / "bg").empty());
 }
 
 TEST_F(NodeCli, ShippedEndoscopySceneLooksDownTheTracheaOfTheBundledCt) {

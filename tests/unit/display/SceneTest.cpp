@@ -124,6 +124,18 @@ TEST(Scene, EndoscopyModeAndForeground) {
     EXPECT_EQ(pc.tile, 4);
     EXPECT_EQ(pc.colorTolerance, 0.03);
     EXPECT_EQ(pc.depthToleranceMm, 1.0);
+    const Scene b = parseSceneText(
+        R"({"mode": "endoscopy", "background": [{"label": 3, "color": [0, 0, 1], )"
+        R"("threshold_mm": 0.5}], "fusion": {"opacity_near": 0.1, "distance_mm": 4}})",
+        "b");
+    ASSERT_EQ(b.background.size(), 1u);
+    EXPECT_EQ(b.background[0].label, 3u);
+    EXPECT_EQ(b.background[0].color[2], 1);
+    EXPECT_EQ(b.background[0].thresholdMm, 0.5);
+    EXPECT_TRUE(b.background[0].visible);
+    EXPECT_EQ(b.fusion.opacityNear, 0.1);
+    EXPECT_EQ(b.fusion.opacityFar, 0.9);
+    EXPECT_EQ(b.fusion.distanceMm, 4);
 }
 
 TEST(Scene, BadScenesGiveOneLineErrors) {
@@ -167,6 +179,11 @@ TEST(Scene, BadScenesGiveOneLineErrors) {
         {"{\"foreground\": {\"color\": [2, 0, 0]}}", "foreground.color components"},
         {"{\"foreground\": {\"level\": 1}}", "foreground.level is not a known field"},
         {"{\"quality\": {\"pixel_coherence\": {\"tile\": 6}}}", "tile must be a power of two"},
+        {"{\"background\": [{\"label\": 0}]}", "background[0].label must be an integer"},
+        {"{\"background\": [{\"label\": 2, \"colour\": [1, 0, 0]}]}", "colour is not a known"},
+        {"{\"background\": {\"label\": 2}}", "background must be an array"},
+        {"{\"fusion\": {\"opacity_near\": 0.95}}", "0 <= near <= far <= 1"},
+        {"{\"fusion\": {\"distance_mm\": 0}}", "fusion.distance_mm must be positive"},
         {"{\"quality\": {\"pixel_coherence\": {\"color_tolerance\": -1}}}", "must be >= 0"},
     };
     for (const auto& [text, expected] : cases) {

@@ -1,7 +1,7 @@
 /// @brief The endoscopy mode of the reference against closed forms: first-hit depth and
 /// normals inside an analytic tube, a distorted lens against the undistorted render resampled
 /// through the lens model, thin oblique walls against a brute-force march of the same
-/// trilinear field, and a tip inside tissue.
+/// trilinear field, a tip inside tissue, and background objects fused behind the foreground.
 #include "AnalyticVolume.h"
 
 #include "lightbox/display/Scene.h"
@@ -326,4 +326,68 @@ TEST(EndoscopyRender, CubicCrossingFindsThinPeaksASampleWouldStepOver) {
     ASSERT_TRUE(t.has_value());
     EXPECT_NEAR(evaluateCubic(w, *t), 0, 1e-12);
     for (double q = 0; q < *t - 1e-9; q += 1e-4) ASSERT_LT(evaluateCubic(w, q), 0) << q;
+}
+
+TEST(EndoscopyRender, BackgroundFusionFollowsTheGapMonotonically) {
+    // Foreground: the plane z = 10 mm (tissue beyond) for x > 12; background object: label 7,
+    // whose signed distance field (negative inside) puts its surface at z = 10 + gap for
+    // y > 12. Rays along +z meet either, both, or neither.
+    const double zf = 10;
+    display::Scene scene;
+    scene.mode = display::RenderMode::Endoscopy;
+    scene.shading = {1, 0, 0, 24};  // flat: colours compose exactly
+    scene.foreground.color = {1, 0, 0};
+    scene.background = {{7, {0, 1, 0}, 0, true}};
+    double lastRed = -1;
+    for (double gap : {0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0}) {
+        test::PlacedVolume pv = test::placeVolume(
+            {24, 24, 60}, {1, 1, 1}, rotation({0, 0, 1}, 0), {11.5, 11.5, 29.5},
+            rotation({0, 0, 1}, 0), {11.5, 11.5, 29.5},
+            [&](Vec3 p) { return p.x > 12 ? -500 + 100 * (p.z - zf) : -1000.0; });
+        const auto& g = pv.volume.geometry;
+        DenseVolume::LabelDistanceField f;
+        f.label = 7;
+        for (std::int64_t k = 0; k < g.dims[2]; ++k)
+            for (std::int64_t j = 0; j < g.dims[1]; ++j)
+                for (std::int64_t i = 0; i < g.dims[0]; ++i)
+                    f.distanceMm.push_back(j > 12 ? float(zf + gap - k) : 100.0f);
+        pv.volume.labelDistances.push_back(f);
+        scene.model = pv.model;
+        const RenderSetup s = makeRenderSetup(scene, g, {}, nullptr);
+        requireBackgroundFields(s, pv.volume);
+        auto along = [&](double x, double y) {
+            return traceRay(s, pv.volume, Ray{{x, y, 0.5}, {0, 0, 1}, 0, kInfinity});
+        };
+        // Both: the foreground with opacity a(gap) over the background.
+        const RayResult both = along(18.3, 18.6);
+        const double a = s.fusion.opacity(gap);
+        ASSERT_TRUE(both.hit);
+        EXPECT_NEAR(both.depth, zf - 0.5, 1e-9);
+        EXPECT_NEAR(both.color.r, a, 1e-9) << gap;
+        EXPECT_NEAR(both.color.g, 1 - a, 1e-9) << gap;
+        EXPECT_GT(both.color.r, lastRed) << gap;  // strictly monotone in the gap
+        lastRed = both.color.r;
+        // Background alone where no foreground is hit (x < 12), depth -1 (no foreground).
+        const RayResult bgOnly = along(5.2, 18.6);
+        EXPECT_TRUE(bgOnly.hit);
+        EXPECT_EQ(bgOnly.depth, -1);
+        EXPECT_NEAR(bgOnly.color.g, 1, 1e-12);
+        EXPECT_NEAR(bgOnly.color.r, 0, 1e-12);
+        // Foreground alone where no object lies behind it (y < 12).
+        const RayResult fgOnly = along(18.3, 5.4);
+        EXPECT_NEAR(fgOnly.color.r, 1, 1e-12);
+        EXPECT_NEAR(fgOnly.color.g, 0, 1e-12);
+        EXPECT_NEAR(fgOnly.depth, zf - 0.5, 1e-9);
+    }
+    // a(dz) itself: from opacity_near at contact towards opacity_far, monotone.
+    const display::Fusion fu;
+    EXPECT_EQ(fu.opacity(0), fu.opacityNear);
+    EXPECT_NEAR(fu.opacity(1e6), fu.opacityFar, 1e-12);
+    for (double dz = 0; dz < 100; dz += 0.5) EXPECT_LT(fu.opacity(dz), fu.opacity(dz + 0.5));
+    // A background object without a field is refused up front.
+    const test::PlacedVolume bare = test::placeVolume(
+        {8, 8, 8}, {1, 1, 1}, rotation({0, 0, 1}, 0), {0, 0, 0}, rotation({0, 0, 1}, 0),
+        {0, 0, 0}, [](Vec3) { return -1000.0; });
+    const RenderSetup s = makeRenderSetup(scene, bare.volume.geometry, {}, nullptr);
+    EXPECT_THROW(requireBackgroundFields(s, bare.volume), std::invalid_argument);
 }

@@ -85,6 +85,27 @@ struct Foreground {
     std::array<double, 3> color{0.86, 0.55, 0.5};
 };
 
+/// Endoscopy's background object (Neubauer et al. 2004, section 4.2.2-4.2.3): the surface of
+/// a labelled structure, where its signed distance field (mm, negative inside) crosses
+/// thresholdMm (0: the smoothed mask's surface; positive grows it), seen through the
+/// semi-transparent foreground.
+struct BackgroundObject {
+    std::uint32_t label = 0;
+    std::array<double, 3> color{0.85, 0.2, 0.2};
+    double thresholdMm = 0;
+    bool visible = true;
+};
+
+/// The foreground's opacity over a background object dz mm behind it along the ray (section
+/// 4.2.4): a(dz) = far - (far - near) exp(-dz / distanceMm), rising from `near` at contact to
+/// `far` far behind, so close structures show through most.
+struct Fusion {
+    double opacityNear = 0.25;
+    double opacityFar = 0.9;
+    double distanceMm = 10;
+    double opacity(double dz) const;
+};
+
 struct LabelStyle {
     std::uint32_t id = 0;
     std::array<double, 4> rgba{1, 1, 1, 1};
@@ -104,6 +125,8 @@ struct Scene {
     OpacityModulation viewDependentTransparency;
     IsoSurface iso;
     Foreground foreground;
+    std::vector<BackgroundObject> background;  ///< endoscopy only
+    Fusion fusion;
     std::vector<LabelStyle> labels;  ///< overrides of the store's label table
 };
 

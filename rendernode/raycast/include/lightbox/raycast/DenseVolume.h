@@ -25,6 +25,14 @@ struct DenseVolume {
     /// Empty, or the store's gradient channel as stored (snorm8x4, FORMAT.md): x, y, z the
     /// unit direction * 127 along the voxel axes i, j, k (per mm), w the log magnitude.
     std::vector<std::array<std::int8_t, 4>> gradients;
+    /// Background objects' surfaces: per label a signed distance field of its mask on the
+    /// level-0 grid, mm, negative inside (the background volume of Neubauer et al. 2004,
+    /// section 4.2.3). Empty unless loaded or built.
+    struct LabelDistanceField {
+        std::uint16_t label = 0;
+        std::vector<float> distanceMm;  ///< x fastest, like values
+    };
+    std::vector<LabelDistanceField> labelDistances;
 
     float at(std::int64_t i, std::int64_t j, std::int64_t k) const;
     std::uint16_t labelAt(std::int64_t i, std::int64_t j, std::int64_t k) const;
@@ -33,6 +41,8 @@ struct DenseVolume {
 /// Trilinear sample at voxel coordinates (voxel centres at integers), clamp-to-edge outside,
 /// as a GL texture with CLAMP_TO_EDGE samples it.
 double sampleTrilinear(const DenseVolume& v, Vec3 p);
+/// The same trilinear, clamp-to-edge sample of any field on the grid of `dims` (x fastest).
+double sampleTrilinear(const brick::Index3& dims, const float* field, Vec3 p);
 /// Central differences of the trilinear field at +-0.5 voxel along i, j, k (per voxel).
 Vec3 gradientVoxel(const DenseVolume& v, Vec3 p);
 /// The stored gradient at p, filtered as an RGBA8_SNORM texture is: raw components (/127) and

@@ -32,4 +32,11 @@ std::optional<double> firstCubicCrossing(const CellCubic& c, double length, doub
 std::optional<double> firstHit(const DenseVolume& v, Vec3 ov, Vec3 dv, double t0, double t1,
                                double threshold);
 
+/// The same walk over any field on the grid of `dims`: the first t where the field reaches
+/// `level` from above (field <= level) when `below`, else from below (field >= level). Cells
+/// whose corners all lie on the far side are skipped. A signed distance field's surface at
+/// level 0 is `below` (negative inside).
+std::optional<double> firstHit(const brick::Index3& dims, const float* field, bool below,
+                               Vec3 ov, Vec3 dv, double t0, double t1, double level);
+
 }  // namespace lightbox::raycast

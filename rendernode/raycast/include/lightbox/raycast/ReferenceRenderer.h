@@ -32,6 +32,8 @@ struct RenderSetup {
     display::Mat4 axisGradientToWorld;
     display::IsoSurface iso;
     display::Foreground foreground;
+    std::vector<display::BackgroundObject> background;  ///< visible ones only
+    display::Fusion fusion;
     std::vector<display::LabelStyle> labels;  ///< index = label id; absent ids are hidden
 };
 
@@ -58,6 +60,10 @@ struct RayResult {
     double depth = 0;
     bool hit = false;
 };
+
+/// Throws std::invalid_argument naming the first background object whose label has no
+/// signed distance field in v (DenseVolume::labelDistances).
+void requireBackgroundFields(const RenderSetup& s, const DenseVolume& v);
 
 /// The part of the ray inside the volume box and every clip plane, in world t.
 Interval volumeInterval(const RenderSetup& s, const DenseVolume& v, const Ray& ray);
