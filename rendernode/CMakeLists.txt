@@ -1,4 +1,5 @@
 # The render node: gl (the only EGL/GL code), raycast (CPU maths and reference), and friends.
+add_subdirectory(shaders)
 add_subdirectory(gl)
 # Guarded so that each module can land on main on its own.
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/raycast/CMakeLists.txt)

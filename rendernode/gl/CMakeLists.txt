@@ -30,6 +30,7 @@ add_library(lightbox_gl
   ComputeProgram.cpp
   GlObjects.cpp
   BrickPool.cpp
+  CasterTuning.cpp
   VolumeRenderer.cpp
 )
 lightbox_embed_shaders(lightbox_gl FUNCTION lightbox::shaders::builtinShaders

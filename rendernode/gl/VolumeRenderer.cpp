@@ -29,10 +29,6 @@ double msSince(Clock::time_point t) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
 }
 
-vec4 row(const display::Mat4& m, int r) {
-    return {float(m.m[r * 4 + 0]), float(m.m[r * 4 + 1]), float(m.m[r * 4 + 2]),
-            float(m.m[r * 4 + 3])};
-}
 vec4 v4(display::Vec3 v, double w = 0) { return {float(v.x), float(v.y), float(v.z), float(w)}; }
 
 template <typename T>
@@ -54,54 +50,26 @@ int max3DTextureSize() {
 
 }  // namespace
 
-int workgroupTileStride(int tiles) {
-    if (tiles <= 1) return 1;
-    // The shader computes w * stride in uint with w < tiles.
-    const std::int64_t limit = std::max<std::int64_t>(1, 0xffffffffLL / tiles);
-    std::int64_t stride =
-        std::clamp<std::int64_t>(std::llround(tiles * 0.6180339887498949), 1, limit);
-    while (stride > 1 && std::gcd(stride, std::int64_t(tiles)) != 1) --stride;
-    return int(stride);
-}
-
-int casterTileEdge(const GlCapabilities& caps, int requested) {
-    if (requested == 0) {
-        int edge = caps.cpuRasterizer() ? LB_RAYCAST_TILE_EDGE_CPU : LB_RAYCAST_TILE_EDGE;
-        while (edge > 1 && caps.maxComputeInvocations > 0 &&
-               edge * edge > caps.maxComputeInvocations)
-            edge /= 2;
-        return edge;
-    }
-    if (requested < 1 || requested > 32 || (requested & (requested - 1)) != 0 ||
-        (caps.maxComputeInvocations > 0 && requested * requested > caps.maxComputeInvocations))
-        throw GlError("caster tile edge " + std::to_string(requested) +
-                      ": not a power of 2 from 1 to 32 whose square the driver allows (" +
-                      std::to_string(caps.maxComputeInvocations) + " invocations)");
-    return requested;
-}
-
 VolumeRenderer::VolumeRenderer(const HeadlessEglPlatform& platform,
                                const brick::BrickStoreReader& store,
                                VolumeRendererOptions options)
     : store_(store),
       options_(std::move(options)),
       // The platform's context must be current on this thread.
-      tileEdge_(casterTileEdge(platform.capabilities(), options_.tileEdge)) {
-    program(LB_MODE_DVR, 0);  // compile errors surface here, not mid-frame
+      tuning_(casterTuning(platform.capabilities(), options_.tileEdge, options_.simdLanes)) {
+    program(LB_MODE_DVR, LB_RAYS_AFFINE, 0);  // compile errors surface here, not mid-frame
 }
 
-const ComputeProgram& VolumeRenderer::program(int mode, int flags) {
-    const auto key = std::make_pair(mode, flags);
+const ComputeProgram& VolumeRenderer::program(int mode, int rays, int flags) {
+    const auto key = std::make_tuple(mode, rays, flags);
     auto it = programs_.find(key);
-    if (it == programs_.end())
-        it = programs_
-                 .emplace(key, ComputeProgram(library_, "raycast.comp",
-                                              {"LB_MODE " + std::to_string(mode),
-                                               "LB_FLAGS " + std::to_string(flags),
-                                               "LB_SIMD_LANES " +
-                                                   std::to_string(std::max(0, options_.simdLanes)),
-                                               "LB_TILE_EDGE " + std::to_string(tileEdge_)}))
-                 .first;
+    if (it == programs_.end()) {
+        std::vector<std::string> defines{"LB_MODE " + std::to_string(mode),
+                                         "LB_RAYS " + std::to_string(rays),
+                                         "LB_FLAGS " + std::to_string(flags)};
+        for (auto& d : tuning_.defines()) defines.push_back(std::move(d));
+        it = programs_.emplace(key, ComputeProgram(library_, "raycast.comp", defines)).first;
+    }
     return it->second;
 }
 
@@ -238,31 +206,20 @@ void VolumeRenderer::updateCellBoxes(const CellBoxKey& key) {
     pool_->flushCellBoxes();
 }
 
-std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::DisplayModel& d,
-                                                           const display::Scene& scene,
-                                                           std::vector<int> images,
-                                                           const std::function<bool()>& stopEarly) {
-    stats_ = {};
+VolumeRenderer::FramePlan VolumeRenderer::selectFrame(const display::DisplayModel& d,
+                                                      const display::Scene& scene,
+                                                      const std::vector<int>& images) {
+    const auto t = Clock::now();
     const auto& meta = store_.metadata();
-    if (images.empty())
-        for (int i = 0; i < d.imageCount(); ++i) images.push_back(i);
-    for (int i : images)
-        if (i < 0 || i >= d.imageCount())
-            throw std::invalid_argument("image " + std::to_string(i) + " is not one of the " +
-                                        std::to_string(d.imageCount()) + " of display '" +
-                                        d.name + "'");
-    const display::Camera* camera = scene.camera ? &*scene.camera : nullptr;
-
-    auto t = Clock::now();
     raycast::TransferFunction tf =
         raycast::resolveTransferFunction(scene.transferFunction, options_.presetDir);
-    const raycast::RenderSetup setup =
-        raycast::makeRenderSetup(scene, meta.geometry, tf, &d, &meta.labels);
-    if (setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
+    FramePlan plan;
+    plan.setup = raycast::makeRenderSetup(scene, meta.geometry, tf, &d, &meta.labels);
+    if (plan.setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
         throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
                                     " clip planes, display depth clip included");
-    const loader::ChannelNeeds needs = loader::channelsForScene(scene, meta);
-    const int maxSlots = budgetSlots(needs);
+    plan.needs = loader::channelsForScene(scene, meta);
+    const int maxSlots = budgetSlots(plan.needs);
 
     display::Scene selectionScene = scene;
     if (options_.fullQuality) selectionScene.quality.lodBias = -64;
@@ -271,22 +228,27 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     req.scene = &selectionScene;
     req.transferFunction = tf;
     req.tiles = images;
-    req.channels = needs;
-    req.budgetBytes = std::uint64_t(maxSlots) * loader::decodedBytesPerNode(meta, needs);
-    const loader::WorkingSet ws = loader::selectWorkingSet(store_, req);
+    req.channels = plan.needs;
+    req.budgetBytes = std::uint64_t(maxSlots) * loader::decodedBytesPerNode(meta, plan.needs);
+    plan.workingSet = loader::selectWorkingSet(store_, req);
+    // The modes whose rays skip the cells with nothing to show (MIP and X-ray take them all).
+    plan.skipCells = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
+                                                 scene.mode == display::RenderMode::Iso ||
+                                                 scene.mode == display::RenderMode::Labels);
     stats_.selectMs = msSince(t);
+    return plan;
+}
 
-    t = Clock::now();
+void VolumeRenderer::streamFrame(const FramePlan& plan) {
+    auto t = Clock::now();
+    const loader::WorkingSet& ws = plan.workingSet;
+    const int maxSlots = budgetSlots(plan.needs);
     // Headroom for the pinned coarse levels and for the next frames' refinements.
     const int wanted = int(ws.resident.size());
-    ensurePool(needs, std::min(maxSlots, wanted + 1),
+    ensurePool(plan.needs, std::min(maxSlots, wanted + 1),
                std::min(maxSlots, std::max(64, wanted + wanted / 4 + 16)));
     stats_.poolMs = msSince(t);
-    // The modes whose rays skip the cells with nothing to show (MIP and X-ray take them all).
-    const bool skipCells = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
-                                                       scene.mode == display::RenderMode::Iso ||
-                                                       scene.mode == display::RenderMode::Labels);
-    if (skipCells && !cellRangesOn_) {
+    if (plan.skipCells && !cellRangesOn_) {
         // Bricks decoded for earlier frames of other modes have no ranges: load them again.
         cellRangesOn_ = true;
         streamer_->setCellRanges(true);
@@ -307,8 +269,10 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     t = Clock::now();
     loadWorkingSet(ws);
     stats_.loadMs = msSince(t);
+}
 
-    t = Clock::now();
+void VolumeRenderer::buildIndex(const loader::WorkingSet& ws) {
+    const auto t = Clock::now();
     const loader::OctreeIndex index =
         loader::OctreeIndex::build(store_, ws, [&](const loader::SelectionLeaf& leaf) {
             if (leaf.state == loader::LeafState::Transparent ||
@@ -321,148 +285,61 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     uploadIndex(index);
     stats_.indexEntries = int(index.entries().size());
     stats_.indexMs = msSince(t);
+}
 
-    // Per-frame parameters.
-    RaycastParams p{};
-    for (int r = 0; r < 3; ++r) {
-        p.worldToVoxel[r] = row(setup.worldToVoxel, r);
-        p.gradientToWorld[r] = row(setup.axisGradientToWorld, r);
-    }
-    const auto& dims = meta.geometry.dims;
-    p.volume = {int(dims[0]), int(dims[1]), int(dims[2]), int(meta.brickSize)};
-    int flags = 0;
-    if (needs.gradient) flags |= LB_FLAG_STORED_GRADIENTS;
-    if (setup.boundaryEnhancement.enabled) flags |= LB_FLAG_BOUNDARY_ENHANCEMENT;
-    if (setup.viewDependentTransparency.enabled) flags |= LB_FLAG_VIEW_DEPENDENT;
-    const bool lenticular = d.kind == display::DisplayKind::Lenticular;
-    if (lenticular) flags |= LB_FLAG_LENTICULAR;
-    if (loader::shadingUsesGradients(setup.shading)) flags |= LB_FLAG_SHADED;
-    p.modeInfo = {int(scene.mode), int(setup.clipPlanes.size()),
-                  int(setup.transferFunction.points().size()), flags};
-    p.step = {float(setup.stepMm), float(setup.voxelMm), float(setup.earlyTermination),
-              float(setup.iso.value)};
-    p.shading = {float(setup.shading.ambient), float(setup.shading.diffuse),
-                 float(setup.shading.specular), float(setup.shading.shininess)};
-    const auto& be = setup.boundaryEnhancement;
-    p.boundary = {float(be.kc), float(be.ks), float(be.ke), float(be.gradientScale)};
-    const auto& vd = setup.viewDependentTransparency;
-    p.viewDependent = {float(vd.kc), float(vd.ks), float(vd.ke), 0};
-    p.isoColor = {float(setup.iso.color[0]), float(setup.iso.color[1]),
-                  float(setup.iso.color[2]), 0};
-    double lo = 0, hi = 0;
-    setup.transferFunction.opaqueRange(lo, hi);
-    // Widened by float rounding so that a one-value spike is never rejected by the test.
-    const double pad = 1e-5 * std::max({1.0, std::abs(lo), std::abs(hi)});
-    p.opaqueRange = lo <= hi ? vec4{float(lo - pad), float(hi + pad), 0, 0} : vec4{1, 0, 0, 0};
-    // The table holds the function at texel centres over [first, last point], read nearest
-    // (a filtered read costs llvmpipe a third more per sample). Its error is at most half a
-    // texel's change, so it is used only where that stays below kTfTableError on every channel
-    // of every segment, with the fewest texels per row that do (a quarter of the largest table
-    // was 1.03x faster on the bench view); a narrow spike or a steep step keeps the exact scan.
-    constexpr double kTfTableError = 1.0 / 512;  // under half an 8-bit display step
-    const auto& tfp = setup.transferFunction.points();
-    if (scene.mode == display::RenderMode::Dvr && tfp.size() >= 2 &&
-        tfp.back().value > tfp.front().value) {
-        const double v0 = tfp.front().value, v1 = tfp.back().value;
-        const auto holds = [&](int size) {
-            const double texel = (v1 - v0) / (size - 1);
-            for (std::size_t i = 1; i < tfp.size(); ++i) {
-                const double texels = (tfp[i].value - tfp[i - 1].value) / texel;
-                for (int c = 0; c < 4; ++c) {
-                    const double change = std::abs(tfp[i].rgba[c] - tfp[i - 1].rgba[c]);
-                    if (change != 0 && change / (2 * texels) > kTfTableError) return false;
-                }
+const raycast::TransferTable& VolumeRenderer::transferTable(const raycast::RenderSetup& setup) {
+    static const raycast::TransferTable kNone;
+    if (setup.mode != display::RenderMode::Dvr) return kNone;
+    const int rows = store_.layout().levelCount() + 1;
+    // Rebuilt only when the function or the step changes (up to 16384 texels per row:
+    // milliseconds of pow).
+    std::vector<double> key{setup.stepMm, setup.voxelMm, double(rows)};
+    for (const auto& q : setup.transferFunction.points())
+        key.insert(key.end(), {q.value, q.rgba[0], q.rgba[1], q.rgba[2], q.rgba[3]});
+    if (key != tfTableKey_) {
+        tfTableKey_ = key;
+        tfTable_ = raycast::buildTransferTable(setup.transferFunction, rows - 1, setup.stepMm,
+                                               setup.voxelMm);
+        if (!tfTable_.empty()) {
+            const std::size_t bytes = tfTable_.rgba.size() * sizeof(float);
+            if (tfTableBuffer_.size() < bytes) {
+                tfTableBuffer_ = Buffer(bytes);
+                if (!tfTableTexture_) glCreateTextures(GL_TEXTURE_BUFFER, 1, &tfTableTexture_);
+                glTextureBuffer(tfTableTexture_, GL_RGBA32F, tfTableBuffer_.id());
             }
-            return true;
-        };
-        int size = 0;  // the fewest texels that hold the function; 0: none does
-        for (int n = LB_TF_TABLE_MIN_SIZE; n <= LB_TF_TABLE_MAX_SIZE && size == 0; n *= 2)
-            if (holds(n)) size = n;
-        if (size > 0) {
-            const double texel = (v1 - v0) / (size - 1);
-            // Rows 0..levels-1: alpha corrected for a full step at that level (unmodulated DVR
-            // then needs no pow per sample); the last row: the function itself.
-            const bool corrected =
-                !setup.boundaryEnhancement.enabled && !setup.viewDependentTransparency.enabled;
-            const int levels = store_.layout().levelCount();
-            const int rows = levels + 1;
-            // Rebuilt only when the function or the step changes (up to 16384 texels per row:
-            // milliseconds of pow).
-            std::vector<double> key{setup.stepMm, setup.voxelMm, double(rows), double(size)};
-            for (const auto& q : tfp) key.insert(key.end(), {q.value, q.rgba[0], q.rgba[1],
-                                                             q.rgba[2], q.rgba[3]});
-            if (key != tfTableKey_) {
-                tfTableKey_ = key;
-                std::vector<float> table(std::size_t(size) * 4 * std::size_t(rows));
-                for (int row = 0; row < rows; ++row) {
-                    const double exponent = setup.stepMm * std::ldexp(1.0, row) / setup.voxelMm;
-                    for (int i = 0; i < size; ++i) {
-                        const raycast::Rgba c = setup.transferFunction.sample(v0 + i * texel);
-                        const double a = std::clamp(c.a, 0.0, 1.0);
-                        float* t =
-                            &table[(std::size_t(row) * std::size_t(size) + std::size_t(i)) * 4];
-                        t[0] = float(c.r);
-                        t[1] = float(c.g);
-                        t[2] = float(c.b);
-                        t[3] = float(row < levels ? 1.0 - std::pow(1.0 - a, exponent) : c.a);
-                    }
-                }
-                const std::size_t bytes = table.size() * sizeof(float);
-                if (tfTableBuffer_.size() < bytes) {
-                    tfTableBuffer_ = Buffer(bytes);
-                    if (!tfTableTexture_) glCreateTextures(GL_TEXTURE_BUFFER, 1, &tfTableTexture_);
-                    glTextureBuffer(tfTableTexture_, GL_RGBA32F, tfTableBuffer_.id());
-                }
-                tfTableBuffer_.write(0, std::as_bytes(std::span(table)));
-                checkGlError("uploading the transfer-function table");
-            }
-            // Nearest texel: index round((value - v0) / texel) of the row.
-            p.tfTable = {float(1.0 / texel), float(0.5 - v0 / texel), float(rows), float(size)};
-            if (corrected) flags |= LB_FLAG_TF_CORRECTED;
-            flags |= LB_FLAG_TF_TABLE;
-            stats_.tfTableTexels = size;
+            tfTableBuffer_.write(0, std::as_bytes(std::span(tfTable_.rgba)));
+            checkGlError("uploading the transfer-function table");
         }
     }
-    if (skipCells) {
-        CellBoxKey key;
-        if (scene.mode == display::RenderMode::Labels) {
-            // The shader's test: id != 0, id < the table's size, alpha > 0 (hidden ids have 0).
-            key.labels = true;
-            for (std::size_t id = 1; id < setup.labels.size(); ++id)
-                if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
-                    key.labelBits |= loader::labelBit(std::uint32_t(id));
-        } else {
-            // What the working-set selector culls whole leaves by, here per cell.
-            key.range = {lo, hi, meta.rescaleSlope, meta.rescaleIntercept};
-            if (scene.mode == display::RenderMode::Iso) {
-                key.range.lo = setup.iso.value;
-                key.range.hi = std::numeric_limits<double>::infinity();
-            }
-        }
-        t = Clock::now();
-        updateCellBoxes(key);
-        stats_.indexMs += msSince(t);
-        flags |= LB_FLAG_SKIP_CELLS;
-    }
-    p.modeInfo.w = flags;
-    for (std::size_t i = 0; i < setup.clipPlanes.size(); ++i)
-        p.clipPlanes[i] = v4(setup.clipPlanes[i].normal, setup.clipPlanes[i].offset);
-    const int W = d.imageWidth(), H = d.imageHeight();
-    p.image = {W, H, 0, int(setup.labels.size())};
-    {
-        const int e = tileEdge_;
-        const int tx = (W + e - 1) / e, ty = (H + e - 1) / e;
-        p.tiles = {workgroupTileStride(tx * ty), tx, ty, 0};
-    }
-    if (lenticular) {
-        const auto& l = d.lenticular;
-        p.lenticular[0] = {float(l.pixelPitchMm), float(l.lensPitchMm), float(l.gapMm),
-                           float(l.views)};
-        p.lenticular[1] = {float(l.viewingDistanceMm), float(l.slant), float(l.offsetPx),
-                           float(l.width)};
-        p.lenticular[2] = {float(l.height), 0, 0, 0};
-    }
+    stats_.tfTableTexels = tfTable_.texels;
+    return tfTable_;
+}
 
+void VolumeRenderer::updateCellBoxes(const FramePlan& plan) {
+    const auto& setup = plan.setup;
+    const auto& meta = store_.metadata();
+    CellBoxKey key;
+    if (setup.mode == display::RenderMode::Labels) {
+        // The shader's test: id != 0, id < the table's size, alpha > 0 (hidden ids have 0).
+        key.labels = true;
+        for (std::size_t id = 1; id < setup.labels.size(); ++id)
+            if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
+                key.labelBits |= loader::labelBit(std::uint32_t(id));
+    } else if (setup.mode == display::RenderMode::Iso) {
+        key.range = {setup.iso.value, std::numeric_limits<double>::infinity(),
+                     meta.rescaleSlope, meta.rescaleIntercept};
+    } else {
+        // What the working-set selector culls whole leaves by, here per cell.
+        double lo = 0, hi = 0;
+        setup.transferFunction.opaqueRange(lo, hi);
+        key.range = {lo, hi, meta.rescaleSlope, meta.rescaleIntercept};
+    }
+    const auto t = Clock::now();
+    updateCellBoxes(key);
+    stats_.indexMs += msSince(t);
+}
+
+void VolumeRenderer::uploadStyles(const raycast::RenderSetup& setup) {
     std::vector<TfPointGpu> tfPoints;
     for (const auto& pt : setup.transferFunction.points())
         tfPoints.push_back({{float(pt.rgba[0]), float(pt.rgba[1]), float(pt.rgba[2]),
@@ -478,16 +355,99 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     tfBuffer_.write(0, bytesOf(tfPoints));
     ensureBuffer(labelBuffer_, labelStyles.size() * sizeof(vec4));
     labelBuffer_.write(0, bytesOf(labelStyles));
-    ensureBuffer(params_, sizeof(RaycastParams));
+}
 
-    const std::size_t perImage = std::size_t(W) * H * sizeof(RayResultGpu);
+void VolumeRenderer::dispatch(const RaycastParams& params, const std::vector<RayFrameGpu>& frames,
+                              int mode, int rays, int flags) {
+    const int W = params.imageWidth, H = params.imageHeight, m = params.imageCount;
+    ensureBuffer(params_, sizeof(RaycastParams));
+    params_.write(0, std::as_bytes(std::span<const RaycastParams>(&params, 1)));
+    ensureBuffer(frames_, frames.size() * sizeof(RayFrameGpu));
+    frames_.write(0, bytesOf(frames));
+    ensureBuffer(results_, std::size_t(W) * H * std::size_t(m) * sizeof(RayResultGpu));
+
+    const auto t = Clock::now();
+    const ComputeProgram& caster = program(mode, rays, flags);
+    caster.use();
+    pool_->bind();
+    glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
+    if (flags & LB_FLAG_TF_TABLE) glBindTextureUnit(LB_TF_TABLE_UNIT, tfTableTexture_);
+    params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
+    frames_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_FRAMES_BINDING);
+    tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);
+    labelBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_LABEL_STYLES_BINDING);
+    results_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_RESULTS_BINDING);
+    caster.dispatchCovering({W, H, m});
+    glFinish();
+    checkGlError("casting rays");
+    stats_.renderMs += msSince(t);
+}
+
+void VolumeRenderer::readBack(const RaycastParams& params, int count,
+                              std::vector<raycast::RenderedImage>& out) {
+    const auto t = Clock::now();
+    const int W = params.imageWidth, H = params.imageHeight;
+    readback_.resize(std::size_t(W) * H * std::size_t(count));
+    results_.read(0, std::as_writable_bytes(std::span<RayResultGpu>(readback_)));
+    for (int i = 0; i < count; ++i) {
+        raycast::RenderedImage img;
+        img.width = W;
+        img.height = H;
+        img.pixels.resize(std::size_t(W) * H);
+        const RayResultGpu* src = readback_.data() + std::size_t(i) * W * H;
+        for (std::size_t k = 0; k < img.pixels.size(); ++k) {
+            auto& px = img.pixels[k];
+            px.color = {src[k].color.x, src[k].color.y, src[k].color.z, src[k].color.w};
+            px.value = src[k].value;
+            px.depth = src[k].depth;
+            px.hit = src[k].hit > 0.5f;
+            stats_.samples += std::uint64_t(src[k].samples);
+        }
+        out.push_back(std::move(img));
+    }
+    stats_.readbackMs += msSince(t);
+}
+
+std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::DisplayModel& d,
+                                                           const display::Scene& scene,
+                                                           std::vector<int> images,
+                                                           const std::function<bool()>& stopEarly) {
+    stats_ = {};
+    const auto& meta = store_.metadata();
+    if (images.empty())
+        for (int i = 0; i < d.imageCount(); ++i) images.push_back(i);
+    for (int i : images)
+        if (i < 0 || i >= d.imageCount())
+            throw std::invalid_argument("image " + std::to_string(i) + " is not one of the " +
+                                        std::to_string(d.imageCount()) + " of display '" +
+                                        d.name + "'");
+    const display::Camera* camera = scene.camera ? &*scene.camera : nullptr;
+
+    const FramePlan plan = selectFrame(d, scene, images);
+    streamFrame(plan);
+    buildIndex(plan.workingSet);
+    const raycast::TransferTable& table = transferTable(plan.setup);
+    if (plan.skipCells) updateCellBoxes(plan);
+    uploadStyles(plan.setup);
+
+    const auto& dims = meta.geometry.dims;
+    RaycastParams p = raycast::packRaycastParams(
+        plan.setup, {int(dims[0]), int(dims[1]), int(dims[2])}, int(meta.brickSize), d, table,
+        tuning_.tileEdge);
+    const int flags = raycast::casterFlags(
+        plan.setup,
+        {plan.needs.gradient, loader::shadingUsesGradients(plan.setup.shading), plan.skipCells},
+        table);
+    const bool lenticular = d.kind == display::DisplayKind::Lenticular;
+    const int rays = lenticular ? LB_RAYS_LENTICULAR : LB_RAYS_AFFINE;
+
+    const std::size_t perImage = std::size_t(p.imageWidth) * p.imageHeight * sizeof(RayResultGpu);
     // An interruptible render dispatches a few images at a time (enough to fill the device)
     // so that a newer scene waits for at most one small dispatch.
     const int batch = int(std::clamp<std::size_t>(options_.resultBudgetBytes / perImage, 1,
                                                   stopEarly ? 4 : 64));
     std::vector<raycast::RenderedImage> out;
     out.reserve(images.size());
-    std::vector<RayResultGpu> readback;
     for (std::size_t first = 0; first < images.size(); first += std::size_t(batch)) {
         if (first > 0 && stopEarly && stopEarly()) break;
         const int m = int(std::min<std::size_t>(std::size_t(batch), images.size() - first));
@@ -499,48 +459,9 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                 frames[std::size_t(i)] = {v4(f.o0, tMin), v4(f.ox), v4(f.oy),
                                           v4(f.d0), v4(f.dx), v4(f.dy)};
             }
-        p.image.z = m;
-        params_.write(0, std::as_bytes(std::span<const RaycastParams>(&p, 1)));
-        ensureBuffer(frames_, frames.size() * sizeof(RayFrameGpu));
-        frames_.write(0, bytesOf(frames));
-        ensureBuffer(results_, perImage * std::size_t(m));
-
-        t = Clock::now();
-        const ComputeProgram& caster = program(int(scene.mode), flags);
-        caster.use();
-        pool_->bind();
-        glBindTextureUnit(LB_OCTREE_INDEX_UNIT, indexTexture_);
-        if (flags & LB_FLAG_TF_TABLE) glBindTextureUnit(LB_TF_TABLE_UNIT, tfTableTexture_);
-        params_.bindBase(GL_UNIFORM_BUFFER, LB_RAYCAST_PARAMS_BINDING);
-        frames_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_FRAMES_BINDING);
-        tfBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_TRANSFER_FUNCTION_BINDING);
-        labelBuffer_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_LABEL_STYLES_BINDING);
-        results_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_RAY_RESULTS_BINDING);
-        caster.dispatchCovering({W, H, m});
-        glFinish();
-        checkGlError("casting rays");
-        stats_.renderMs += msSince(t);
-
-        t = Clock::now();
-        readback.resize(std::size_t(W) * H * std::size_t(m));
-        results_.read(0, std::as_writable_bytes(std::span<RayResultGpu>(readback)));
-        for (int i = 0; i < m; ++i) {
-            raycast::RenderedImage img;
-            img.width = W;
-            img.height = H;
-            img.pixels.resize(std::size_t(W) * H);
-            const RayResultGpu* src = readback.data() + std::size_t(i) * W * H;
-            for (std::size_t k = 0; k < img.pixels.size(); ++k) {
-                auto& px = img.pixels[k];
-                px.color = {src[k].color.x, src[k].color.y, src[k].color.z, src[k].color.w};
-                px.value = src[k].valueDepthHit.x;
-                px.depth = src[k].valueDepthHit.y;
-                px.hit = src[k].valueDepthHit.z > 0.5f;
-                stats_.samples += std::uint64_t(src[k].valueDepthHit.w);
-            }
-            out.push_back(std::move(img));
-        }
-        stats_.readbackMs += msSince(t);
+        p.imageCount = m;
+        dispatch(p, frames, int(scene.mode), rays, flags);
+        readBack(p, m, out);
     }
     return out;
 }

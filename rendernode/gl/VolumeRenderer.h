@@ -3,6 +3,7 @@
 #pragma once
 
 #include "gl/BrickPool.h"
+#include "gl/CasterTuning.h"
 #include "gl/ComputeProgram.h"
 #include "gl/GlObjects.h"
 #include "gl/HeadlessEglPlatform.h"
@@ -12,6 +13,7 @@
 #include "lightbox/loader/OctreeIndex.h"
 #include "lightbox/loader/ResidencyTable.h"
 #include "lightbox/loader/WorkingSetSelector.h"
+#include "lightbox/raycast/CasterParams.h"
 #include "lightbox/raycast/ReferenceRenderer.h"
 
 #include <filesystem>
@@ -19,6 +21,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <tuple>
 #include <vector>
 
 namespace lightbox::gl {
@@ -67,17 +70,7 @@ struct RenderStats {
     int tfTableTexels = 0;
 };
 
-/// The caster's workgroup w renders tile (w * stride) mod `tiles` of its image: a stride
-/// coprime with `tiles`, near tiles / phi, and small enough that w * stride fits 32 bits.
-/// llvmpipe gives each thread one contiguous run of workgroups; with this order a run is
-/// spread over the whole image rather than one band of it, so the threads' costs even out.
-int workgroupTileStride(int tiles);
-
-/// The caster's tile edge for a device: `requested` when it is a power of 2 from 1 to 32 whose
-/// square is at most `caps.maxComputeInvocations`; for 0, LB_RAYCAST_TILE_EDGE_CPU on CPU
-/// rasterizers and LB_RAYCAST_TILE_EDGE on GPUs, halved until a workgroup holds its square.
-/// Throws GlError for any other value.
-int casterTileEdge(const GlCapabilities& caps, int requested = 0);
+using raycast::workgroupTileStride;
 
 /// Renders images of a display from one brick store. Single-threaded (the GL thread) apart
 /// from its decode workers. The context of `platform` must be current on the calling thread.
@@ -101,7 +94,9 @@ public:
 
     const RenderStats& stats() const { return stats_; }
     /// Pixels per edge of the caster's workgroup tile (casterTileEdge).
-    int tileEdge() const { return tileEdge_; }
+    int tileEdge() const { return tuning_.tileEdge; }
+    /// The caster's device tuning (casterTuning of the platform's capabilities).
+    const CasterTuning& tuning() const { return tuning_; }
     const brick::BrickStoreReader& store() const { return store_; }
 
 private:
@@ -113,25 +108,54 @@ private:
         std::uint64_t labelBits = 0;
         bool operator==(const CellBoxKey&) const = default;
     };
+    /// One frame's plan: the render set-up, the channels and the working set.
+    struct FramePlan {
+        raycast::RenderSetup setup;
+        loader::ChannelNeeds needs;
+        loader::WorkingSet workingSet;
+        bool skipCells = false;  ///< DVR, iso and labels leaves cut to their visible cells
+    };
     /// Slots the budget allows for these channels (no GL objects made).
     int budgetSlots(const loader::ChannelNeeds& needs) const;
+    /// Selection: the set-up, channels and working set of these images.
+    FramePlan selectFrame(const display::DisplayModel& d, const display::Scene& scene,
+                          const std::vector<int>& images);
+    /// Streaming: the pool sized to the plan, then its missing bricks decoded and uploaded.
+    void streamFrame(const FramePlan& plan);
     /// A pool for these channels with at least `minSlots` slots; a new one is made with about
     /// `slots` (never more than the budget): sized to the scene, so a small working set never
     /// allocates the whole budget, and a little growth does not rebuild it.
     void ensurePool(const loader::ChannelNeeds& needs, int minSlots, int slots);
     void loadWorkingSet(const loader::WorkingSet& ws);
+    /// The octree index of the working set, leaves pointing at their resident slots.
+    void buildIndex(const loader::WorkingSet& ws);
     void uploadIndex(const loader::OctreeIndex& index);
+    /// Table building: the DVR transfer-function table for this set-up (built and uploaded
+    /// only when the function, step or level count changes); empty for other modes or where
+    /// no table holds the function closely enough.
+    const raycast::TransferTable& transferTable(const raycast::RenderSetup& setup);
+    /// The pool's visible-cell boxes for the plan's mode, transfer function or labels.
+    void updateCellBoxes(const FramePlan& plan);
     /// The pool's visible-cell boxes for `key`: every slot's when it changed, else those of
     /// the slots uploaded since the last call.
     void updateCellBoxes(const CellBoxKey& key);
-    /// The caster specialised for a mode and its feature flags (compiled once, then cached).
-    const ComputeProgram& program(int mode, int flags);
+    /// The transfer-function points and label styles for the caster's buffers.
+    void uploadStyles(const raycast::RenderSetup& setup);
+    /// Dispatch: casts `count` images whose frames are given (empty for lenticular panels).
+    void dispatch(const layout::RaycastParams& params, const std::vector<layout::RayFrameGpu>& frames,
+                  int mode, int rays, int flags);
+    /// Read-back: the last dispatch's `count` images of `params`' size.
+    void readBack(const layout::RaycastParams& params, int count,
+                  std::vector<raycast::RenderedImage>& out);
+    /// The caster specialised for a mode, ray model and feature flags (compiled once, then
+    /// cached).
+    const ComputeProgram& program(int mode, int rays, int flags);
 
     const brick::BrickStoreReader& store_;
     VolumeRendererOptions options_;
-    int tileEdge_;
+    CasterTuning tuning_;
     ShaderLibrary library_;
-    std::map<std::pair<int, int>, ComputeProgram> programs_;
+    std::map<std::tuple<int, int, int>, ComputeProgram> programs_;
     std::unique_ptr<BrickPool> pool_;
     std::unique_ptr<loader::ResidencyTable> residency_;
     std::unique_ptr<loader::BrickStreamer> streamer_;
@@ -148,6 +172,8 @@ private:
     Buffer tfTableBuffer_;
     GLuint tfTableTexture_ = 0;
     std::vector<double> tfTableKey_;  ///< what the table holds (step, rows, points)
+    raycast::TransferTable tfTable_;
+    std::vector<layout::RayResultGpu> readback_;
     RenderStats stats_;
 };
 

@@ -12,7 +12,8 @@ add_library(lightbox_raycast
   src/DenseVolume.cpp
   src/ReferenceRenderer.cpp
   src/ImageMapping.cpp
+  src/CasterParams.cpp
 )
 target_include_directories(lightbox_raycast PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(lightbox_raycast PUBLIC lightbox_display lightbox_brick
+target_link_libraries(lightbox_raycast PUBLIC lightbox_display lightbox_brick lightbox_shader_layouts
                       PRIVATE Threads::Threads)
