@@ -398,10 +398,10 @@ void VolumeRenderer::readBack(const RaycastParams& params, int count,
         for (std::size_t k = 0; k < img.pixels.size(); ++k) {
             auto& px = img.pixels[k];
             px.color = {src[k].color.x, src[k].color.y, src[k].color.z, src[k].color.w};
-            px.value = src[k].value;
-            px.depth = src[k].depth;
-            px.hit = src[k].hit > 0.5f;
-            stats_.samples += std::uint64_t(src[k].samples);
+            px.value = src[k].valueDepthHit.x;
+            px.depth = src[k].valueDepthHit.y;
+            px.hit = src[k].valueDepthHit.z > 0.5f;
+            stats_.samples += std::uint64_t(src[k].valueDepthHit.w);
         }
         out.push_back(std::move(img));
     }

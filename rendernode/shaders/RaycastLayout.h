@@ -89,11 +89,12 @@ struct TfPointGpu {
     vec4 value;  // x
 };
 
-/// What one ray gives back (raycast::RayResult): premultiplied colour, value, depth, hit
-/// (0 or 1) and the number of volume samples it took.
+/// What one ray gives back (raycast::RayResult): premultiplied colour, then value, depth, hit
+/// (0 or 1) and the number of volume samples it took. Two vec4 stores per ray: five stores
+/// (named scalars) made a labels frame 3% slower on llvmpipe, where each is a scatter.
 struct RayResultGpu {
     vec4 color;
-    float value, depth, hit, samples;
+    vec4 valueDepthHit;  // value, depth, hit, samples
 };
 
 #ifdef __cplusplus
@@ -121,8 +122,7 @@ static_assert(offsetof(RaycastParams, lensPixelPitchMm) == 380);
 static_assert(offsetof(RaycastParams, lensHeightPx) == 408);
 static_assert(sizeof(RaycastParams) == 416);
 static_assert(sizeof(RayFrameGpu) == 96 && sizeof(TfPointGpu) == 32);
-static_assert(sizeof(RayResultGpu) == 32 && offsetof(RayResultGpu, value) == 16 &&
-              offsetof(RayResultGpu, samples) == 28);
+static_assert(sizeof(RayResultGpu) == 32 && offsetof(RayResultGpu, valueDepthHit) == 16);
 }  // namespace lightbox::gl::layout
 #endif
 #undef LB_CONST

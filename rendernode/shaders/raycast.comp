@@ -84,6 +84,6 @@ void main() {
     if (g.x >= P.imageWidth || g.y >= P.imageHeight || g.z >= P.imageCount) return;
     Result r = castPixel(g);
     int at = (g.z * P.imageHeight + g.y) * P.imageWidth + g.x;
-    // One store of the whole result (per-member stores were slower on llvmpipe).
-    results[at] = RayResultGpu(r.color, r.value, r.depth, r.hit ? 1.0 : 0.0, float(r.samples));
+    results[at].color = r.color;
+    results[at].valueDepthHit = vec4(r.value, r.depth, r.hit ? 1.0 : 0.0, float(r.samples));
 }
