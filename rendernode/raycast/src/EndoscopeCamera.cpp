@@ -160,6 +160,19 @@ bool RayCone::contains(Vec3 p) const {
     return len == 0 || dot(v, axis) >= len * cosHalfAngle;
 }
 
+bool RayCone::mayIntersectBox(Vec3 lo, Vec3 hi) const {
+    const Vec3 c = (lo + hi) * 0.5;
+    const double s = 0.5 * length(hi - lo);
+    const Vec3 v = c - apex;
+    const double dist = length(v);
+    if (dist <= s) return true;  // the apex is in the sphere
+    const double along = dot(v, axis);
+    if (along < -s) return false;  // behind the apex: every ray goes forwards (halfAngle < 90)
+    const double angle = std::acos(std::clamp(along / dist, -1.0, 1.0));
+    // 1e-12 rad covers acos/asin rounding; the sphere already over-covers the box.
+    return angle <= halfAngleRad + std::asin(std::min(1.0, s / dist)) + 1e-12;
+}
+
 RayCone endoscopeRayCone(const EndoscopeLens& lens) {
     RayCone c;
     c.apex = lens.eye;

@@ -192,3 +192,44 @@ TEST(EndoscopeCamera, DisplayRayAndLevelOfDetail) {
     const double s = displayResolutionMm(d, &flat, flat.eye + Vec3{0, 0, 100});
     EXPECT_NEAR(s, 100 * (2.0 / 512) / 2, 100 * (2.0 / 512) / 2 * 1e-3);
 }
+
+TEST(EndoscopeCamera, ConeCullingKeepsEveryBrickADistortedRayMeets) {
+    // Bricks of 8 mm over a 128 mm cube around the tip; every brick any pixel ray (sampled at
+    // every pixel centre and edge) passes through within 100 mm must survive the cone test.
+    for (auto [fov, a, k1, k2] : {std::tuple{140.0, 70.0, -0.12, 0.01}, {90.0, 0.0, -0.3, 0.0},
+                                  {120.0, 30.0, 0.2, 0.05}}) {
+        const display::Camera c = scope(fov, a, k1, k2);
+        const EndoscopeLens lens = endoscopeLens(c, 64, 64);
+        const RayCone cone = endoscopeRayCone(lens);
+        constexpr int kBricks = 16;
+        constexpr double kEdge = 8;
+        const Vec3 origin = c.eye - Vec3{64, 64, 64};
+        std::vector<char> met(kBricks * kBricks * kBricks, 0);
+        for (double y = -0.5; y <= 63.5; y += 0.5)
+            for (double x = -0.5; x <= 63.5; x += 0.5) {
+                const auto r = endoscopeRay(lens, x, y);
+                if (!r) continue;
+                for (double t = 0; t < 100; t += 0.5) {
+                    const Vec3 q = (r->origin + r->dir * t - origin) / kEdge;
+                    const int i = int(std::floor(q.x)), j = int(std::floor(q.y)),
+                              k = int(std::floor(q.z));
+                    if (i < 0 || j < 0 || k < 0 || i >= kBricks || j >= kBricks || k >= kBricks)
+                        break;
+                    met[(k * kBricks + j) * kBricks + i] = 1;
+                }
+            }
+        int kept = 0, culled = 0;
+        for (int k = 0; k < kBricks; ++k)
+            for (int j = 0; j < kBricks; ++j)
+                for (int i = 0; i < kBricks; ++i) {
+                    const Vec3 lo = origin + Vec3{double(i), double(j), double(k)} * kEdge;
+                    const bool may = cone.mayIntersectBox(lo, lo + Vec3{kEdge, kEdge, kEdge});
+                    if (met[(k * kBricks + j) * kBricks + i])
+                        ASSERT_TRUE(may) << i << " " << j << " " << k;
+                    (may ? kept : culled) += 1;
+                }
+        // And it culls: most of the cube lies outside a cone of at most ~80 degrees.
+        EXPECT_GT(culled, kBricks * kBricks * kBricks / 4) << fov;
+        RecordProperty("culled_" + std::to_string(int(fov)), std::to_string(culled));
+    }
+}

@@ -75,6 +75,12 @@ struct RayCone {
     double tMin = 0;
     /// Whether point p lies in the cone (the apex counts).
     bool contains(Vec3 p) const;
+    /// Whether the box [lo, hi] may meet the cone: false only when it provably does not. The
+    /// test is the box's circumscribed sphere (centre c, radius s) against the cone: it misses
+    /// when the angle from the axis to c exceeds halfAngle + asin(s / |c - apex|), or the
+    /// sphere lies wholly behind the apex's plane across the axis (a cone under 90 degrees).
+    /// tMin is ignored (conservative). Culling bricks by it never drops one a ray meets.
+    bool mayIntersectBox(Vec3 lo, Vec3 hi) const;
 };
 RayCone endoscopeRayCone(const EndoscopeLens& lens);
 
