@@ -115,7 +115,9 @@ void writePatientInfo(const fs::path& dicomInput, const std::vector<std::string>
         if (s.files.empty() ||
             std::find(seriesUids.begin(), seriesUids.end(), s.seriesUid) == seriesUids.end())
             continue;
-        const auto p = dicom::readPatientStudy(s.files.front());
+        std::error_code ec;
+        const auto p = dicom::readPatientStudy(
+            s.files.front(), fs::is_directory(dicomInput, ec) ? dicomInput : fs::path{});
         const nlohmann::json j = {{"name", p.patientName},          {"id", p.patientId},
                                   {"birth_date", p.birthDate},      {"sex", p.sex},
                                   {"study_date", p.studyDate},      {"study_description", p.studyDescription},

@@ -18,4 +18,22 @@ void ensureCodecsRegistered();
 /// explicit little endian, implicit little endian, then explicit big endian.
 OFCondition loadDicomFile(DcmFileFormat& file, const std::filesystem::path& path);
 
+/// One file opened so that no symbolic link leads it out of `root` (the folder scanned):
+/// openat2 with RESOLVE_BENEATH, so a link planted after the scan, in the file's place or a
+/// folder's, is refused too. DCMTK then reads readPath(), /proc/self/fd/N: the very file
+/// checked, whatever is renamed meanwhile; keep this alive while DCMTK may read (large values
+/// stay on disk until used). An empty root opens `path` as it is. Throws volume::InputError.
+class FileBeneathRoot {
+public:
+    FileBeneathRoot(const std::filesystem::path& root, const std::filesystem::path& path);
+    ~FileBeneathRoot();
+    FileBeneathRoot(const FileBeneathRoot&) = delete;
+    FileBeneathRoot& operator=(const FileBeneathRoot&) = delete;
+    const std::filesystem::path& readPath() const { return readPath_; }
+
+private:
+    int fd_ = -1;
+    std::filesystem::path readPath_;
+};
+
 }  // namespace lightbox::dicom

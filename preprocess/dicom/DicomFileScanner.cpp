@@ -145,9 +145,11 @@ void readMosaic(DcmDataset* ds, DicomImageFile& f) {
 
 }  // namespace
 
-std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string& skipReason) {
+std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string& skipReason,
+                                              const fs::path& root) {
+    const FileBeneathRoot file(root, path);  // outlives ff, which may read from it
     DcmFileFormat ff;
-    const OFCondition st = loadDicomFile(ff, path);
+    const OFCondition st = loadDicomFile(ff, file.readPath());
     if (st.bad()) {
         skipReason = "not a readable DICOM file (" + oneLine(st.text()) + ")";
         return std::nullopt;
@@ -175,6 +177,7 @@ std::optional<DicomImageFile> readImageHeader(const fs::path& path, std::string&
 
     DicomImageFile f;
     f.path = path;
+    f.root = root;
     f.modality = modality;
     f.seriesUid = getString(ds, DCM_SeriesInstanceUID);
     f.description = getString(ds, DCM_SeriesDescription);
@@ -348,7 +351,9 @@ std::vector<fs::path> filesUnder(const fs::path& folder) {
                     it->path().lexically_relative(folder).string() + ": it leads to a " +
                     (fs::is_directory(target, tec) ? "folder" : "file") + " outside " +
                     folder.string());
-            if (fs::is_regular_file(target, tec)) paths.push_back(it->path());
+            // Read by its own name beneath the folder, so that later reads need follow no link.
+            if (fs::is_regular_file(target, tec))
+                paths.push_back(folder / target.lexically_relative(root));
         } else if (it->is_regular_file(eec)) {
             paths.push_back(it->path());
         }
@@ -363,7 +368,9 @@ ScanResult scanFiles(const fs::path& folderOrFile) {
     ScanResult out;
     std::vector<fs::path> paths;
     std::error_code ec;
+    fs::path root;
     if (fs::is_directory(folderOrFile, ec)) {
+        root = folderOrFile;
         paths = filesUnder(folderOrFile);
     } else if (fs::is_regular_file(folderOrFile, ec)) {
         paths.push_back(folderOrFile);
@@ -371,7 +378,7 @@ ScanResult scanFiles(const fs::path& folderOrFile) {
 
     for (const auto& p : paths) {
         std::string reason;
-        if (auto f = readImageHeader(p, reason)) {
+        if (auto f = readImageHeader(p, reason, root)) {
             out.files.push_back(std::move(*f));
         } else {
             spdlog::debug("dicom: skipping {}: {}", p.string(), reason);

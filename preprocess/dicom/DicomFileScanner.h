@@ -39,6 +39,9 @@ struct FrameRecord {
 /// Everything the reader needs from one image file, without its pixel data.
 struct DicomImageFile {
     std::filesystem::path path;
+    /// The folder scanned (empty for a single file): every later read of `path` stays beneath
+    /// it (FileBeneathRoot).
+    std::filesystem::path root;
     std::string seriesUid;
     std::string modality;
     std::string description;
@@ -64,8 +67,10 @@ struct DicomImageFile {
 
 /// Reads one file's header. Returns nullopt with a one-line skipReason when the file is
 /// not a DICOM greyscale image this reader handles.
+/// With a root, the file is opened beneath it (a link leading out throws volume::InputError).
 std::optional<DicomImageFile> readImageHeader(const std::filesystem::path& path,
-                                              std::string& skipReason);
+                                              std::string& skipReason,
+                                              const std::filesystem::path& root = {});
 
 /// One volume candidate: frames that share series, number, matrix and orientation.
 struct VolumeGroup {

@@ -59,14 +59,18 @@ struct BitUnpacker {
 DicomFrameReader::DicomFrameReader() = default;
 DicomFrameReader::~DicomFrameReader() = default;
 
-void DicomFrameReader::open(const fs::path& path) {
-    if (format_ && openPath_ == path) return;
+void DicomFrameReader::open(const DicomImageFile& image) {
+    if (format_ && openPath_ == image.path) return;
+    // Opened beneath the scanned folder again: a file swapped for a link since the scan is
+    // refused, not read.
+    auto file = std::make_unique<FileBeneathRoot>(image.root, image.path);
     auto ff = std::make_unique<DcmFileFormat>();
-    const OFCondition st = loadDicomFile(*ff, path);
-    if (st.bad()) fail(path, std::string("cannot read DICOM file: ") + st.text());
-    format_ = std::move(ff);
+    const OFCondition st = loadDicomFile(*ff, file->readPath());
+    if (st.bad()) fail(image.path, std::string("cannot read DICOM file: ") + st.text());
+    format_ = std::move(ff);  // the old format goes while its file is still open
+    file_ = std::move(file);
     cache_ = std::make_unique<DcmFileCache>();
-    openPath_ = path;
+    openPath_ = image.path;
     fragmentStart_.clear();
 }
 
@@ -147,7 +151,7 @@ const std::vector<double>& DicomFrameReader::readFrame(const DicomImageFile& fil
     if (framePath_ == file.path && frameIndex_ == std::int64_t(frame)) return frame_;
     if (frame >= file.numberOfFrames)
         fail(file.path, "frame " + std::to_string(frame) + " out of range");
-    open(file.path);
+    open(file);
     framePath_.clear();
     frameIndex_ = -1;
 

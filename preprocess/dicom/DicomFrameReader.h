@@ -1,6 +1,7 @@
 /// @brief Decodes single frames of DICOM files into stored values, one file open at a time.
 #pragma once
 
+#include "dicom/DicomCodecs.h"
 #include "dicom/DicomFileScanner.h"
 
 #include <cstdint>
@@ -28,10 +29,11 @@ public:
     const std::vector<double>& readFrame(const DicomImageFile& file, std::uint32_t frame);
 
 private:
-    void open(const std::filesystem::path& path);
+    void open(const DicomImageFile& file);
     std::vector<std::uint8_t> jpeg2000Fragments(const DicomImageFile& file, std::uint32_t frame);
 
     std::filesystem::path openPath_;
+    std::unique_ptr<FileBeneathRoot> file_;  // before format_: it outlives what reads from it
     std::unique_ptr<DcmFileFormat> format_;
     std::unique_ptr<DcmFileCache> cache_;
     std::filesystem::path framePath_;

@@ -1,5 +1,6 @@
 #include "dicom/DicomPatientStudy.h"
 
+#include "dicom/DicomCodecs.h"
 #include "volume/VolumeSource.h"
 
 #include <dcmtk/dcmdata/dcdeftag.h>
@@ -17,10 +18,12 @@ std::string text(DcmDataset& ds, const DcmTagKey& tag) {
 }
 }  // namespace
 
-PatientStudy readPatientStudy(const std::filesystem::path& file) {
+PatientStudy readPatientStudy(const std::filesystem::path& file,
+                              const std::filesystem::path& root) {
+    const FileBeneathRoot beneath(root, file);
     DcmFileFormat ff;
     // Only the header: stop before the pixel data.
-    if (ff.loadFileUntilTag(file.c_str(), EXS_Unknown, EGL_noChange, DCM_MaxReadLength,
+    if (ff.loadFileUntilTag(beneath.readPath().c_str(), EXS_Unknown, EGL_noChange, DCM_MaxReadLength,
                             ERM_autoDetect, DCM_PixelData)
             .bad())
         throw volume::InputError("cannot read the DICOM header of a series file");

@@ -13,6 +13,8 @@ struct PatientStudy {
 };
 
 /// Reads the tags from one file of the series. Throws volume::InputError if it is unreadable.
-PatientStudy readPatientStudy(const std::filesystem::path& file);
+/// With a root (the folder scanned), the file is opened beneath it like every series file.
+PatientStudy readPatientStudy(const std::filesystem::path& file,
+                              const std::filesystem::path& root = {});
 
 }  // namespace lightbox::dicom

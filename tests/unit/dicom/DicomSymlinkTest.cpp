@@ -15,11 +15,12 @@ namespace {
 
 fs::path bundledCt() { return lightbox::test::dataDir() / "dicom/ct-abdomen-philips"; }
 
-/// An ingest root holding `inside/` with three real slices of the bundled CT, copied.
+/// An ingest root holding `inside/` with three adjacent real slices of the bundled CT (instance
+/// numbers 100 to 102; the files are not named in slice order), copied.
 fs::path makeRoot(const std::string& name) {
     const fs::path root = lightbox::test::scratchDir(name);
     fs::create_directories(root / "inside");
-    for (const char* f : {"000100.dcm", "000101.dcm", "000102.dcm"})
+    for (const char* f : {"000155.dcm", "000125.dcm", "000085.dcm"})
         fs::copy_file(bundledCt() / f, root / "inside" / f);
     return root;
 }
@@ -79,4 +80,45 @@ TEST(DicomSymlinks, LinksThatStayInsideAreReadAndDanglingOnesIgnored) {
     ASSERT_EQ(series.size(), 1u);
     // Three slices, the copy in sub/ and its alias; the folder link is not walked twice.
     EXPECT_EQ(series[0].frameCount, 5u);
+}
+
+TEST(DicomSymlinks, AFileSwappedForALinkAfterTheScanIsNotRead) {
+    // The scan saw three regular files; before the pixels are read, one is replaced by a link
+    // to a slice outside the folder (a race against the ingest): the read must refuse it.
+    const fs::path root = makeRoot("dicom-link-swapped");
+    auto source = lightbox::dicom::openDicomSeries(root / "inside", {});
+    const auto& g = source->info().geometry;
+    ASSERT_EQ(g.dims[2], 3);
+    // The same slice, even: only where it lies differs.
+    fs::remove(root / "inside" / "000125.dcm");
+    fs::create_symlink(bundledCt() / "000125.dcm", root / "inside" / "000125.dcm");
+    std::vector<std::uint8_t> slab(std::size_t(g.dims[0] * g.dims[1]) * 2 * 3);
+    try {
+        source->readSlices(0, 3, slab.data());
+        FAIL() << "the swapped-in link was read";
+    } catch (const InputError& e) {
+        const std::string m = e.what();
+        EXPECT_NE(m.find("refusing to read 000125.dcm: it leads outside"), std::string::npos) << m;
+        EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+    }
+}
+
+TEST(DicomSymlinks, AFolderSwappedForALinkAfterTheScanIsNotRead) {
+    const fs::path root = makeRoot("dicom-folder-swapped");
+    fs::create_directories(root / "inside" / "sub");
+    for (const char* f : {"000061.dcm", "000122.dcm"})  // instance numbers 103 and 104
+        fs::copy_file(bundledCt() / f, root / "inside" / "sub" / f);
+    auto source = lightbox::dicom::openDicomSeries(root / "inside", {});
+    const auto& g = source->info().geometry;
+    ASSERT_EQ(g.dims[2], 5);
+    // The subfolder becomes a link to the study outside, which holds files of the same names.
+    fs::rename(root / "inside" / "sub", root / "moved");
+    fs::create_directory_symlink(bundledCt(), root / "inside" / "sub");
+    std::vector<std::uint8_t> slab(std::size_t(g.dims[0] * g.dims[1]) * 2 * 5);
+    try {
+        source->readSlices(0, 5, slab.data());
+        FAIL() << "a file beneath the swapped-in folder link was read";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("it leads outside"), std::string::npos) << e.what();
+    }
 }
