@@ -179,6 +179,8 @@ DisplayModel parseDisplay(const nlohmann::json& j, const std::string& source) {
         d.mono.width = r.positiveInt("width");
         d.mono.height = r.positiveInt("height");
         if (r.has("camera")) d.mono.camera = parseCamera(r.raw("camera"), source);
+        if (d.mono.camera && d.mono.camera->type == CameraType::Endoscope)
+            r.fail("camera", "of type endoscope needs the endoscope display type");
     } else if (type == "stereo") {
         r.allowOnly({"name", "description", "type", "width", "height", "eye_separation_mm"});
         d.kind = DisplayKind::Stereo;

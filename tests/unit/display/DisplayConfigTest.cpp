@@ -127,6 +127,8 @@ TEST(DisplayConfig, BadDescriptionsGiveOneLineErrors) {
         {"{\"type\": \"mono\", \"width\": 256", "not valid JSON"},
         {"{\"type\": \"endoscope\", \"width\": 512, \"height\": 256}", "height must equal width"},
         {"{\"type\": \"endoscope\", \"width\": 512}", "height is missing"},
+        {"{\"type\": \"mono\", \"width\": 64, \"height\": 64, \"camera\": {\"type\": \"endoscope\"}}",
+         "camera of type endoscope needs the endoscope display type"},
         {"{\"type\": \"endoscope\", \"width\": 512, \"height\": 512, \"fov\": 3}",
          "fov is not a known field"},
         {"[1, 2]", "must be a JSON object"},
