@@ -23,6 +23,7 @@ spec:
       labels: {app: lightbox, role: server}
     spec:
       securityContext: {runAsNonRoot: true, runAsUser: 999, fsGroup: 999}
+      automountServiceAccountToken: false
       containers:
         - name: server
           image: lightbox:latest
@@ -33,15 +34,18 @@ spec:
             - {name: data, mountPath: /var/lib/lightbox}
             - {name: tls, mountPath: /etc/lightbox/tls, readOnly: true}
             - {name: cluster, mountPath: /etc/lightbox/cluster.json, subPath: cluster.json, readOnly: true}
+          # The probe's own credential (CN=health and the "health" line of node-tokens).
           readinessProbe:
             exec:
               command: ["/usr/local/bin/lightbox-server", "health", "--address", "localhost:7443",
-                        "--ca", "/etc/lightbox/tls/ca.pem", "--token-file", "/etc/lightbox/tls/token"]
+                        "--ca", "/etc/lightbox/tls/ca.pem", "--token-file", "/etc/lightbox/tls/health-token",
+                        "--cert", "/etc/lightbox/tls/health.pem", "--key", "/etc/lightbox/tls/health.key"]
             periodSeconds: 5
           livenessProbe:
             exec:
               command: ["/usr/local/bin/lightbox-server", "health", "--address", "localhost:7443",
-                        "--ca", "/etc/lightbox/tls/ca.pem", "--token-file", "/etc/lightbox/tls/token"]
+                        "--ca", "/etc/lightbox/tls/ca.pem", "--token-file", "/etc/lightbox/tls/health-token",
+                        "--cert", "/etc/lightbox/tls/health.pem", "--key", "/etc/lightbox/tls/health.key"]
             initialDelaySeconds: 10
             periodSeconds: 10
           resources:
@@ -49,8 +53,8 @@ spec:
       volumes:
         - name: data
           persistentVolumeClaim: {claimName: lightbox-data}
-        - name: tls
-          secret: {secretName: lightbox-tls, defaultMode: 0400}
+        - name: tls  # make-dev-ca.sh's server-secret/: server cert and key, CA cert, node-tokens, probe
+          secret: {secretName: lightbox-server-tls, defaultMode: 0440}  # root:999 (fsGroup)
         - name: cluster
           configMap: {name: lightbox-cluster}
 ---

@@ -13,3 +13,8 @@ lightbox_add_gtest(server_web_test SOURCES ServerWebTest.cpp
 target_include_directories(server_web_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(server_web_test PRIVATE LIGHTBOX_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(server_web_test lightbox-server lightbox-node lightbox-ingest)
+
+# The Kubernetes credentials as deploy/k8s/README.md makes them, against the manifests.
+add_test(NAME k8s_credentials
+  COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/k8s_credentials_test.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(k8s_credentials PROPERTIES LABELS "integration,cluster" TIMEOUT 120)
