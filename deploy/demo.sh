@@ -7,7 +7,11 @@
 #   --standalone: render the same frame with lightbox-node alone (out/lightfield/projector-*.png)
 #   --serve: leave the server, two nodes and the control page at https://localhost:8443/
 #            (LIGHTBOX_WEB_PORT overrides) running until interrupted; the first run creates the
-#            admin account and prints its password once (accounts in out/data/accounts.json)
+#            admin account, writes its password to out/data/initial-admin-password (mode 600)
+#            and shows it on the terminal (accounts in out/data/accounts.json). The server
+#            listens on the cluster file's fixed port (50051; LIGHTBOX_PORT overrides), so a
+#            restarted server is where the nodes look for it, and it comes back with the scene
+#            and the ingest jobs' outcomes (out/data/current-scene.json, ingest-jobs.json)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${LIGHTBOX_BUILD_DIR:-$root/build}
@@ -59,18 +63,25 @@ cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; }
 trap cleanup EXIT
 portfile=$out/dev-ca/port
 rm -f "$portfile"
+# Until the server has bound its port (it writes the port file then), however long a busy
+# machine takes; a server that exits first (port in use, bad credentials) ends the demo.
+wait_for_port() {
+  while [ ! -s "$portfile" ]; do
+    if ! kill -0 "$1" 2>/dev/null; then echo "demo: lightbox-server did not start" >&2; exit 1; fi
+    sleep 0.1
+  done
+}
 if [ $serve = 1 ]; then
   # Ingest from the bundled data or from out/incoming through the page.
   mkdir -p "$out/incoming"
   roots=(--ingest-root "$out/incoming")
   [ -d "$root/../shared/data" ] && roots+=(--ingest-root "$root/../shared/data")
   "$build/bin/lightbox-server" --cluster "$cluster" \
-    --data-dir "$out/data" --port 0 --port-file "$portfile" --expect-nodes 2 \
+    --data-dir "$out/data" --port "${LIGHTBOX_PORT:-50051}" --port-file "$portfile" --expect-nodes 2 \
     --web-port "${LIGHTBOX_WEB_PORT:-8443}" --initial-scene "$scene" --dataset ct-abdomen \
     "${roots[@]}" &
   pids+=("$!")
-  for _ in $(seq 100); do [ -s "$portfile" ] && break; sleep 0.1; done
-  if [ ! -s "$portfile" ]; then echo "demo: lightbox-server did not start" >&2; exit 1; fi
+  wait_for_port "$!"
   for name in node-a node-b; do
     "$build/bin/lightbox-node" serve --server "localhost:$(cat "$portfile")" \
       --ca "$out/dev-ca/ca.pem" --token-file "$out/dev-ca/token" --name "$name" &
@@ -82,14 +93,14 @@ if [ $serve = 1 ]; then
   wait "${pids[0]}"
   exit 0
 fi
-# A free port (--port 0), written to a file the nodes read.
+# A free port (--port 0), written to a file the nodes read: this run renders once and exits,
+# so no restarted server has to be found on it.
 "$build/bin/lightbox-server" --cluster "$cluster" \
   --data-dir "$out/data" --port 0 --port-file "$portfile" --scene "$scene" --frames 1 \
   --out "$out" --stats "$out/cluster-stats.json" &
 server=$!
 pids+=("$server")
-for _ in $(seq 100); do [ -s "$portfile" ] && break; sleep 0.1; done
-if [ ! -s "$portfile" ]; then echo "demo: lightbox-server did not start" >&2; exit 1; fi
+wait_for_port "$server"
 port=$(cat "$portfile")
 for name in node-a node-b; do
   "$build/bin/lightbox-node" serve --server "localhost:$port" --ca "$out/dev-ca/ca.pem" \

@@ -1,14 +1,18 @@
 #include "app/IngestJobs.h"
 
+#include "lightbox/brick/AtomicFile.h"
 #include "lightbox/web/Errors.h"
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <csignal>
 #include <ctime>
 #include <fcntl.h>
+#include <fstream>
+#include <sstream>
 #include <poll.h>
 #include <regex>
 #include <sys/prctl.h>
@@ -144,25 +148,142 @@ ChildResult runChild(const std::vector<std::string>& argv, double timeoutSeconds
 struct IngestJobs::Job {
     std::string id, kind, dataset;
     std::vector<std::string> argv;
+    std::uint64_t seq = 0;  ///< start order
     pid_t pid = -1;
     mutable std::mutex m;
     nlohmann::json progress;  ///< the latest JSON line
+    std::string state = "running";  ///< running, done, failed, interrupted
     bool done = false;
     std::string error;
+    std::int64_t startedUnix = 0, finishedUnix = 0;
+    std::thread thread;  ///< follow(); done is its last use of shared state
 };
 
-IngestJobs::IngestJobs(IngestJobsOptions options) : o_(std::move(options)) {}
+namespace {
+
+std::int64_t unixNow() { return static_cast<std::int64_t>(std::time(nullptr)); }
+
+constexpr const char* kInterrupted = "interrupted: the server stopped while it ran; start it again";
+
+/// A patient sidecar whose store never appeared names a patient for nothing.
+void removeOrphanSidecar(const fs::path& dataDir, const std::string& dataset) {
+    std::error_code ec;
+    if (!fs::exists(dataDir / (dataset + ".lbx"), ec))
+        fs::remove(dataDir / (dataset + ".patient.json"), ec);
+}
+
+}  // namespace
+
+IngestJobs::IngestJobs(IngestJobsOptions options) : o_(std::move(options)) {
+    if (o_.maxRunning < 1 || o_.maxRetained < 0)
+        throw std::invalid_argument("ingest jobs: maxRunning >= 1 and maxRetained >= 0");
+    load();
+}
 
 IngestJobs::~IngestJobs() {
+    std::vector<std::shared_ptr<Job>> all;
     {
         std::lock_guard lock(mutex_);
+        stopping_ = true;
         for (auto& [id, job] : jobs_) {
+            all.push_back(job);
             std::lock_guard jl(job->m);
             if (!job->done && job->pid > 0) ::kill(job->pid, SIGTERM);
         }
     }
-    for (auto& t : threads_)
-        if (t.joinable()) t.join();
+    for (auto& job : all)
+        if (job->thread.joinable()) job->thread.join();
+}
+
+void IngestJobs::load() {
+    if (o_.stateFile.empty()) return;
+    std::error_code ec;
+    if (!fs::exists(o_.stateFile, ec)) return;
+    std::ifstream in(o_.stateFile, std::ios::binary);
+    std::ostringstream text;
+    text << in.rdbuf();
+    const auto j = nlohmann::json::parse(text.str(), nullptr, false);
+    if (!in || j.is_discarded() || !j.is_object() || !j.contains("jobs") || !j["jobs"].is_array())
+        throw std::runtime_error("the ingest job file " + o_.stateFile.string() + " is not a job list");
+    bool changed = false;
+    for (const auto& r : j["jobs"]) {
+        if (!r.is_object() || !r.contains("job") || !r["job"].is_string()) continue;
+        auto job = std::make_shared<Job>();
+        job->id = r["job"];
+        job->kind = r.value("kind", "folder");
+        job->dataset = r.value("dataset", job->id);
+        job->state = r.value("state", "interrupted");
+        job->error = r.value("error", "");
+        if (r.contains("progress")) job->progress = r["progress"];
+        job->startedUnix = r.value("started_unix", std::int64_t(0));
+        job->finishedUnix = r.value("finished_unix", std::int64_t(0));
+        if (job->state == "running") {
+            // The server died while it ran: its child died with it (PDEATHSIG).
+            job->state = "interrupted";
+            job->error = kInterrupted;
+            job->finishedUnix = unixNow();
+            removeOrphanSidecar(o_.dataDir, job->dataset);
+            changed = true;
+        }
+        job->done = true;
+        job->seq = ++order_;
+        jobs_[job->id] = job;
+    }
+    std::lock_guard lock(mutex_);
+    prune();
+    if (changed) save();
+}
+
+void IngestJobs::save() const {
+    if (o_.stateFile.empty()) return;
+    std::vector<std::shared_ptr<Job>> ordered;
+    for (const auto& [id, job] : jobs_) ordered.push_back(job);
+    std::sort(ordered.begin(), ordered.end(), [](const auto& a, const auto& b) { return a->seq < b->seq; });
+    nlohmann::json rows = nlohmann::json::array();
+    for (const auto& job : ordered) {
+        std::lock_guard l(job->m);
+        // Never the argv: a folder's name may be a patient's.
+        nlohmann::json r = {{"job", job->id},          {"kind", job->kind},
+                            {"dataset", job->dataset}, {"state", job->state},
+                            {"started_unix", job->startedUnix}};
+        if (!job->error.empty()) r["error"] = job->error;
+        if (!job->progress.is_null()) r["progress"] = job->progress;
+        if (job->done) r["finished_unix"] = job->finishedUnix;
+        rows.push_back(std::move(r));
+    }
+    try {
+        brick::writeFileAtomically(o_.stateFile, nlohmann::json({{"jobs", rows}}).dump(1) + "\n", 0600);
+    } catch (const std::exception& e) {
+        spdlog::error("ingest jobs not saved: {}", e.what());
+    }
+}
+
+void IngestJobs::prune() {
+    std::vector<std::shared_ptr<Job>> finished;
+    for (const auto& [id, job] : jobs_) {
+        std::lock_guard l(job->m);
+        if (job->done) finished.push_back(job);
+    }
+    for (auto& job : finished)
+        if (job->thread.joinable()) job->thread.join();  // returned already: at once
+    std::sort(finished.begin(), finished.end(), [](const auto& a, const auto& b) { return a->seq < b->seq; });
+    const auto keep = static_cast<std::size_t>(o_.maxRetained);
+    for (std::size_t i = 0; i + keep < finished.size(); ++i) jobs_.erase(finished[i]->id);
+}
+
+std::size_t IngestJobs::jobCount() const {
+    std::lock_guard lock(mutex_);
+    return jobs_.size();
+}
+
+std::size_t IngestJobs::runningCount() const {
+    std::lock_guard lock(mutex_);
+    std::size_t n = 0;
+    for (const auto& [id, job] : jobs_) {
+        std::lock_guard l(job->m);
+        n += job->done ? 0 : 1;
+    }
+    return n;
 }
 
 std::string IngestJobs::newDatasetId() {
@@ -200,20 +321,37 @@ std::string IngestJobs::startPacs(const std::string& studyUid, const std::string
 std::string IngestJobs::start(const std::string& kind, std::vector<std::string> args) {
     auto job = std::make_shared<Job>();
     std::lock_guard lock(mutex_);
+    if (stopping_) throw web::ConflictError("the server is stopping");
+    prune();
+    std::size_t running = 0;
+    for (const auto& [id, j] : jobs_) {
+        std::lock_guard l(j->m);
+        running += j->done ? 0 : 1;
+    }
+    if (running >= static_cast<std::size_t>(o_.maxRunning))
+        throw web::ConflictError(std::to_string(running) +
+                                 " ingest jobs are running (the most at once): start this one when one has finished");
     job->kind = kind;
     job->dataset = newDatasetId();
     job->id = job->dataset;
+    job->seq = ++order_;
+    job->startedUnix = unixNow();
     const fs::path store = o_.dataDir / (job->dataset + ".lbx");
     job->argv = {o_.ingestBinary.string()};
     job->argv.insert(job->argv.end(), args.begin(), args.end());
     job->argv.insert(job->argv.end(), {"-o", store.string(), "--progress", "json", "--patient-info",
                                        (o_.dataDir / (job->dataset + ".patient.json")).string()});
     jobs_[job->id] = job;
-    threads_.emplace_back([this, job] { follow(job); });
+    save();
+    std::lock_guard l(job->m);
+    job->thread = std::thread([this, job] { follow(job); });
     return job->id;
 }
 
 void IngestJobs::follow(std::shared_ptr<Job> job) {
+    {
+        std::lock_guard l(job->m);  // start() has stored the thread
+    }
     std::string err;
     int rc = -1;
     try {
@@ -234,23 +372,39 @@ void IngestJobs::follow(std::shared_ptr<Job> job) {
     } catch (const std::exception& e) {
         err = e.what();
     }
-    std::string error;
+    bool interrupted = false;
+    {
+        std::lock_guard lock(mutex_);
+        interrupted = stopping_;
+    }
+    std::string error, state = "done";
     if (rc != 0) {
-        error = lastLine(err);
+        state = interrupted ? "interrupted" : "failed";
+        error = interrupted ? std::string(kInterrupted) : lastLine(err);
         if (error.empty()) error = "lightbox-ingest exited with status " + std::to_string(rc);
         // The job id only: errors may name folders, which may name patients.
-        spdlog::warn("ingest job {} failed (status {})", job->id, rc);
+        spdlog::warn("ingest job {} {} (status {})", job->id, state, rc);
+        removeOrphanSidecar(o_.dataDir, job->dataset);
     } else if (o_.onDatasetAdded) {
         try {
             o_.onDatasetAdded(job->dataset);
         } catch (const std::exception& e) {
+            state = "failed";
             error = std::string("the new store could not be opened: ") + e.what();
         }
     }
-    std::lock_guard l(job->m);
-    job->done = true;
-    job->error = error;
-    job->pid = -1;
+    // One step under both locks: a job seen done is saved and its thread touches nothing
+    // after, so prune() may join it at once.
+    std::lock_guard lock(mutex_);
+    {
+        std::lock_guard l(job->m);
+        job->done = true;
+        job->state = state;
+        job->error = error;
+        job->pid = -1;
+        job->finishedUnix = unixNow();
+    }
+    save();
 }
 
 nlohmann::json IngestJobs::progress(const std::string& id) const {
@@ -262,7 +416,7 @@ nlohmann::json IngestJobs::progress(const std::string& id) const {
         job = it->second;
     }
     std::lock_guard l(job->m);
-    nlohmann::json j = {{"job", job->id}, {"kind", job->kind}, {"done", job->done}};
+    nlohmann::json j = {{"job", job->id}, {"kind", job->kind}, {"state", job->state}, {"done", job->done}};
     if (!job->progress.is_null()) j["progress"] = job->progress;
     if (job->done && job->error.empty()) j["dataset"] = job->dataset;
     if (!job->error.empty()) j["error"] = job->error;

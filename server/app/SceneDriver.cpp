@@ -1,9 +1,13 @@
 #include "app/SceneDriver.h"
 
+#include "lightbox/brick/AtomicFile.h"
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <sstream>
 
 namespace lightbox::server {
 
@@ -39,13 +43,14 @@ nlohmann::json previewScene(nlohmann::json scene) {
 }
 
 SceneDriver::SceneDriver(coordinator::Coordinator& coordinator, std::string displayJson,
-                         const display::DisplayModel& display)
-    : coord_(coordinator), displayJson_(std::move(displayJson)) {
+                         const display::DisplayModel& display, std::filesystem::path stateFile)
+    : coord_(coordinator), displayJson_(std::move(displayJson)), stateFile_(std::move(stateFile)) {
     previewJson_ = centralViewerPreviewDisplay(display);
     if (previewJson_) {
         previewModel_ = display::parseDisplayText(*previewJson_, "central viewer preview");
         refiner_ = std::thread([this] { refineLoop(); });
     }
+    if (!stateFile_.empty()) saver_ = std::thread([this] { saveLoop(); });
 }
 
 SceneDriver::~SceneDriver() {
@@ -54,7 +59,53 @@ SceneDriver::~SceneDriver() {
         stop_ = true;
     }
     cv_.notify_all();
+    saveCv_.notify_all();
     if (refiner_.joinable()) refiner_.join();
+    if (saver_.joinable()) saver_.join();  // writes what was not saved yet
+}
+
+std::optional<SavedScene> SceneDriver::loadSaved(const std::filesystem::path& stateFile) {
+    std::ifstream in(stateFile, std::ios::binary);
+    if (!in) return std::nullopt;
+    std::ostringstream text;
+    text << in.rdbuf();
+    const auto j = nlohmann::json::parse(text.str(), nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("dataset") || !j["dataset"].is_string() ||
+        !j.contains("scene") || !j["scene"].is_object())
+        return std::nullopt;
+    return SavedScene{j["dataset"].get<std::string>(), j["scene"]};
+}
+
+void SceneDriver::save(const std::string& dataset, const nlohmann::json& scene) const {
+    try {
+        brick::writeFileAtomically(stateFile_, nlohmann::json({{"dataset", dataset}, {"scene", scene}}).dump() + "\n",
+                                   0600);
+    } catch (const std::exception& e) {
+        spdlog::error("the scene was not saved: {}", e.what());
+    }
+}
+
+void SceneDriver::saveLoop() {
+    // A dragged volume changes the scene 30 times a second: one write a second is enough
+    // to come back where it was.
+    constexpr auto kMinInterval = std::chrono::seconds(1);
+    std::unique_lock lock(m_);
+    for (;;) {
+        saveCv_.wait(lock, [&] { return stop_ || unsaved_; });
+        if (unsaved_) {
+            unsaved_ = false;
+            const std::string dataset = dataset_;
+            const nlohmann::json scene = scene_;
+            lock.unlock();
+            save(dataset, scene);
+            lock.lock();
+        }
+        if (stop_) {
+            if (!unsaved_) return;
+            continue;
+        }
+        saveCv_.wait_for(lock, kMinInterval, [&] { return stop_; });
+    }
 }
 
 std::uint64_t SceneDriver::submit(const std::string& datasetId, const nlohmann::json& scene) {
@@ -66,6 +117,10 @@ std::uint64_t SceneDriver::submit(const std::string& datasetId, const nlohmann::
     latest_ = epoch;
     dataset_ = datasetId;
     scene_ = scene;
+    if (!stateFile_.empty()) {
+        unsaved_ = true;
+        saveCv_.notify_all();
+    }
     if (previewJson_) {
         previewEpochs_.insert(epoch);
         while (previewEpochs_.size() > 256) previewEpochs_.erase(previewEpochs_.begin());

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include <condition_variable>
+#include <filesystem>
 #include <cstdint>
 #include <mutex>
 #include <optional>
@@ -31,10 +32,21 @@ std::optional<std::string> centralViewerPreviewDisplay(const display::DisplayMod
 inline constexpr double kPreviewStepVoxels = 1.0;
 nlohmann::json previewScene(nlohmann::json scene);
 
+/// A scene the server showed, as SceneDriver saves it for the next start.
+struct SavedScene {
+    std::string dataset;
+    nlohmann::json scene;
+};
+
 class SceneDriver {
 public:
+    /// With a stateFile, the newest submitted {dataset, scene} is written there (mode 600, whole
+    /// or not at all) within about a second of each change and on destruction, so that a
+    /// restarted server shows what was on the display.
     SceneDriver(coordinator::Coordinator& coordinator, std::string displayJson,
-                const display::DisplayModel& display);
+                const display::DisplayModel& display, std::filesystem::path stateFile = {});
+    /// What a stateFile holds; nullopt when there is none or it is not a saved scene.
+    static std::optional<SavedScene> loadSaved(const std::filesystem::path& stateFile);
     ~SceneDriver();
     SceneDriver(const SceneDriver&) = delete;
     SceneDriver& operator=(const SceneDriver&) = delete;
@@ -52,6 +64,8 @@ public:
 
 private:
     void refineLoop();
+    void saveLoop();
+    void save(const std::string& dataset, const nlohmann::json& scene) const;
 
     coordinator::Coordinator& coord_;
     const std::string displayJson_;
@@ -67,6 +81,10 @@ private:
     nlohmann::json scene_;
     bool stop_ = false;
     std::thread refiner_;
+    const std::filesystem::path stateFile_;
+    bool unsaved_ = false;  ///< a submission not yet in stateFile_
+    std::condition_variable saveCv_;
+    std::thread saver_;
 };
 
 }  // namespace lightbox::server

@@ -31,6 +31,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <unistd.h>
 
 namespace lightbox::server {
 
@@ -188,7 +189,12 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
     std::unique_ptr<SpaceMouseSteering> steering;
     std::thread initialSceneThread;
     if (o.webPort) {
-        driver = std::make_unique<SceneDriver>(coord, displayText, composer.displayModel());
+        // What a restart must not lose: the scene on the display and the ingest jobs' outcomes
+        // (sessions end with the process: users log in again).
+        const fs::path webData = o.webData.empty() ? cfg.dataDir : o.webData;
+        const fs::path sceneFile = webData / "current-scene.json";
+        const std::optional<SavedScene> savedScene = SceneDriver::loadSaved(sceneFile);
+        driver = std::make_unique<SceneDriver>(coord, displayText, composer.displayModel(), sceneFile);
         if (driver->previewDisplay())
             previewComposer = std::make_unique<compose::FrameComposer>(*driver->previewDisplay());
         scenes.store(driver.get());
@@ -200,6 +206,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         jo.dataDir = cfg.dataDir;
         if (o.pacs) jo.pacs = parsePacs(o);
         jo.onDatasetAdded = [&library](const std::string&) { library.rescan(); };
+        jo.stateFile = webData / "ingest-jobs.json";
         jobs = std::make_unique<IngestJobs>(jo);
         ServerControlOptions co;
         co.presetsDir = display::findPresetDirectory(
@@ -212,7 +219,7 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         wc.port = *o.webPort;
         wc.certFile = cfg.tls.certFile;
         wc.keyFile = cfg.tls.keyFile;
-        wc.dataDir = o.webData.empty() ? cfg.dataDir : o.webData;
+        wc.dataDir = webData;
         wc.pageDir = o.webPage.empty() ? fs::path(LIGHTBOX_WEB_PAGE_DIR) : o.webPage;
         for (const auto& r : o.ingestRoots) {
             if (!fs::is_directory(r, ec)) throw std::runtime_error("--ingest-root " + r.string() + " is not a folder");
@@ -220,8 +227,15 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         }
         webServer = std::make_unique<web::WebServer>(wc, *control);
         if (const auto pw = webServer->accounts().ensureAdmin()) {
-            std::printf("lightbox-server: admin password: %s\n", pw->c_str());
-            if (!o.adminPasswordFile.empty()) brick::writeFileAtomically(o.adminPasswordFile, *pw + "\n", 0600);
+            // Never to stdout, which a service manager keeps in its journal: a mode-600 file,
+            // and the terminal when there is one.
+            const fs::path pwFile =
+                o.adminPasswordFile.empty() ? webData / "initial-admin-password" : o.adminPasswordFile;
+            brick::writeFileAtomically(pwFile, *pw + "\n", 0600);
+            std::printf("lightbox-server: the admin account was created; its password is in %s (mode 600)\n",
+                        pwFile.c_str());
+            if (::isatty(STDOUT_FILENO)) std::printf("lightbox-server: admin password: %s\n", pw->c_str());
+            std::fflush(stdout);
         }
         if (o.spaceMouse || !o.spaceMouseReplay.empty()) {
             fs::path config = o.spaceMouseConfig;
@@ -236,27 +250,36 @@ int runServer(const ServerRunOptions& o, const std::atomic<bool>& stop) {
         std::fflush(stdout);
         if (!o.webPortFile.empty())
             brick::writeFileAtomically(o.webPortFile, std::to_string(webServer->port()) + "\n");
-        if (!o.initialScene.empty()) {
-            const nlohmann::json scene = nlohmann::json::parse(readText(o.initialScene, "initial scene"), nullptr, false);
+        // The scene shown before a restart, if its dataset is still there; else --initial-scene.
+        nlohmann::json scene;
+        std::string dataset;
+        if (savedScene)
+            for (const auto& d : library.list(true))
+                if (d.id == savedScene->dataset && d.status == "ok") {
+                    scene = savedScene->scene;
+                    dataset = d.id;
+                }
+        if (dataset.empty() && !o.initialScene.empty()) {
+            scene = nlohmann::json::parse(readText(o.initialScene, "initial scene"), nullptr, false);
             if (scene.is_discarded()) throw std::runtime_error("the initial scene is not JSON");
-            std::string dataset = o.dataset;
+            dataset = o.dataset;
             if (dataset.empty())
                 for (const auto& d : library.list(true))
                     if (d.status == "ok") {
                         dataset = d.id;
                         break;
                     }
-            if (!dataset.empty())
-                initialSceneThread = std::thread([&, scene, dataset] {
-                    const auto wait = std::chrono::milliseconds(long(o.nodeWaitSeconds * 1000));
-                    if (!coord.waitForActiveNodes(cfg.expectedNodes, wait)) coord.startNow();
-                    try {
-                        if (!stop && driver->latestEpoch() == 0) control->submitScene(dataset, scene);
-                    } catch (const std::exception& e) {
-                        spdlog::error("the initial scene was not shown: {}", e.what());
-                    }
-                });
         }
+        if (!dataset.empty())
+            initialSceneThread = std::thread([&, scene, dataset] {
+                const auto wait = std::chrono::milliseconds(long(o.nodeWaitSeconds * 1000));
+                if (!coord.waitForActiveNodes(cfg.expectedNodes, wait)) coord.startNow();
+                try {
+                    if (!stop && driver->latestEpoch() == 0) control->submitScene(dataset, scene);
+                } catch (const std::exception& e) {
+                    spdlog::error("the initial scene was not shown: {}", e.what());
+                }
+            });
     }
 
     // The run's report, rewritten after every frame (tests follow a run through it).

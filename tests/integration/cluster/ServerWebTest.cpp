@@ -3,6 +3,7 @@
 /// page's own routes and refusals are unit-tested with a recording backend (tests/unit/web);
 /// here every answer comes from the real parts and is checked against an independent source.
 #include "ClusterFixture.h"
+#include "GatedIngest.h"
 
 #include <httplib.h>
 #include <opencv2/imgcodecs.hpp>
@@ -20,7 +21,7 @@ namespace {
 /// A logged-in HTTPS client of the control API that checks the server against the dev CA.
 class ApiClient {
 public:
-    ApiClient(int port, const fs::path& ca) : cli_("localhost", port) {
+    ApiClient(int port, const fs::path& ca) : cli_("localhost", port), ca_(ca) {
         cli_.set_ca_cert_path(ca.c_str());
         cli_.enable_server_certificate_verification(true);
         cli_.set_read_timeout(120, 0);
@@ -35,6 +36,13 @@ public:
             cookie_ = cookie.substr(0, cookie.find(';'));
         }
         return r->status;
+    }
+    /// A client of another port that presents this one's session (cookie and CSRF token).
+    std::unique_ptr<ApiClient> sameSessionOn(int port) const {
+        auto c = std::make_unique<ApiClient>(port, ca_);
+        c->cookie_ = cookie_;
+        c->csrf_ = csrf_;
+        return c;
     }
     httplib::Result get(const std::string& path) { return cli_.Get(path, headers(false)); }
     httplib::Result post(const std::string& path, const json& body) {
@@ -55,6 +63,7 @@ private:
         return h;
     }
     httplib::SSLClient cli_;
+    fs::path ca_;
     std::string cookie_, csrf_;
 };
 
@@ -259,7 +268,10 @@ TEST_F(ServerWeb, AdminIngestsVerifiesAndDeletesAndRefusalsChangeNothing) {
     const json failure = ingestFolder(api, "empty");
     EXPECT_FALSE(failure.value("error", "").empty()) << failure.dump();
     EXPECT_FALSE(failure.contains("dataset"));
-    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore);
+    EXPECT_EQ(failure["state"], "failed");
+    // Only the job's record is new (its outcome outlives a restart): no store, no sidecar.
+    EXPECT_TRUE(fs::is_regular_file(dir_ / "data" / "ingest-jobs.json"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "data"), {}), filesBefore + 1);
 
     const json progress = ingestFolder(api, "mr");
     ASSERT_TRUE(progress.value("done", false)) << progress.dump();
@@ -354,4 +366,90 @@ TEST_F(ServerWeb, ReplayedSpaceMousePushMovesTheVolumeRight) {
     EXPECT_NE(input["device"].get<std::string>().find("navigator-push-x.rec"), std::string::npos) << input.dump();
     EXPECT_GE(input["epochs"].get<int>(), 1);
     EXPECT_GT(input["reports"].get<int>(), 0);
+}
+
+// A restart in the middle of an ingest (SIGTERM, as a service manager restarts it) loses
+// nothing a user cares about: the nodes find the server on its port again, the scene that was
+// on the display is shown again, the held ingest is recorded as interrupted (no store, no
+// sidecar), accounts stay. Sessions end with the process: the old cookie is refused.
+TEST_F(ServerWeb, RestartMidIngestKeepsTheNodesTheSceneAndTheJobsOutcome) {
+    const fs::path mosaic = test::dataDir() / "dicom" / "mr-mosaic-transfer-syntaxes" / "In" / "1.dcm";
+    fs::create_directories(dir_ / "incoming" / "mr");
+    fs::copy_file(mosaic, dir_ / "incoming" / "mr" / "1.dcm");
+    const std::vector<std::string> common{"--ingest-binary", test::writeGatedIngest(dir_).string()};
+    const int web = startServing(common);
+    const int grpcPort = waitForPortFile(dir_ / "port");
+    ASSERT_GT(grpcPort, 0);
+    ApiClient api(web, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(api.login("admin", adminPassword_), 200);
+
+    json scene = readJson(dvrScene_);
+    scene["model"]["matrix"][3] = -61.5;  // not the fixture's: the restored one must be this
+    auto r = api.post("/api/scene", {{"dataset", "blobs"}, {"scene", scene}});
+    ASSERT_TRUE(r && r->status == 200) << (r ? r->body : "");
+    const std::uint64_t epoch = json::parse(r->body)["epoch"];
+    // Shown: its preview is presented (the light field follows while the ingest starts).
+    const auto viewerAt = [](std::uint64_t minEpoch) {
+        return [minEpoch](const httplib::Response& a) {
+            if (a.status != 200) return false;
+            const json answer = json::parse(a.body);
+            for (const auto& o : answer["outputs"])
+                if (o["name"] == "viewer" && o["epoch"].get<std::uint64_t>() >= minEpoch) return true;
+            return false;
+        };
+    };
+    auto shown = waitFor(api, "/api/outputs", viewerAt(epoch));
+    ASSERT_TRUE(shown && viewerAt(epoch)(*shown)) << "the scene was never shown";
+
+    r = api.post("/api/ingest/folder", {{"path", "mr"}});
+    ASSERT_TRUE(r && r->status == 202) << (r ? r->body : "no answer");
+    const std::string job = json::parse(r->body)["job"];
+    ASSERT_TRUE(test::waitForGate(dir_ / "data", job)) << "the ingest never started";
+    EXPECT_EQ(api.getJson("/api/ingest/" + job)["state"], "running");
+
+    server_->kill(SIGTERM);
+    const auto first = server_->wait();
+    ASSERT_EQ(first.exitCode, 0) << first.err;
+    EXPECT_EQ(first.out.find(adminPassword_), std::string::npos) << "the admin password went to stdout";
+
+    // The same command line again: the port is the one the nodes know.
+    const fs::path webPortFile = dir_ / "web-port";
+    fs::remove(webPortFile);
+    std::vector<std::string> args{"--web-port", "0", "--web-port-file", webPortFile.string(),
+                                  "--ingest-root", (dir_ / "incoming").string()};
+    args.insert(args.end(), common.begin(), common.end());
+    ASSERT_EQ(startServer(args, 2, grpcPort, 3000), grpcPort);
+    const int web2 = waitForPortFile(webPortFile);
+    ASSERT_GT(web2, 0);
+
+    const auto stale = api.sameSessionOn(web2);  // the old session, against the new process
+    auto refused = stale->get("/api/scene");
+    ASSERT_TRUE(refused);
+    EXPECT_EQ(refused->status, 401) << "a session outlived the restart";
+    ApiClient again(web2, dir_ / "ca" / "ca.pem");
+    ASSERT_EQ(again.login("admin", adminPassword_), 200) << "the account did not survive";
+
+    const json outcome = again.getJson("/api/ingest/" + job);
+    EXPECT_EQ(outcome["state"], "interrupted") << outcome.dump();
+    EXPECT_TRUE(outcome["done"].get<bool>());
+    EXPECT_FALSE(outcome.contains("dataset"));
+    EXPECT_FALSE(fs::exists(dir_ / "data" / (job + ".lbx")));
+    EXPECT_FALSE(fs::exists(dir_ / "data" / (job + ".patient.json")));
+
+    // The nodes came back and render the restored scene (the server waits for both before
+    // it submits it): its preview is presented.
+    auto back = waitFor(again, "/api/outputs", viewerAt(1));
+    ASSERT_TRUE(back && viewerAt(1)(*back)) << "the restored scene was never shown";
+    const json state = again.getJson("/api/scene");
+    EXPECT_EQ(state["dataset"], "blobs");
+    EXPECT_EQ(state["scene"]["model"], scene["model"]);
+    EXPECT_EQ(state["scene"]["transfer_function"], scene["transfer_function"]);
+    const json nodes = again.getJson("/api/nodes")["nodes"];
+    ASSERT_EQ(nodes.size(), 2u) << nodes.dump();
+    std::set<std::string> names;
+    for (const auto& n : nodes) {
+        EXPECT_EQ(n["state"], "active") << n.dump();
+        names.insert(n["name"].get<std::string>());
+    }
+    EXPECT_EQ(names, (std::set<std::string>{"a", "b"}));
 }

@@ -11,6 +11,7 @@
 #include <iterator>
 #include <cmath>
 #include <thread>
+#include <unistd.h>
 
 using namespace lightbox;
 using namespace std::chrono_literals;
@@ -105,6 +106,35 @@ TEST(SceneDriver, AMonitorGetsItsScenesDirectly) {
 
 // Each view against anatomy in LPS (x: patient left, y: posterior, z: superior); world x is
 // the viewer's right, y up, z towards the viewer.
+// The scene on the display outlives the process: the newest submission is in the state file
+// (mode 600) once the driver is gone, however fast the changes came.
+TEST(SceneDriver, TheNewestSceneIsSavedForTheNextStart) {
+    const auto dir = std::filesystem::temp_directory_path() / ("lightbox-scene-" + std::to_string(::getpid()));
+    std::filesystem::create_directories(dir);
+    const auto file = dir / "current-scene.json";
+    coordinator::CoordinatorOptions o;
+    coordinator::Coordinator coord(o);
+    const std::string monoText = displayText("mono-256.json");
+    nlohmann::json last;
+    {
+        server::SceneDriver driver(coord, monoText, display::parseDisplayText(monoText, "mono"), file);
+        for (int i = 0; i < 40; ++i) {  // a drag: faster than the one write a second
+            last = {{"mode", "mip"}, {"model", {{"matrix", {1, 0, 0, i, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1}}}}};
+            driver.submit("ct-" + std::to_string(i % 3), last);
+        }
+    }
+    const auto saved = server::SceneDriver::loadSaved(file);
+    ASSERT_TRUE(saved);
+    EXPECT_EQ(saved->dataset, "ct-0");  // 39 % 3
+    EXPECT_EQ(saved->scene, last);
+    EXPECT_EQ(std::filesystem::status(file).permissions() & std::filesystem::perms::all,
+              std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+    std::ofstream(file) << "{\"dataset\": 3}";
+    EXPECT_FALSE(server::SceneDriver::loadSaved(file)) << "not a saved scene";
+    EXPECT_FALSE(server::SceneDriver::loadSaved(dir / "none.json"));
+    std::filesystem::remove_all(dir);
+}
+
 TEST(SnapViews, PutTheNamedAnatomyTowardsTheViewer) {
     const std::array<double, 3> c{10, -20, 30};
     const auto apply = [](const std::array<double, 16>& m, std::array<double, 3> p) {
