@@ -226,15 +226,33 @@ std::span<const std::byte> BrickStoreReader::storedBytes(std::uint32_t node, Cha
 
 std::vector<std::byte> BrickStoreReader::skeleton() const {
     if (fetcher_) return skeleton_;
-    const auto& h = header_;
+    FileHeader h = header_;
+    const auto* metaBytes = reinterpret_cast<const char*>(bytes_.data() + h.metadataOffset);
+    std::string cleaned;
+    // Stores written before UIDs left the metadata still hold "seriesUids": the skeleton every
+    // node receives carries the metadata without them (its header says so, checksums included).
+    nlohmann::json j = nlohmann::json::parse(metaBytes, metaBytes + h.metadataSize, nullptr, false);
+    if (j.is_object() && j.contains("seriesUids")) {
+        j.erase("seriesUids");
+        cleaned = j.dump();
+        h.metadataSize = cleaned.size();
+        h.metadataChecksum = checksum64(cleaned.data(), cleaned.size());
+        h.headerChecksum = checksum64(&h, offsetof(FileHeader, headerChecksum));
+    }
     std::vector<std::byte> out;
     out.reserve(sizeof(FileHeader) + h.nodeCount * sizeof(NodeRecord) + h.metadataSize);
+    const auto* hb = reinterpret_cast<const std::byte*>(&h);
+    out.insert(out.end(), hb, hb + sizeof h);
     const auto append = [&](std::uint64_t offset, std::uint64_t size) {
         out.insert(out.end(), bytes_.begin() + offset, bytes_.begin() + offset + size);
     };
-    append(0, sizeof(FileHeader));
     append(h.nodeTableOffset, std::uint64_t(h.nodeCount) * sizeof(NodeRecord));
-    append(h.metadataOffset, h.metadataSize);
+    if (cleaned.empty()) {
+        append(h.metadataOffset, h.metadataSize);
+    } else {
+        const auto* cb = reinterpret_cast<const std::byte*>(cleaned.data());
+        out.insert(out.end(), cb, cb + cleaned.size());
+    }
     return out;
 }
 

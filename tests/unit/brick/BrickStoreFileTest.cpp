@@ -186,3 +186,45 @@ TEST(BrickStoreFile, AFileWhoseHeaderSizesWrapOrOverreachIsRefused) {
         EXPECT_EQ(e.find('\n'), std::string::npos) << c.what << ": " << e;
     }
 }
+
+TEST(BrickStoreFile, AnOlderStoresSeriesUidsNeverReachAskeleton) {
+    // A store as lightbox-ingest wrote them before UIDs left the metadata: the same store with
+    // "seriesUids" added to its JSON, appended, and the header pointed at it.
+    const fs::path dir = lightbox::test::scratchDir("store-old-uids");
+    writeOneBrickStore(dir / "new.lbx");
+    std::vector<std::byte> bytes = bytesOf(dir / "new.lbx");
+    FileHeader h = headerOf(bytes);
+    const auto* m = reinterpret_cast<const char*>(bytes.data() + h.metadataOffset);
+    nlohmann::json j = nlohmann::json::parse(m, m + h.metadataSize);
+    const std::string uid = "1.3.6.1.4.1.14519.5.2.1.6279.6001.154677396354641150280013275227";
+    j["seriesUids"] = {uid};
+    const std::string meta = j.dump();
+    h.metadataOffset = bytes.size();
+    h.metadataSize = meta.size();
+    h.metadataChecksum = checksum64(meta.data(), meta.size());
+    const auto* mb = reinterpret_cast<const std::byte*>(meta.data());
+    bytes.insert(bytes.end(), mb, mb + meta.size());
+    h.fileSize = bytes.size();
+    putHeader(bytes, h);
+    ASSERT_EQ(fileError(bytes), "") << "the older store opens";
+
+    const BrickStoreReader file(std::span<const std::byte>(bytes.data(), bytes.size()));
+    const std::vector<std::byte> skeleton = file.skeleton();
+    const std::string text(reinterpret_cast<const char*>(skeleton.data()), skeleton.size());
+    EXPECT_EQ(text.find(uid), std::string::npos) << "the skeleton carries the series UID";
+    EXPECT_EQ(text.find("seriesUids"), std::string::npos);
+    // It is still a valid skeleton of the same store: its blob decodes through a remote reader.
+    const BrickStoreReader remote(std::span<const std::byte>(skeleton), [&](std::uint32_t n, Channel c) {
+        const auto s = file.storedBytes(n, c);
+        return std::vector<std::byte>(s.begin(), s.end());
+    });
+    EXPECT_EQ(remote.decode(0, Channel::Scalar), file.decode(0, Channel::Scalar));
+    EXPECT_EQ(remote.fileSize(), bytes.size());
+    // A current store's skeleton is its bytes as they are.
+    const BrickStoreReader current(dir / "new.lbx");
+    const std::vector<std::byte> fresh = bytesOf(dir / "new.lbx");
+    const FileHeader g = headerOf(fresh);
+    const std::vector<std::byte> s = current.skeleton();
+    ASSERT_EQ(s.size(), sizeof(FileHeader) + g.nodeCount * sizeof(NodeRecord) + g.metadataSize);
+    EXPECT_TRUE(std::equal(s.begin(), s.begin() + sizeof(FileHeader), fresh.begin()));
+}

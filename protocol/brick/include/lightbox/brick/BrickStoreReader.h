@@ -55,7 +55,8 @@ public:
     /// The size of the store file (of the remote one for a remote reader).
     std::uint64_t fileSize() const { return header_.fileSize; }
     bool isRemote() const { return static_cast<bool>(fetcher_); }
-    /// Header, node table and metadata: everything but the blobs, for a remote reader.
+    /// Header, node table and metadata: everything but the blobs, for a remote reader. An older
+    /// store's "seriesUids" is left out (the header's metadata size and checksums follow).
     std::vector<std::byte> skeleton() const;
     /// Remote blobs refetched because their checksum failed (tests, logs).
     std::uint64_t refetchedBlobs() const { return refetched_.load(); }
