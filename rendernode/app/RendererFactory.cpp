@@ -10,9 +10,6 @@ namespace lightbox::node {
 std::unique_ptr<ImageRenderer> makeImageRenderer(RendererChoice choice, const RenderInputs& in) {
     switch (choice) {
         case RendererChoice::Default:
-            if (in.scene.mode == display::RenderMode::Endoscopy)
-                throw std::invalid_argument(
-                    "the endoscopy mode has no GPU caster yet: render it with --reference");
             return std::make_unique<GpuImageRenderer>(in, in.gpu);
         case RendererChoice::Reference: return std::make_unique<ReferenceImageRenderer>(in);
     }

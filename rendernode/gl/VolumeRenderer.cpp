@@ -218,6 +218,9 @@ VolumeRenderer::FramePlan VolumeRenderer::selectFrame(const display::DisplayMode
     if (plan.setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
         throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
                                     " clip planes, display depth clip included");
+    if (plan.setup.mode == display::RenderMode::Endoscopy && !plan.setup.background.empty())
+        throw std::invalid_argument(
+            "the GPU caster draws no endoscopy background objects yet: render with --reference");
     plan.needs = loader::channelsForScene(scene, meta);
     const int maxSlots = budgetSlots(plan.needs);
 
@@ -234,6 +237,7 @@ VolumeRenderer::FramePlan VolumeRenderer::selectFrame(const display::DisplayMode
     // The modes whose rays skip the cells with nothing to show (MIP and X-ray take them all).
     plan.skipCells = options_.skipEmptyCells && (scene.mode == display::RenderMode::Dvr ||
                                                  scene.mode == display::RenderMode::Iso ||
+                                                 scene.mode == display::RenderMode::Endoscopy ||
                                                  scene.mode == display::RenderMode::Labels);
     stats_.selectMs = msSince(t);
     return plan;
@@ -325,8 +329,10 @@ void VolumeRenderer::updateCellBoxes(const FramePlan& plan) {
         for (std::size_t id = 1; id < setup.labels.size(); ++id)
             if (setup.labels[id].visible && setup.labels[id].rgba[3] > 0)
                 key.labelBits |= loader::labelBit(std::uint32_t(id));
-    } else if (setup.mode == display::RenderMode::Iso) {
-        key.range = {setup.iso.value, std::numeric_limits<double>::infinity(),
+    } else if (setup.mode == display::RenderMode::Iso ||
+               setup.mode == display::RenderMode::Endoscopy) {
+        key.range = {setup.mode == display::RenderMode::Iso ? setup.iso.value
+                                                            : setup.foreground.threshold, std::numeric_limits<double>::infinity(),
                      meta.rescaleSlope, meta.rescaleIntercept};
     } else {
         // What the working-set selector culls whole leaves by, here per cell.
@@ -433,13 +439,14 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
     const auto& dims = meta.geometry.dims;
     RaycastParams p = raycast::packRaycastParams(
         plan.setup, {int(dims[0]), int(dims[1]), int(dims[2])}, int(meta.brickSize), d, table,
-        tuning_.tileEdge);
+        tuning_.tileEdge, camera);
     const int flags = raycast::casterFlags(
         plan.setup,
         {plan.needs.gradient, loader::shadingUsesGradients(plan.setup.shading), plan.skipCells},
         table);
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
-    const int rays = lenticular ? LB_RAYS_LENTICULAR : LB_RAYS_AFFINE;
+    const bool endoscope = d.kind == display::DisplayKind::Endoscope;
+    const int rays = lenticular ? LB_RAYS_LENTICULAR : endoscope ? LB_RAYS_ENDOSCOPE : LB_RAYS_AFFINE;
 
     const std::size_t perImage = std::size_t(p.imageWidth) * p.imageHeight * sizeof(RayResultGpu);
     // An interruptible render dispatches a few images at a time (enough to fill the device)
@@ -452,7 +459,7 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         if (first > 0 && stopEarly && stopEarly()) break;
         const int m = int(std::min<std::size_t>(std::size_t(batch), images.size() - first));
         std::vector<RayFrameGpu> frames(static_cast<std::size_t>(m));
-        if (!lenticular)
+        if (!lenticular && !endoscope)
             for (int i = 0; i < m; ++i) {
                 const raycast::RayFrame f = raycast::rayFrame(d, camera, images[first + i]);
                 const double tMin = std::isinf(f.tMin) ? -1e30 : f.tMin;

@@ -30,10 +30,12 @@ LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
 #define LB_MODE_XRAY 2
 #define LB_MODE_ISO 3
 #define LB_MODE_LABELS 4
+#define LB_MODE_ENDOSCOPY 5
 
 // Ray models (LB_RAYS): where a pixel's rays come from.
 #define LB_RAYS_AFFINE 0      // one RayFrameGpu per image: pinhole, orthographic, stereo, MCOP, quilt
 #define LB_RAYS_LENTICULAR 1  // three subpixel rays from the panel optics
+#define LB_RAYS_ENDOSCOPE 2   // a per-pixel lens function (raycast::endoscopeRay)
 
 // Feature flags (LB_FLAGS bits).
 #define LB_FLAG_STORED_GRADIENTS 1
@@ -76,7 +78,13 @@ struct RaycastParams {
     float opaqueLo, opaqueHi;  // real values where the transfer function has alpha > 0
     float lensPixelPitchMm, lensPitchMm, lensGapMm, lensViewingDistanceMm, lensSlant,
         lensOffsetPx, lensWidthPx, lensHeightPx;
-    float pad0;
+    float foregroundThreshold;  // endoscopy: the first crossing of this real value
+    vec4 foregroundColor;       // rgb, 0
+    // The endoscope's lens (raycast::EndoscopeLens): the tip, the view frame, the radial
+    // distortion and where it folds (0: never), the lens circle, the near clip, the image.
+    vec4 scopeEye, scopeView, scopeRight, scopeUp;  // xyz
+    float scopeTanHalfFov, scopeK1, scopeK2, scopeRhoMax;
+    float scopeRFold, scopeNearMm, scopeWidthPx, scopeHeightPx;
 };
 
 /// One image's affine ray model (raycast::RayFrame); o0.w is tMin (-1e30 for MCOP lines).
@@ -120,7 +128,13 @@ static_assert(offsetof(RaycastParams, tfTableOffset) == 368);
 static_assert(offsetof(RaycastParams, opaqueLo) == 372);
 static_assert(offsetof(RaycastParams, lensPixelPitchMm) == 380);
 static_assert(offsetof(RaycastParams, lensHeightPx) == 408);
-static_assert(sizeof(RaycastParams) == 416);
+static_assert(offsetof(RaycastParams, foregroundThreshold) == 412);
+static_assert(offsetof(RaycastParams, foregroundColor) == 416);
+static_assert(offsetof(RaycastParams, scopeEye) == 432);
+static_assert(offsetof(RaycastParams, scopeUp) == 480);
+static_assert(offsetof(RaycastParams, scopeTanHalfFov) == 496);
+static_assert(offsetof(RaycastParams, scopeHeightPx) == 524);
+static_assert(sizeof(RaycastParams) == 528);
 static_assert(sizeof(RayFrameGpu) == 96 && sizeof(TfPointGpu) == 32);
 static_assert(sizeof(RayResultGpu) == 32 && offsetof(RayResultGpu, valueDepthHit) == 16);
 }  // namespace lightbox::gl::layout

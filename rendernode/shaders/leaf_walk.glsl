@@ -34,11 +34,16 @@ void octantSpan(int box, vec3 c0, vec3 inv, float tIn, float tOut, inout float h
     hullOut = widen ? max(hullOut, z) : hullOut;
 }
 
+// The depth of a ray that misses the volume (endoscopy: -1, nothing hit).
+#ifndef LB_MODE_MISS_DEPTH
+#define LB_MODE_MISS_DEPTH 0.0
+#endif
+
 Result trace(vec3 origin, vec3 dir, float tMin) {
     Result r;
     r.color = vec4(0.0);
     r.value = 0.0;
-    r.depth = 0.0;
+    r.depth = LB_MODE_MISS_DEPTH;
     r.hit = false;
     r.samples = 0;
     float t0 = tMin, t1 = kInf;

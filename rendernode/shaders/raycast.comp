@@ -32,6 +32,8 @@ layout(local_size_x = LB_TILE_EDGE, local_size_y = LB_TILE_EDGE, local_size_z = 
 #include "mode_iso.glsl"
 #elif LB_MODE == LB_MODE_LABELS
 #include "mode_labels.glsl"
+#elif LB_MODE == LB_MODE_ENDOSCOPY
+#include "mode_endoscopy.glsl"
 #else
 #error "unknown LB_MODE"
 #endif
@@ -42,6 +44,8 @@ layout(local_size_x = LB_TILE_EDGE, local_size_y = LB_TILE_EDGE, local_size_z = 
 #include "rays_affine.glsl"
 #elif LB_RAYS == LB_RAYS_LENTICULAR
 #include "rays_lenticular.glsl"
+#elif LB_RAYS == LB_RAYS_ENDOSCOPE
+#include "rays_endoscope.glsl"
 #else
 #error "unknown LB_RAYS"
 #endif

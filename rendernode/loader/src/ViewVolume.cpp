@@ -1,9 +1,11 @@
 /// @brief Frusta of display tiles from their corner rays, and conservative culling tests.
 #include "lightbox/loader/ViewVolume.h"
 
+#include "lightbox/raycast/EndoscopeCamera.h"
 #include "lightbox/raycast/RayGeneration.h"
 
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 
 namespace lightbox::loader {
@@ -70,6 +72,29 @@ Frustum lenticularViewFrustum(const display::LenticularDisplay& d, int view) {
     return f;
 }
 
+/// Sides of the pyramid that stands in for an endoscope's ray cone.
+constexpr int kConeSides = 12;
+
+/// A pyramid holding the cone: kConeSides planes through the apex, each tangent to the cone
+/// along one generator, so every point of the cone lies inside all of them (for a generator at
+/// angle a <= h from the axis, n . (p - apex) >= t sin(h - a) >= 0), plus the plane the rays
+/// start beyond (t >= tMin along a ray at most h off the axis is >= tMin cos h along it). The
+/// image's corner rays would not do: a round, distorted image has no ray at its corners.
+Frustum coneFrustum(const raycast::RayCone& c) {
+    const Vec3 a = c.axis;
+    const Vec3 helper = std::abs(a.x) < 0.9 ? Vec3{1, 0, 0} : Vec3{0, 1, 0};
+    const Vec3 u = display::normalize(cross(a, helper)), v = cross(a, u);
+    const double s = std::sin(c.halfAngleRad), co = std::cos(c.halfAngleRad);
+    Frustum f;
+    for (int i = 0; i < kConeSides; ++i) {
+        const double phi = 2 * std::numbers::pi * i / kConeSides;
+        const Vec3 n = a * s - (u * std::cos(phi) + v * std::sin(phi)) * co;
+        f.planes.push_back({n, -dot(n, c.apex)});
+    }
+    f.planes.push_back({a, -dot(a, c.apex) - std::max(0.0, c.tMin) * co});
+    return f;
+}
+
 bool allOutside(const HalfSpace& h, const std::array<Vec3, 8>& corners) {
     for (const Vec3& p : corners)
         if (h.eval(p) >= 0) return false;
@@ -85,6 +110,13 @@ std::vector<Frustum> tileFrusta(const display::DisplayModel& d,
     if (d.kind == DisplayKind::Lenticular) {
         for (int v = 0; v < d.lenticular.views; ++v)
             out.push_back(lenticularViewFrustum(d.lenticular, v));
+        return out;
+    }
+    if (d.kind == DisplayKind::Endoscope) {
+        if (!sceneCamera)
+            throw std::invalid_argument("display '" + d.name + "' needs a scene camera");
+        out.push_back(coneFrustum(raycast::endoscopeRayCone(
+            raycast::endoscopeLens(*sceneCamera, d.endoscope.width, d.endoscope.height))));
         return out;
     }
     std::vector<int> images = tiles;

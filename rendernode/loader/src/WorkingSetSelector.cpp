@@ -109,6 +109,20 @@ double finestResolutionMm(const display::DisplayModel& d, const display::Camera*
         zLo = std::min(zLo, p.z);
         zHi = std::max(zHi, p.z);
     }
+    if (d.kind == display::DisplayKind::Endoscope && camera) {
+        // The endoscope's rule grows with the distance from the tip, which is not linear: the
+        // box's nearest point may lie on a face or, with the tip inside, be the tip itself. The
+        // world box of the corners holds the box, so its nearest point is no farther.
+        Vec3 lo = corners[0], hi = corners[0];
+        for (const Vec3& p : corners) {
+            lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+            hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+        }
+        const Vec3 e = camera->eye;
+        const Vec3 nearest{std::clamp(e.x, lo.x, hi.x), std::clamp(e.y, lo.y, hi.y),
+                           std::clamp(e.z, lo.z, hi.z)};
+        best = std::min(best, raycast::displayResolutionMm(d, camera, nearest));
+    }
     if (d.kind == display::DisplayKind::LightField && zLo < 0 && zHi > 0)
         best = std::min(best, raycast::displayResolutionMm(d, camera, {corners[0].x,
                                                                        corners[0].y, 0}));
@@ -142,6 +156,11 @@ public:
             valueCull_ = true;
         } else if (mode == RenderMode::Iso) {
             opaqueLo_ = r.scene->iso.value;  // the first sample at or above it hits
+            opaqueHi_ = std::numeric_limits<double>::infinity();
+            valueCull_ = true;
+        } else if (mode == RenderMode::Endoscopy) {
+            // The first crossing of the threshold lies where the field reaches it.
+            opaqueLo_ = r.scene->foreground.threshold;
             opaqueHi_ = std::numeric_limits<double>::infinity();
             valueCull_ = true;
         }

@@ -1,6 +1,8 @@
 /// @brief The GPU caster's transfer-function table and parameter block, built on the CPU.
 #include "lightbox/raycast/CasterParams.h"
 
+#include "lightbox/raycast/EndoscopeCamera.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -102,7 +104,8 @@ int casterFlags(const RenderSetup& setup, const CasterFeatures& features,
 
 RaycastParams packRaycastParams(const RenderSetup& setup, const std::array<int, 3>& dims,
                                 int brickSize, const display::DisplayModel& d,
-                                const TransferTable& table, int tileEdge) {
+                                const TransferTable& table, int tileEdge,
+                                const display::Camera* camera) {
     if (setup.clipPlanes.size() > std::size_t(LB_MAX_CLIP_PLANES))
         throw std::invalid_argument("at most " + std::to_string(LB_MAX_CLIP_PLANES) +
                                     " clip planes, display depth clip included");
@@ -168,6 +171,27 @@ RaycastParams packRaycastParams(const RenderSetup& setup, const std::array<int, 
         p.lensOffsetPx = float(l.offsetPx);
         p.lensWidthPx = float(l.width);
         p.lensHeightPx = float(l.height);
+    }
+    p.foregroundThreshold = float(setup.foreground.threshold);
+    p.foregroundColor = {float(setup.foreground.color[0]), float(setup.foreground.color[1]),
+                         float(setup.foreground.color[2]), 0};
+    if (d.kind == display::DisplayKind::Endoscope) {
+        if (!camera)
+            throw std::invalid_argument("display '" + d.name + "' needs an endoscope camera");
+        const EndoscopeLens l = endoscopeLens(*camera, d.endoscope.width, d.endoscope.height);
+        const auto v = [](Vec3 a) { return vec4{float(a.x), float(a.y), float(a.z), 0}; };
+        p.scopeEye = v(l.eye);
+        p.scopeView = v(l.view);
+        p.scopeRight = v(l.right);
+        p.scopeUp = v(l.up);
+        p.scopeTanHalfFov = float(l.tanHalfFov);
+        p.scopeK1 = float(l.distortion.k1);
+        p.scopeK2 = float(l.distortion.k2);
+        p.scopeRhoMax = float(l.rhoMax);
+        p.scopeRFold = std::isfinite(l.rFold) ? float(l.rFold) : 0.f;
+        p.scopeNearMm = float(l.nearMm);
+        p.scopeWidthPx = float(l.width);
+        p.scopeHeightPx = float(l.height);
     }
     return p;
 }

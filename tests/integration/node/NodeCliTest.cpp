@@ -665,11 +665,20 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
                                   depth.at(256, 256));
     EXPECT_NEAR(centre, t, 0.1);  // the four centre pixels straddle the exact centre ray
 
-    // The GPU caster has no endoscopy mode yet: a one-line refusal, no files.
-    const auto gpu = render(store, display, scene, dir_ / "gpu");
-    EXPECT_NE(gpu.exitCode, 0);
-    EXPECT_NE(gpu.err.find("--reference"), std::string::npos) << gpu.err;
-    EXPECT_TRUE(filesIn(dir_ / "gpu").empty());
+    // The GPU caster writes the same files, and its depth is the reference's: the lens circle,
+    // the first hit refined to the trilinear crossing.
+    const auto gpu = render(store, display, scene, dir_ / "gpu", {"--float"});
+    ASSERT_EQ(gpu.exitCode, 0) << gpu.err;
+    EXPECT_EQ(filesIn(dir_ / "gpu"), filesIn(out));
+    const Pfm gpuDepth = readPfm(dir_ / "gpu" / "depth-000.pfm");
+    int compared = 0, off = 0;
+    for (int y = 0; y < 512; y += 2)
+        for (int x = 0; x < 512; x += 2) {
+            ++compared;
+            const float a = gpuDepth.at(x, y), b = depth.at(x, y);
+            off += (a < 0) != (b < 0) || std::abs(a - b) > 0.05f;
+        }
+    EXPECT_LT(off, compared / 200) << off << " of " << compared;
     // The endoscope display and camera only go together.
     const fs::path pinhole = writeText("pinhole.json", R"({"mode": "endoscopy",
         "camera": {"eye": [24, 24, 20], "look_at": [24, 24, 30]}})");
@@ -691,6 +700,12 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
     EXPECT_NE(bg.err.find("label 2 has no signed distance field"), std::string::npos) << bg.err;
     EXPECT_EQ(std::count(bg.err.begin(), bg.err.end(), '\n'), 1) << bg.err;
     EXPECT_TRUE(filesIn(dir_ / "bg").empty());
+    // The GPU caster draws none yet: one line, no files.
+    const auto bgGpu = render(store, display, withBackground, dir_ / "bg-gpu");
+    EXPECT_NE(bgGpu.exitCode, 0);
+    EXPECT_NE(bgGpu.err.find("--reference"), std::string::npos) << bgGpu.err;
+    EXPECT_EQ(std::count(bgGpu.err.begin(), bgGpu.err.end(), '\n'), 1) << bgGpu.err;
+    EXPECT_TRUE(filesIn(dir_ / "bg-gpu").empty());
 }
 
 TEST_F(NodeCli, ShippedEndoscopySceneLooksDownTheTracheaOfTheBundledCt) {

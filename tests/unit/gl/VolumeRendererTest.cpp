@@ -235,6 +235,18 @@ double outlierFraction(RenderMode mode, const std::vector<RenderedImage>& a,
                 err = std::abs(g.value - c.value) / maxValue;
                 ok = err < kMipRelative;
                 break;
+            case RenderMode::Endoscopy:
+                if (g.hit != c.hit) {
+                    ok = false;
+                    break;
+                }
+                if (!c.hit) {  // nothing hit, or no ray: depth -1 on both
+                    ok = g.depth == c.depth;
+                    break;
+                }
+                err = std::abs(g.depth - c.depth);
+                ok = err < kIsoDepthMm && std::abs(g.color.r - c.color.r) < kColourAbs * 3;
+                break;
             case RenderMode::Iso:
                 if (g.hit != c.hit) {
                     ok = false;
@@ -294,6 +306,73 @@ TEST_F(GpuRenderer, MatchesTheCpuReferenceInEveryModeOnEveryDisplay) {
                             double(shown) / double(total), f, worst);
         }
     }
+}
+
+TEST_F(GpuRenderer, EndoscopeRaysAndEndoscopyModeMatchTheCpuReference) {
+    // A wide, distorted, angled scope outside the blobs and one whose tip sits inside a blob
+    // (above the threshold where the rays start): rays from the per-pixel lens function, the
+    // cone culling, and the first hit refined to the trilinear crossing, against the CPU
+    // reference's exact cell walk.
+    View v{"endoscope", {}, display::Camera{}, {0}, {64, 64, 64}};
+    v.d.name = "endoscope-72";
+    v.d.kind = display::DisplayKind::Endoscope;
+    v.d.endoscope.width = v.d.endoscope.height = 72;
+    v.camera->type = display::CameraType::Endoscope;
+    v.camera->eye = {60, 70, 25};
+    v.camera->lookAt = {64, 64, 64};
+    v.camera->up = {0, -1, 0};
+    v.camera->fovDeg = 120;
+    v.camera->viewAngleDeg = 30;
+    v.camera->distortion = {-0.15, 0.02};
+    v.camera->nearMm = 2;
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
+    const Store s = makeStore("endoscope", pv, 16);
+    // The scope axis such that the view, 30 degrees off it towards up (-y), meets the blobs'
+    // centre.
+    v.camera->lookAt = {64, 85, 64};
+    for (RenderMode mode : {RenderMode::Mip, RenderMode::Dvr, RenderMode::Endoscopy}) {
+        display::Scene scene = sceneFor(mode, s.model);
+        scene.foreground.threshold = 300;
+        display::Scene withCam = scene;
+        withCam.camera = v.camera;
+        const auto reference = cpu(s, v, withCam);
+        std::size_t shown = 0, rays = 0;
+        for (const auto& p : reference[0].pixels) {
+            rays += p.depth != -1 || p.hit || p.value != 0;
+            shown += (mode == RenderMode::Endoscopy ? p.hit : p.value > 0) ? 1 : 0;
+        }
+        EXPECT_GT(double(shown), 0.03 * 72 * 72) << display::renderModeName(mode);
+        double worst = 0;
+        const auto images = gpu(s, v, scene);
+        const double f = outlierFraction(mode, images, reference, &worst);
+        EXPECT_LT(f, kOutlierFraction) << display::renderModeName(mode) << " worst " << worst;
+        if (std::getenv("LIGHTBOX_TEST_VERBOSE"))
+            std::printf("endoscope %s: shown %zu of %zu rays, outliers %.4f worst %.4g\n",
+                        std::string(display::renderModeName(mode)).c_str(), shown, rays, f, worst);
+        // Outside the lens circle: no ray, black, depth -1, as the reference.
+        const auto& corner = images[0].pixels[0];
+        EXPECT_FALSE(corner.hit);
+        EXPECT_EQ(corner.color.a, 0);
+        EXPECT_EQ(corner.depth, -1) << display::renderModeName(mode);
+    }
+    // The tip inside the first blob: every ray hits where it starts (at the near clip).
+    View inside = v;
+    inside.camera->eye = blobsAt(v.centre)[0].centre;
+    inside.camera->lookAt = inside.camera->eye + Vec3{0, 0, 50};
+    display::Scene scene = sceneFor(RenderMode::Endoscopy, s.model);
+    scene.foreground.threshold = 300;
+    display::Scene withCam = scene;
+    withCam.camera = inside.camera;
+    const auto reference = cpu(s, inside, withCam);
+    const auto images = gpu(s, inside, scene);
+    double worst = 0;
+    EXPECT_LT(outlierFraction(RenderMode::Endoscopy, images, reference, &worst), kOutlierFraction)
+        << "tip inside: worst " << worst;
+    std::size_t atStart = 0;
+    for (const auto& p : images[0].pixels) atStart += p.hit && std::abs(p.depth - 2) < 1e-4;
+    EXPECT_GT(atStart, 3000u) << "centre pixel depth " << images[0].pixels[36 * 72 + 36].depth
+                              << " hit " << images[0].pixels[36 * 72 + 36].hit << ", reference "
+                              << reference[0].pixels[36 * 72 + 36].depth;
 }
 
 namespace {

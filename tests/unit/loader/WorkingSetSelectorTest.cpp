@@ -5,6 +5,7 @@
 #include "TestData.h"
 
 #include "lightbox/loader/WorkingSetSelector.h"
+#include "lightbox/raycast/EndoscopeCamera.h"
 #include "lightbox/raycast/LevelOfDetail.h"
 #include "lightbox/raycast/RayGeneration.h"
 
@@ -528,6 +529,106 @@ TEST_F(LoaderCt, NoDisplayRayMeetsACulledNodeOnAnyShippedDisplay) {
                     ws.resident.size(), culled,
                     double(ws.totalResident()) / double(ws.totalFullResolution()));
     }
+}
+
+TEST_F(LoaderCt, NoPixelRayOfAWideDistortedEndoscopeMeetsACulledOrTooCoarseBrick) {
+    // The tip at the volume's centre, a 30-degree scope, 140 degrees across, barrel distortion:
+    // the round image has no ray at its corners and its rays are no affine function of the
+    // pixel, so the corner rays bound nothing. Every pixel's own ray is marched through the
+    // volume; no brick it meets may be culled, nor coarser than the display resolves there.
+    const auto& g = reader_->metadata().geometry;
+    const display::Mat4 model = centred();
+    display::Mat4 voxelToPatient;
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c)
+            voxelToPatient.m[std::size_t(r * 4 + c)] =
+                g.direction[std::size_t(r * 3 + c)] * g.spacing[std::size_t(c)];
+        voxelToPatient.m[std::size_t(r * 4 + 3)] = g.origin[std::size_t(r)];
+    }
+    const display::Mat4 worldToVoxel =
+        display::inverseAffine(display::multiply(model, voxelToPatient));
+    const std::int64_t B = reader_->metadata().brickSize;
+    const std::array<std::int64_t, 3> grid{(g.dims[0] + B - 1) / B, (g.dims[1] + B - 1) / B,
+                                           (g.dims[2] + B - 1) / B};
+    display::DisplayModel d;
+    d.name = "endoscope-96";
+    d.kind = display::DisplayKind::Endoscope;
+    d.endoscope.width = d.endoscope.height = 96;
+    display::Camera cam;
+    cam.type = display::CameraType::Endoscope;
+    cam.eye = {10, -20, 5};
+    cam.lookAt = {110, -20, 5};
+    cam.up = {0, 0, 1};
+    cam.fovDeg = 140;
+    cam.viewAngleDeg = 30;
+    cam.distortion = {-0.12, 0.01};
+    cam.nearMm = 1;
+    display::Scene s = scene(display::RenderMode::Mip);
+    s.camera = cam;
+    SelectionRequest r = request(s);
+    r.display = &d;
+    const WorkingSet ws = selectWorkingSet(*reader_, r);
+    std::vector<int> owner(std::size_t(grid[0] * grid[1] * grid[2]), -1);
+    for (std::size_t i = 0; i < ws.leaves.size(); ++i) {
+        std::array<std::int64_t, 3> lo{}, hi{};
+        voxelRange(ws.leaves[i].node, lo, hi);
+        for (std::int64_t z = lo[2] / B; z < (hi[2] + B - 1) / B; ++z)
+            for (std::int64_t y = lo[1] / B; y < (hi[1] + B - 1) / B; ++y)
+                for (std::int64_t x = lo[0] / B; x < (hi[0] + B - 1) / B; ++x)
+                    owner[std::size_t((z * grid[1] + y) * grid[0] + x)] = int(i);
+    }
+    for (int o : owner) ASSERT_GE(o, 0) << "hole in the partition";
+    const raycast::EndoscopeLens lens = raycast::endoscopeLens(cam, 96, 96);
+    long rays = 0, samples = 0, widest = 0;
+    // The barrel lens widens the view: rays at the rim lie beyond the nominal half angle.
+    const double nominalCos = std::cos(0.5 * cam.fovDeg * std::numbers::pi / 180);
+    for (int py = 0; py < 96; ++py)
+        for (int px = 0; px < 96; ++px) {
+            const auto ray = raycast::endoscopeRay(lens, px, py);
+            if (!ray) continue;
+            ++rays;
+            widest += display::dot(ray->dir, lens.view) < nominalCos;
+            for (double t = ray->tMin; t < 700; t += 0.5) {
+                const Vec3 p = ray->origin + ray->dir * t;
+                const Vec3 v = worldToVoxel.transformPoint(p);
+                const std::array<double, 3> vc{v.x, v.y, v.z};
+                std::array<std::int64_t, 3> b{};
+                bool inside = true;
+                for (int a = 0; a < 3; ++a) {
+                    const auto k = std::int64_t(std::floor(vc[std::size_t(a)] + 0.5));
+                    inside = inside && k >= 0 && k < g.dims[std::size_t(a)];
+                    b[std::size_t(a)] = k / B;
+                }
+                if (!inside) continue;
+                ++samples;
+                const auto& leaf =
+                    ws.leaves[std::size_t(owner[std::size_t((b[2] * grid[1] + b[1]) * grid[0] + b[0])])];
+                ASSERT_NE(leaf.state, LeafState::Culled)
+                    << "pixel (" << px << "," << py << ") meets culled node " << leaf.node
+                    << " at t " << t;
+                const int level = reader_->nodes()[leaf.node].level;
+                if (level > 0) {
+                    ASSERT_LE(levelVoxelMm(level),
+                              raycast::displayResolutionMm(d, &cam, p) * (1 + 1e-9))
+                        << "pixel (" << px << "," << py << ") at t " << t;
+                }
+            }
+        }
+    int culled = 0, coarse = 0;
+    for (const auto& leaf : ws.leaves) {
+        culled += leaf.state == LeafState::Culled;
+        coarse += reader_->nodes()[leaf.node].level > 0;
+    }
+    // Not vacuous: the lens circle's rays, some beyond 70 degrees off the view, a view that culls
+    // what lies behind the tip, and a level of detail that coarsens with distance.
+    EXPECT_GT(rays, 6000);
+    EXPECT_GT(widest, 50);
+    EXPECT_GT(samples, 100000);
+    EXPECT_GT(culled, 0);
+    EXPECT_GT(coarse, 0);
+    std::printf("[ loader ] endoscope 140 deg: %ld rays (%ld beyond 70 degrees), "
+                "%zu resident, %d culled leaves, ratio %.4f\n", rays, widest, ws.resident.size(),
+                culled, double(ws.totalResident()) / double(ws.totalFullResolution()));
 }
 
 TEST_F(LoaderCt, BudgetFillIsMaximalAndCoarseLevelsGoFirst) {

@@ -1,10 +1,12 @@
 /// @brief The GPU caster's CPU-side inputs: the transfer-function table against the function
 /// it tabulates, and the packed parameter block against the render set-up.
 #include "lightbox/raycast/CasterParams.h"
+#include "lightbox/raycast/EndoscopeCamera.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <random>
 
@@ -198,4 +200,42 @@ TEST(CasterParams, FlagsFollowFeaturesModeAndModulation) {
     s.viewDependentTransparency.enabled = false;
     s.mode = display::RenderMode::Mip;  // only DVR reads the table
     EXPECT_EQ(casterFlags(s, {false, false, false}, t), 0);
+}
+
+TEST(CasterParams, EndoscopeDisplayPacksTheLensOfTheSceneCamera) {
+    display::DisplayModel d;
+    d.name = "endoscope";
+    d.kind = display::DisplayKind::Endoscope;
+    d.endoscope.width = 200;
+    d.endoscope.height = 160;
+    display::Camera c;
+    c.type = display::CameraType::Endoscope;
+    c.eye = {1, 2, 3};
+    c.lookAt = {1, 2, 50};
+    c.up = {0, 1, 0};
+    c.fovDeg = 120;
+    c.viewAngleDeg = 30;
+    c.distortion = {-0.3, 0.0};  // folds: g'(r) = 1 - 0.9 r^2 = 0 at r = 1.054
+    c.nearMm = 4;
+    RenderSetup s = dvrSetup();
+    s.foreground.threshold = -450;
+    const EndoscopeLens l = endoscopeLens(c, 200, 160);
+    const RaycastParams p = packRaycastParams(s, {8, 8, 8}, 16, d, TransferTable{}, 16, &c);
+    EXPECT_EQ(p.imageWidth, 200);
+    EXPECT_EQ(p.imageHeight, 160);
+    EXPECT_FLOAT_EQ(p.foregroundThreshold, -450.f);
+    EXPECT_FLOAT_EQ(p.scopeEye.z, 3.f);
+    EXPECT_FLOAT_EQ(p.scopeView.y, float(l.view.y));
+    EXPECT_FLOAT_EQ(p.scopeRight.x, float(l.right.x));
+    EXPECT_FLOAT_EQ(p.scopeUp.z, float(l.up.z));
+    EXPECT_FLOAT_EQ(p.scopeTanHalfFov, float(std::tan(60 * std::numbers::pi / 180)));
+    EXPECT_FLOAT_EQ(p.scopeK1, -0.3f);
+    EXPECT_FLOAT_EQ(p.scopeRFold, float(l.rFold));
+    EXPECT_FLOAT_EQ(p.scopeRhoMax, float(l.rhoMax));
+    EXPECT_LT(p.scopeRhoMax, 1.f);  // the fold lies inside the image
+    EXPECT_FLOAT_EQ(p.scopeNearMm, 4.f);
+    EXPECT_FLOAT_EQ(p.scopeWidthPx, 200.f);
+    c.distortion = {0.1, 0.0};  // never folds: 0 tells the shader so
+    EXPECT_EQ(packRaycastParams(s, {8, 8, 8}, 16, d, TransferTable{}, 16, &c).scopeRFold, 0.f);
+    EXPECT_THROW(packRaycastParams(s, {8, 8, 8}, 16, d, TransferTable{}, 16), std::invalid_argument);
 }

@@ -32,8 +32,11 @@ struct Frustum {
 
 /// Frusta of the images `tiles` of the display (every image when empty), from the rays
 /// through the corners of each image: pinhole, orthographic and stereo cameras, MCOP
-/// projectors and quilt views. A lenticular panel gives one frustum per view (its camera
-/// through the panel rectangle), whatever tiles says, since every view covers the panel.
+/// projectors and quilt views, whose rays are affine in the pixel, so the corner rays bound
+/// them all. A lenticular panel gives one frustum per view (its camera through the panel
+/// rectangle), whatever tiles says, since every view covers the panel. An endoscope, whose
+/// rays come from a per-pixel lens function (no ray at the corners of its round image), gives
+/// a pyramid around raycast::endoscopeRayCone, the cone that provably holds every pixel's ray.
 std::vector<Frustum> tileFrusta(const display::DisplayModel& d,
                                 const display::Camera* sceneCamera,
                                 const std::vector<int>& tiles);

@@ -87,8 +87,9 @@ NodeBox nodeBox(const brick::BrickStoreReader& store, const display::Mat4& model
                 std::uint32_t node);
 
 /// The finest detail (mm) the display resolves anywhere in the box: displayResolutionMm at
-/// the box's point nearest the viewer or screen (a corner, or z = 0 for a light field whose
-/// resolution grows with |z|).
+/// the box's point nearest the viewer or screen (a corner, z = 0 for a light field whose
+/// resolution grows with |z|, or for an endoscope, whose footprint grows with the distance from
+/// the tip, the nearest point of the corners' world box).
 double finestResolutionMm(const display::DisplayModel& d, const display::Camera* camera,
                           const std::array<display::Vec3, 8>& corners);
 

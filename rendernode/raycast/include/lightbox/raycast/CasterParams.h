@@ -69,11 +69,14 @@ int casterFlags(const RenderSetup& setup, const CasterFeatures& features,
 
 /// The parameter block of one frame: the set-up's maps, shading, modulation, clip planes and
 /// iso surface; the volume (level-0 dims, brick size); the image and its tiles of
-/// `tileEdge`; the table's scale; the panel optics for a lenticular display. imageCount is
-/// left 0 (per dispatch). Throws std::invalid_argument beyond LB_MAX_CLIP_PLANES planes.
+/// `tileEdge`; the table's scale; the panel optics for a lenticular display; the lens of an
+/// endoscope display (from `camera`, the scene's endoscope camera). imageCount is left 0 (per
+/// dispatch). Throws std::invalid_argument beyond LB_MAX_CLIP_PLANES planes, or for an
+/// endoscope display without an endoscope camera.
 gl::layout::RaycastParams packRaycastParams(const RenderSetup& setup,
                                             const std::array<int, 3>& dims, int brickSize,
                                             const display::DisplayModel& d,
-                                            const TransferTable& table, int tileEdge);
+                                            const TransferTable& table, int tileEdge,
+                                            const display::Camera* camera = nullptr);
 
 }  // namespace lightbox::raycast
