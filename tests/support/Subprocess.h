@@ -54,6 +54,18 @@ public:
         }
     }
     pid_t pid() const { return pid_; }
+    /// What it has written to stderr so far (a test waits for a log line in it).
+    std::string errSoFar() const { return slurp(errPath_); }
+    /// Waits until stderr holds `line` or the process has ended; the bound is only a failure's.
+    bool waitForErr(const std::string& line, std::chrono::seconds bound = std::chrono::seconds(300)) const {
+        const auto until = std::chrono::steady_clock::now() + bound;
+        while (std::chrono::steady_clock::now() < until) {
+            if (errSoFar().find(line) != std::string::npos) return true;
+            if (exited()) return errSoFar().find(line) != std::string::npos;
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        return false;
+    }
     void kill(int sig) { ::kill(pid_, sig); }
     /// True once the process has ended; it stays unreaped, so wait() still reports it.
     bool exited() const {

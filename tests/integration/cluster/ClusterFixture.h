@@ -189,13 +189,14 @@ protected:
         return p;
     }
 
+    /// verbose: -v, so that the node logs its registrations (tests wait for those lines).
     Subprocess& startNode(const std::string& name, int port,
-                                std::vector<std::string> extra = {}) {
-        std::vector<std::string> args{bin("lightbox-node"), "serve", "--server",
-                                      "localhost:" + std::to_string(port), "--ca",
-                                      (dir_ / "ca" / "ca.pem").string(), "--token-file",
-                                      (dir_ / "ca" / "token").string(), "--name", name,
-                                      "--threads", "1"};
+                                std::vector<std::string> extra = {}, bool verbose = false) {
+        std::vector<std::string> args{bin("lightbox-node")};
+        if (verbose) args.push_back("-v");
+        args.insert(args.end(), {"serve", "--server", "localhost:" + std::to_string(port), "--ca",
+                                 (dir_ / "ca" / "ca.pem").string(), "--token-file",
+                                 (dir_ / "ca" / "token").string(), "--name", name, "--threads", "1"});
         args.insert(args.end(), extra.begin(), extra.end());
         return start(args);
     }
