@@ -418,6 +418,29 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                                                            const display::Scene& scene,
                                                            std::vector<int> images,
                                                            const std::function<bool()>& stopEarly) {
+    return renderImages(d, scene, std::move(images), stopEarly, nullptr);
+}
+
+std::vector<raycast::RenderedImage> VolumeRenderer::renderPass(
+    const display::DisplayModel& d, const display::Scene& scene, std::vector<int> images,
+    const std::vector<std::vector<float>>& depthLimits) {
+    if (images.empty())
+        for (int i = 0; i < d.imageCount(); ++i) images.push_back(i);
+    const std::size_t pixels = std::size_t(d.imageWidth()) * std::size_t(d.imageHeight());
+    if (depthLimits.size() != images.size())
+        throw std::invalid_argument("a pass needs one depth image per image: " +
+                                    std::to_string(depthLimits.size()) + " for " +
+                                    std::to_string(images.size()));
+    for (const auto& l : depthLimits)
+        if (l.size() != pixels)
+            throw std::invalid_argument("a pass's depth image has " + std::to_string(l.size()) +
+                                        " pixels, not the display's " + std::to_string(pixels));
+    return renderImages(d, scene, std::move(images), {}, &depthLimits);
+}
+
+std::vector<raycast::RenderedImage> VolumeRenderer::renderImages(
+    const display::DisplayModel& d, const display::Scene& scene, std::vector<int> images,
+    const std::function<bool()>& stopEarly, const std::vector<std::vector<float>>* depthLimits) {
     stats_ = {};
     const auto& meta = store_.metadata();
     if (images.empty())
@@ -441,9 +464,11 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
         plan.setup, {int(dims[0]), int(dims[1]), int(dims[2])}, int(meta.brickSize), d, table,
         tuning_.tileEdge, camera);
     const int flags = raycast::casterFlags(
-        plan.setup,
-        {plan.needs.gradient, loader::shadingUsesGradients(plan.setup.shading), plan.skipCells},
-        table);
+                          plan.setup,
+                          {plan.needs.gradient, loader::shadingUsesGradients(plan.setup.shading),
+                           plan.skipCells},
+                          table) |
+                      (depthLimits ? LB_FLAG_DEPTH_LIMIT : 0);
     const bool lenticular = d.kind == display::DisplayKind::Lenticular;
     const bool endoscope = d.kind == display::DisplayKind::Endoscope;
     const int rays = lenticular ? LB_RAYS_LENTICULAR : endoscope ? LB_RAYS_ENDOSCOPE : LB_RAYS_AFFINE;
@@ -467,6 +492,17 @@ std::vector<raycast::RenderedImage> VolumeRenderer::render(const display::Displa
                                           v4(f.d0), v4(f.dx), v4(f.dy)};
             }
         p.imageCount = m;
+        if (depthLimits) {
+            std::vector<float> limits;
+            limits.reserve(perImage / sizeof(RayResultGpu) * std::size_t(m));
+            for (int i = 0; i < m; ++i) {
+                const auto& l = (*depthLimits)[first + std::size_t(i)];
+                limits.insert(limits.end(), l.begin(), l.end());
+            }
+            ensureBuffer(depthIn_, limits.size() * sizeof(float));
+            depthIn_.write(0, bytesOf(limits));
+            depthIn_.bindBase(GL_SHADER_STORAGE_BUFFER, LB_DEPTH_IN_BINDING);
+        }
         dispatch(p, frames, int(scene.mode), rays, flags);
         readBack(p, m, out);
     }

@@ -91,6 +91,15 @@ public:
                                                const display::Scene& scene,
                                                std::vector<int> images = {},
                                                const std::function<bool()>& stopEarly = {});
+    /// A pass over a previous one: as render(), but the rays of pixel k of images[i] end at
+    /// `depthLimits[i][k]` (mm along the ray, as RayResult::depth; negative: no limit), so
+    /// what this pass shows lies in front of what the previous one hit (compose the two with
+    /// raycast::composeByDepth). One limit image per image, of the display's size; throws
+    /// std::invalid_argument otherwise.
+    std::vector<raycast::RenderedImage> renderPass(const display::DisplayModel& d,
+                                                   const display::Scene& scene,
+                                                   std::vector<int> images,
+                                                   const std::vector<std::vector<float>>& depthLimits);
 
     const RenderStats& stats() const { return stats_; }
     /// Pixels per edge of the caster's workgroup tile (casterTileEdge).
@@ -144,6 +153,11 @@ private:
     /// Dispatch: casts `count` images whose frames are given (empty for lenticular panels).
     void dispatch(const layout::RaycastParams& params, const std::vector<layout::RayFrameGpu>& frames,
                   int mode, int rays, int flags);
+    std::vector<raycast::RenderedImage> renderImages(const display::DisplayModel& d,
+                                                     const display::Scene& scene,
+                                                     std::vector<int> images,
+                                                     const std::function<bool()>& stopEarly,
+                                                     const std::vector<std::vector<float>>* depthLimits);
     /// Read-back: the last dispatch's `count` images of `params`' size.
     void readBack(const layout::RaycastParams& params, int count,
                   std::vector<raycast::RenderedImage>& out);
@@ -167,7 +181,7 @@ private:
     /// Decodes compute cell ranges and label masks once a DVR, iso or labels frame has asked
     /// for them (then for every mode, so switching back and forth reloads nothing).
     bool cellRangesOn_ = false;
-    Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_;
+    Buffer indexBuffer_, params_, frames_, tfBuffer_, labelBuffer_, results_, depthIn_;
     GLuint indexTexture_ = 0;
     Buffer tfTableBuffer_;
     GLuint tfTableTexture_ = 0;

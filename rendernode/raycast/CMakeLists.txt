@@ -13,6 +13,7 @@ add_library(lightbox_raycast
   src/ReferenceRenderer.cpp
   src/ImageMapping.cpp
   src/CasterParams.cpp
+  src/PassComposition.cpp
 )
 target_include_directories(lightbox_raycast PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_raycast PUBLIC lightbox_display lightbox_brick lightbox_shader_layouts

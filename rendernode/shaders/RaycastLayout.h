@@ -18,6 +18,7 @@ LB_CONST(int, LB_RAY_FRAMES_BINDING, 1)       // storage buffers from here
 LB_CONST(int, LB_TRANSFER_FUNCTION_BINDING, 2)
 LB_CONST(int, LB_LABEL_STYLES_BINDING, 3)
 LB_CONST(int, LB_RAY_RESULTS_BINDING, 4)
+LB_CONST(int, LB_DEPTH_IN_BINDING, 6)         // a previous pass's depth per pixel (passes)
 LB_CONST(int, LB_OCTREE_INDEX_UNIT, 3)        // isamplerBuffer of the octree index
 LB_CONST(int, LB_TF_TABLE_UNIT, 4)            // samplerBuffer: (levels + 1) rows of the TF table
 LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
@@ -47,6 +48,8 @@ LB_CONST(int, LB_MAX_CLIP_PLANES, 8)
                                  // corrected for a full step
 #define LB_FLAG_SKIP_CELLS 128   // DVR, iso, labels: each leaf's samples clipped to the hull
                                  // of its brick octants' visible cells
+#define LB_FLAG_DEPTH_LIMIT 256  // a pass: each ray ends at the previous pass's depth (mm along
+                                 // the ray; negative: no limit)
 
 /// Per frame: everything rendering::RenderSetup holds, in float (packCasterParams).
 struct RaycastParams {

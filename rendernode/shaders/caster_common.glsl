@@ -9,6 +9,9 @@ layout(std430, binding = LB_RAY_FRAMES_BINDING) readonly buffer FrameBlock { Ray
 layout(std430, binding = LB_TRANSFER_FUNCTION_BINDING) readonly buffer TfBlock { TfPointGpu tf[]; };
 layout(std430, binding = LB_LABEL_STYLES_BINDING) readonly buffer LabelBlock { vec4 labelRgba[]; };
 layout(std430, binding = LB_RAY_RESULTS_BINDING) writeonly buffer ResultBlock { RayResultGpu results[]; };
+#if (LB_FLAGS & LB_FLAG_DEPTH_LIMIT) != 0
+layout(std430, binding = LB_DEPTH_IN_BINDING) readonly buffer DepthInBlock { float depthIn[]; };
+#endif
 
 const float kInf = 1.0 / 0.0;
 
@@ -94,6 +97,8 @@ vec4 shade(vec4 c, vec3 g, vec3 dir) {
 
 // Real value = atlas texel * gRealScale + gRealOffset (the pool's decode and the rescale).
 float gRealScale, gRealOffset;
+// Where this pixel's rays end (a pass over a previous one's depth; +inf without).
+float gDepthLimit;
 
 // One leaf's brick in texture space: level-0 voxel p0 -> atlas coordinate p0 * tScale +
 // tOffset, shared by the scalar, gradient and label atlases (same layout). Along a ray that

@@ -46,7 +46,7 @@ Result trace(vec3 origin, vec3 dir, float tMin) {
     r.depth = LB_MODE_MISS_DEPTH;
     r.hit = false;
     r.samples = 0;
-    float t0 = tMin, t1 = kInf;
+    float t0 = tMin, t1 = gDepthLimit;
     for (int i = 0; i < P.clipPlaneCount; ++i) {
         vec4 pl = P.clipPlanes[i];
         float num = dot(pl.xyz, origin) + pl.w, den = dot(pl.xyz, dir);

@@ -86,8 +86,13 @@ void main() {
     gRealScale = lbPool.scalarDecode.x * lbPool.scalarDecode.z;
     gRealOffset = lbPool.scalarDecode.y * lbPool.scalarDecode.z + lbPool.scalarDecode.w;
     if (g.x >= P.imageWidth || g.y >= P.imageHeight || g.z >= P.imageCount) return;
-    Result r = castPixel(g);
     int at = (g.z * P.imageHeight + g.y) * P.imageWidth + g.x;
+    gDepthLimit = kInf;
+#if (LB_FLAGS & LB_FLAG_DEPTH_LIMIT) != 0
+    float limit = depthIn[at];
+    if (limit >= 0.0) gDepthLimit = limit;
+#endif
+    Result r = castPixel(g);
     results[at].color = r.color;
     results[at].valueDepthHit = vec4(r.value, r.depth, r.hit ? 1.0 : 0.0, float(r.samples));
 }

@@ -6,6 +6,7 @@
 #include "gl/GlError.h"
 #include "gl/HeadlessEglPlatform.h"
 #include "gl/VolumeRenderer.h"
+#include "lightbox/raycast/PassComposition.h"
 #include "lightbox/raycast/RayGeneration.h"
 #include "octree/OctreeBuilder.h"
 
@@ -373,6 +374,67 @@ TEST_F(GpuRenderer, EndoscopeRaysAndEndoscopyModeMatchTheCpuReference) {
     EXPECT_GT(atStart, 3000u) << "centre pixel depth " << images[0].pixels[36 * 72 + 36].depth
                               << " hit " << images[0].pixels[36 * 72 + 36].hit << ", reference "
                               << reference[0].pixels[36 * 72 + 36].depth;
+}
+
+TEST_F(GpuRenderer, APassEndsItsRaysAtThePreviousPassDepthAndTheTwoComposeByDepth) {
+    // Pass 1: the iso surface of the blobs. Pass 2: DVR whose rays end at that surface, so it
+    // shows only what lies in front of it. Both against the CPU reference, which traces the
+    // same rays with tMax at the first pass's depth; then the two composed by depth.
+    const View v = pinholeView();
+    const auto pv = placed({60, 52, 44}, v.centre, blobField(blobsAt(v.centre)));
+    const Store s = makeStore("passes", pv, 16);
+    display::Scene iso = sceneFor(RenderMode::Iso, s.model);
+    iso.iso.value = 400;
+    const auto surface = gpu(s, v, iso);
+    display::Scene withCam = iso;
+    withCam.camera = v.camera;
+    double worst = 0;
+    EXPECT_LT(outlierFraction(RenderMode::Iso, surface, cpu(s, v, withCam), &worst),
+              kOutlierFraction);
+    const std::vector<float> limits = raycast::depthLimits(surface[0]);
+    std::size_t limited = 0;
+    for (float l : limits) limited += l >= 0;
+    EXPECT_GT(limited, 200u);
+
+    display::Scene dvr = sceneFor(RenderMode::Dvr, s.model);
+    gl::VolumeRendererOptions o;
+    o.fullQuality = true;
+    o.presetDir = kConfig / "presets";
+    gl::VolumeRenderer r(*platform_, *s.reader, o);
+    display::Scene dvrCam = dvr;
+    dvrCam.camera = v.camera;
+    const auto front = r.renderPass(v.d, dvrCam, v.images, {limits});
+    const auto whole = r.render(v.d, dvrCam, v.images);
+    // The reference: the same rays, ending at the surface.
+    TransferFunction tf = resolveTransferFunction(dvr.transferFunction, kConfig / "presets");
+    const RenderSetup setup = makeRenderSetup(dvrCam, s.reference.geometry, tf, &v.d,
+                                              &s.reader->metadata().labels);
+    RenderedImage ref;
+    ref.width = v.d.imageWidth();
+    ref.height = v.d.imageHeight();
+    for (int y = 0; y < ref.height; ++y)
+        for (int x = 0; x < ref.width; ++x) {
+            Ray ray = displayRay(v.d, &*v.camera, 0, x, y);
+            const float l = limits[std::size_t(y) * ref.width + x];
+            if (l >= 0) ray.tMax = l;
+            ref.pixels.push_back(traceRay(setup, s.reference, ray));
+        }
+    EXPECT_LT(outlierFraction(RenderMode::Dvr, front, {ref}, &worst), kOutlierFraction)
+        << "worst " << worst;
+    // Not vacuous: the surface hides what lies behind it, so the limited pass is thinner.
+    std::size_t thinner = 0;
+    for (std::size_t k = 0; k < front[0].pixels.size(); ++k)
+        thinner += front[0].pixels[k].color.a + 0.02 < whole[0].pixels[k].color.a;
+    EXPECT_GT(thinner, 100u);
+    // The DVR pass (depth 0, in front) over the surface, on the GPU and on the CPU.
+    const RenderedImage composed = raycast::composeByDepth(front[0], surface[0]);
+    const RenderedImage refComposed = raycast::composeByDepth(ref, cpu(s, v, withCam)[0]);
+    EXPECT_LT(outlierFraction(RenderMode::Dvr, {composed}, {refComposed}, &worst),
+              kOutlierFraction)
+        << "worst " << worst;
+    EXPECT_THROW(r.renderPass(v.d, dvrCam, v.images, {}), std::invalid_argument);
+    EXPECT_THROW(r.renderPass(v.d, dvrCam, v.images, {std::vector<float>(3)}),
+                 std::invalid_argument);
 }
 
 namespace {

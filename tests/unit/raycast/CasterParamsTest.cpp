@@ -2,6 +2,7 @@
 /// it tabulates, and the packed parameter block against the render set-up.
 #include "lightbox/raycast/CasterParams.h"
 #include "lightbox/raycast/EndoscopeCamera.h"
+#include "lightbox/raycast/PassComposition.h"
 
 #include <gtest/gtest.h>
 
@@ -238,4 +239,40 @@ TEST(CasterParams, EndoscopeDisplayPacksTheLensOfTheSceneCamera) {
     c.distortion = {0.1, 0.0};  // never folds: 0 tells the shader so
     EXPECT_EQ(packRaycastParams(s, {8, 8, 8}, 16, d, TransferTable{}, 16, &c).scopeRFold, 0.f);
     EXPECT_THROW(packRaycastParams(s, {8, 8, 8}, 16, d, TransferTable{}, 16), std::invalid_argument);
+}
+
+TEST(PassComposition, NearerPassOverFartherPremultiplied) {
+    RenderedImage a, b;
+    a.width = b.width = 3;
+    a.height = b.height = 1;
+    a.pixels.resize(3);
+    b.pixels.resize(3);
+    // Pixel 0: b (half-transparent blue at 3 mm) in front of a (opaque red at 5 mm).
+    a.pixels[0].color = {1, 0, 0, 1};
+    a.pixels[0].depth = 5;
+    a.pixels[0].hit = true;
+    b.pixels[0].color = {0, 0, 0.5, 0.5};
+    b.pixels[0].depth = 3;
+    b.pixels[0].hit = true;
+    // Pixel 1: only a hit; pixel 2: neither.
+    a.pixels[1] = a.pixels[0];
+    b.pixels[1].depth = -1;
+    a.pixels[2].depth = b.pixels[2].depth = -1;
+    const RenderedImage c = composeByDepth(a, b);
+    EXPECT_DOUBLE_EQ(c.pixels[0].color.r, 0.5);
+    EXPECT_DOUBLE_EQ(c.pixels[0].color.b, 0.5);
+    EXPECT_DOUBLE_EQ(c.pixels[0].color.a, 1.0);
+    EXPECT_DOUBLE_EQ(c.pixels[0].depth, 3);
+    EXPECT_TRUE(c.pixels[0].hit);
+    EXPECT_DOUBLE_EQ(c.pixels[1].color.r, 1);
+    EXPECT_DOUBLE_EQ(c.pixels[1].depth, 5);
+    EXPECT_FALSE(c.pixels[2].hit);
+    EXPECT_DOUBLE_EQ(c.pixels[2].depth, -1);
+    // Order does not matter where depths differ.
+    EXPECT_DOUBLE_EQ(composeByDepth(b, a).pixels[0].color.r, 0.5);
+    EXPECT_EQ(depthLimits(a), (std::vector<float>{5, 5, -1}));
+    RenderedImage small = a;
+    small.width = 2;
+    small.pixels.resize(2);
+    EXPECT_THROW(composeByDepth(a, small), std::invalid_argument);
 }
