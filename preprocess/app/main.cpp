@@ -4,6 +4,7 @@
 #include "dicom/DicomPatientStudy.h"
 #include "dicom/DicomSeries.h"
 #include "labels/LabelFiles.h"
+#include "labels/LabelSurfaces.h"
 #include "lightbox/brick/AtomicFile.h"
 #include "lightbox/brick/BrickStoreReader.h"
 #include "lightbox/brick/StoreVerifier.h"
@@ -74,6 +75,8 @@ std::uint64_t residentBytes() {
 struct BuildArgs {
     std::string output;
     std::string labels;
+    double surfaceOpening = labels::kDefaultSurfaceOpeningVoxels;
+    bool noSurfaces = false;
     int brick = 32;
     bool noGradients = false;
     int zstdLevel = 1;
@@ -88,6 +91,11 @@ struct BuildArgs {
 void addBuildOptions(CLI::App& app, BuildArgs& a) {
     app.add_option("-o,--output", a.output, "Brick store to write (e.g. ct.lbx)")->required();
     app.add_option("--labels", a.labels, "Label map on the same grid (NRRD, NIfTI, DICOM-SEG)");
+    app.add_option("--surface-opening", a.surfaceOpening,
+                   "With --labels: radius in voxels of the opening that smooths each label's "
+                   "surface (default 2; parts thinner than twice it vanish; 0: the mask's own)")
+        ->check(CLI::Range(0.0, 64.0));
+    app.add_flag("--no-surfaces", a.noSurfaces, "With --labels: leave out the surface channel");
     app.add_option("--brick", a.brick, "Brick size in voxels: 16, 32 or 64")
         ->check(CLI::IsMember({16, 32, 64}));
     app.add_flag("--no-gradients", a.noGradients, "Leave out the gradient channel");
@@ -170,6 +178,7 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
     std::unique_ptr<volume::LabelSource> labels;
     if (!a.labels.empty()) labels = labels::openLabelFile(a.labels, source.info().geometry);
     const fs::path out = a.output;
+    const std::uint64_t limit = a.memoryLimit.empty() ? 0 : parseMemory(a.memoryLimit);
     if (out.has_parent_path() && !fs::is_directory(out.parent_path()))
         throw volume::InputError("output folder " + out.parent_path().string() + " does not exist");
     if (fs::is_directory(out)) throw volume::InputError(out.string() + " is a folder; give a file name");
@@ -181,10 +190,23 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
     opt.encoding.shuffle = !a.noShuffle;
     opt.gradientEncoding.zstdLevel = a.gradientZstdLevel;
     opt.threads = a.threads;
-    if (!a.memoryLimit.empty()) {
+    // The label surfaces are level sets held through the build: their memory follows the
+    // objects' surface area, and counts against the limit before the slabs' share is set.
+    std::unique_ptr<octree::SurfaceSource> surfaces;
+    if (labels && !a.noSurfaces) {
+        labels::SurfaceBuildOptions so;
+        so.openingRadiusVoxels = a.surfaceOpening;
+        so.levelCount = brick::OctreeLayout(source.info().geometry.dims, a.brick).levelCount();
+        if (limit) {
+            const std::uint64_t held = residentBytes();
+            so.memoryLimit = limit > held ? limit - held : 1;
+        }
+        surfaces = labels::buildLabelSurfaces(*labels, so);
+    }
+    if (limit) {
         // The limit is on the whole process: what the program already holds (libraries, DICOM
         // dictionary, the source's index) is not the builder's to spend.
-        const std::uint64_t limit = parseMemory(a.memoryLimit), held = residentBytes();
+        const std::uint64_t held = residentBytes();
         if (limit <= held + (4u << 20))
             throw volume::InputError("--memory-limit " + a.memoryLimit + " is below what the program " +
                                      "already holds (" + std::to_string(held >> 20) + " MiB)");
@@ -195,7 +217,7 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
         if (interrupted) throw Interrupted();
         progress.build(p);
     };
-    const auto sum = octree::buildOctree(source, labels.get(), out, opt);
+    const auto sum = octree::buildOctree(source, labels.get(), out, opt, surfaces.get());
     const double t = seconds(t0);
     const auto& m = sum.metadata;
     const auto& g = m.geometry;
@@ -227,6 +249,9 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
                     done["levels"].get<int>(), m.brickSize, (long long)sum.bricks,
                     (long long)sum.constantBlobs, m.hasGradient ? ", gradients" : "",
                     m.hasLabels ? ", labels" : "");
+        if (m.hasSurfaces)
+            std::printf("surfaces  %zu of %zu labels, opened by %g voxels\n",
+                        m.surfaceLabels.size(), m.labels.size(), m.surfaceOpeningVoxels);
         std::printf("time      %.2f s, %.1f MB/s of source voxels\n", t,
                     double(sum.sourceBytes) / 1e6 / t);
     }

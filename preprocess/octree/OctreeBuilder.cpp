@@ -1,6 +1,7 @@
 #include "octree/OctreeBuilder.h"
 
 #include "lightbox/brick/BrickStoreWriter.h"
+#include "lightbox/brick/SurfaceChannel.h"
 #include "octree/LevelDownsample.h"
 #include "octree/SobelGradient.h"
 
@@ -151,13 +152,15 @@ struct Scratch {
     std::vector<std::int8_t> packed;
     std::vector<std::uint16_t> label;
     std::vector<std::uint64_t> histogram;
+    std::vector<std::int8_t> surfacePlanes;
+    std::vector<std::uint16_t> surfaceIds;
 };
 
 class Builder {
 public:
     Builder(volume::VolumeSource& src, volume::LabelSource* labels, const std::filesystem::path& out,
-            const OctreeBuildOptions& opt)
-        : src_(src), labels_(labels), opt_(opt), info_(src.info()),
+            const OctreeBuildOptions& opt, const SurfaceSource* surfaces)
+        : src_(src), labels_(labels), surfaces_(surfaces), opt_(opt), info_(src.info()),
           layout_(info_.geometry.dims, opt.brickSize),
           bpv_(bytesPerVoxel(info_.scalarType)), writer_(out, opt.brickSize),
           histograms_([] { return std::vector<std::uint64_t>(); }) {}
@@ -187,6 +190,7 @@ private:
 
     volume::VolumeSource& src_;
     volume::LabelSource* labels_;
+    const SurfaceSource* surfaces_;
     const OctreeBuildOptions& opt_;
     const volume::VolumeInfo info_;
     const OctreeLayout layout_;
@@ -380,6 +384,29 @@ BrickResult Builder::buildBrick(int level, const std::vector<SliceRef>& slab, st
         }
         r.blobs[2] = encodeBlob(std::as_bytes(std::span(s.label)), 2, opt_.encoding);
     }
+
+    if (surfaces_) {
+        // Samples of the field itself, also outside the volume (no clamp): neighbours' aprons
+        // agree, and an object cut by the volume's edge closes on the edge's voxel faces.
+        const Index3 first{std::int64_t{bx} * B - 1, std::int64_t{by} * B - 1,
+                           std::int64_t{bz} * B - 1};
+        const auto& ids = surfaces_->labels();
+        s.surfaceIds.clear();
+        s.surfacePlanes.resize(voxels * std::min(ids.size(), kMaxSurfaceLabelsPerBrick));
+        for (std::size_t j = 0; j < ids.size(); ++j) {
+            if (s.surfaceIds.size() == kMaxSurfaceLabelsPerBrick)
+                throw volume::InputError("more than " + std::to_string(kMaxSurfaceLabelsPerBrick) +
+                                         " label surfaces meet one brick");
+            if (surfaces_->sampleBrick(j, level, first, n,
+                                       s.surfacePlanes.data() + s.surfaceIds.size() * voxels))
+                s.surfaceIds.push_back(ids[j]);
+        }
+        if (!s.surfaceIds.empty()) {
+            const auto raw = packSurfaceBlob(
+                s.surfaceIds, std::span(s.surfacePlanes).first(s.surfaceIds.size() * voxels), voxels);
+            r.blobs[3] = encodeBlob(raw, 1, {opt_.encoding.zstdLevel, false});
+        }
+    }
     return r;
 }
 
@@ -478,6 +505,11 @@ BuildSummary Builder::run() {
     m.storedMax = storedMax_;
     m.hasGradient = opt_.gradients;
     m.hasLabels = labels_ != nullptr;
+    m.hasSurfaces = surfaces_ != nullptr;
+    if (surfaces_) {
+        m.surfaceOpeningVoxels = surfaces_->openingRadiusVoxels();
+        m.surfaceLabels.assign(surfaces_->labels().begin(), surfaces_->labels().end());
+    }
     m.createdBy = opt_.createdBy;
     if (labels_)
         for (const auto& [id, e] : labels_->labelTable()) m.labels.push_back({id, e.name, e.rgb});
@@ -535,8 +567,9 @@ std::uint64_t estimateWorkingMemory(const Index3& dims, ScalarType type, bool la
 }
 
 BuildSummary buildOctree(volume::VolumeSource& source, volume::LabelSource* labels,
-                         const std::filesystem::path& store, const OctreeBuildOptions& options) {
-    Builder b(source, labels, store, options);
+                         const std::filesystem::path& store, const OctreeBuildOptions& options,
+                         const SurfaceSource* surfaces) {
+    Builder b(source, labels, store, options, surfaces);
     return b.run();
 }
 

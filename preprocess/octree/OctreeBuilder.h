@@ -3,6 +3,7 @@
 
 #include "lightbox/brick/BlobCodec.h"
 #include "lightbox/brick/StoreMetadata.h"
+#include "octree/SurfaceSource.h"
 #include "volume/VolumeSource.h"
 
 #include <cstdint>
@@ -42,9 +43,11 @@ struct BuildSummary {
 };
 
 /// Builds the octree of `source` (and `labels`, on the same grid, if given) into `store`,
-/// written through a temporary file and renamed only when complete.
+/// written through a temporary file and renamed only when complete. `surfaces`, if given,
+/// fills the surface channel (its levels must be the store's).
 BuildSummary buildOctree(volume::VolumeSource& source, volume::LabelSource* labels,
-                         const std::filesystem::path& store, const OctreeBuildOptions& options);
+                         const std::filesystem::path& store, const OctreeBuildOptions& options,
+                         const SurfaceSource* surfaces = nullptr);
 
 /// Working memory the builder needs for this volume with `rowsInFlight` brick rows per level.
 std::uint64_t estimateWorkingMemory(const brick::Index3& dims, brick::ScalarType type,

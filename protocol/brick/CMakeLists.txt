@@ -8,6 +8,7 @@ add_library(lightbox_brick
   src/BrickStoreReader.cpp
   src/StoreVerifier.cpp
   src/AtomicFile.cpp
+  src/SurfaceChannel.cpp
 )
 target_include_directories(lightbox_brick PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(lightbox_brick

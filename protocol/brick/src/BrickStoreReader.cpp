@@ -1,5 +1,8 @@
 #include "lightbox/brick/BrickStoreReader.h"
 
+#include "lightbox/brick/SurfaceChannel.h"
+
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
@@ -28,12 +31,18 @@ std::uint64_t checkedMul(std::uint64_t a, std::uint64_t b, const char* what) {
     if (__builtin_mul_overflow(a, b, &r)) throw StoreError(std::string(what) + " overflows");
     return r;
 }
+/// On-disk bytes of one node record in a store of this version (0 for an unknown version).
+std::uint64_t nodeRecordSizeOf(std::uint32_t version) {
+    return version == 1 ? kNodeRecordSizeV1 : version == kFormatVersion ? sizeof(NodeRecord) : 0;
+}
 /// Bytes of the node table, refusing a count no valid store has.
 std::uint64_t nodeTableBytes(const FileHeader& h) {
     if (h.nodeCount == 0 || h.nodeCount > kMaxNodeCount)
         throw StoreError("node count " + std::to_string(h.nodeCount) + " is outside 1.." +
                          std::to_string(kMaxNodeCount));
-    return checkedMul(h.nodeCount, sizeof(NodeRecord), "node table size");
+    const std::uint64_t record = nodeRecordSizeOf(h.version);
+    if (!record) throw StoreError("unsupported store version " + std::to_string(h.version));
+    return checkedMul(h.nodeCount, record, "node table size");
 }
 void checkMetadataSize(const FileHeader& h) {
     if (h.metadataSize > kMaxMetadataBytes)
@@ -47,6 +56,7 @@ std::size_t channelElementSize(const StoreMetadata& m, Channel channel) {
     case Channel::Scalar: return bytesPerVoxel(m.scalarType);
     case Channel::Gradient: return 4;
     case Channel::Label: return 2;
+    case Channel::Surface: return 1;
     }
     return 0;
 }
@@ -125,9 +135,10 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
     if (h.magic != kStoreMagic) throw StoreError("not a Lightbox brick store (bad magic)");
     if (h.headerChecksum != checksum64(&h, offsetof(FileHeader, headerChecksum)))
         throw StoreError("header checksum mismatch");
-    if (h.version != kFormatVersion)
+    if (h.version < kOldestReadableVersion || h.version > kFormatVersion)
         throw StoreError("unsupported store version " + std::to_string(h.version));
-    if (h.headerSize != sizeof(FileHeader) || h.nodeRecordSize != sizeof(NodeRecord))
+    const std::uint64_t recordSize = nodeRecordSizeOf(h.version);
+    if (h.headerSize != sizeof(FileHeader) || h.nodeRecordSize != recordSize)
         throw StoreError("unexpected header or node record size");
     if (h.fileSize != size)
         throw StoreError("file is " + std::to_string(size) + " bytes, header says " +
@@ -152,8 +163,15 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
 
     if (h.nodeTableChecksum != checksum64(table, tableBytes))
         throw StoreError("node table checksum mismatch");
+    if (h.version < 2 && metadata_.hasSurfaces)
+        throw StoreError("a version-1 store cannot hold the surface channel");
     nodes_.resize(h.nodeCount);
-    std::memcpy(nodes_.data(), table, tableBytes);
+    if (recordSize == sizeof(NodeRecord)) {
+        std::memcpy(nodes_.data(), table, tableBytes);
+    } else {  // version 1: the surface record stays Absent
+        for (std::uint64_t i = 0; i < h.nodeCount; ++i)
+            std::memcpy(&nodes_[i], table + i * recordSize, recordSize);
+    }
 
     std::int64_t expected = 0;
     for (int l = 0; l < layout_.levelCount(); ++l) expected += layout_.level(l).brickCount();
@@ -162,7 +180,8 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
                          std::to_string(expected));
 
     const std::uint64_t voxels = layout_.voxelsPerBrick();
-    const bool present[kChannelCount] = {true, metadata_.hasGradient, metadata_.hasLabels};
+    const bool present[kChannelCount] = {true, metadata_.hasGradient, metadata_.hasLabels,
+                                         metadata_.hasSurfaces};
     index_.reserve(nodes_.size());
     for (std::uint32_t i = 0; i < nodes_.size(); ++i) {
         const auto& n = nodes_[i];
@@ -180,8 +199,14 @@ void BrickStoreReader::validate(std::uint64_t size, const std::byte* table,
                 continue;
             }
             const auto es = channelElementSize(metadata_, static_cast<Channel>(c));
-            if (r.elementSize != es || r.rawSize != voxels * es)
+            if (static_cast<Channel>(c) == Channel::Surface) {
+                // Absent where no label's surface comes within the band of the brick.
+                if (r.codec == Codec::Absent) continue;
+                if (r.elementSize != es) throw StoreError("channel record has the wrong voxel size");
+                surfaceLabelCountForSize(r.rawSize, voxels);
+            } else if (r.elementSize != es || r.rawSize != voxels * es) {
                 throw StoreError("channel record has the wrong voxel size");
+            }
             if (r.codec == Codec::Constant) continue;
             if (r.codec != Codec::Raw && r.codec != Codec::Zstd)
                 throw StoreError("channel record has an unknown codec");
@@ -240,13 +265,14 @@ std::vector<std::byte> BrickStoreReader::skeleton() const {
         h.headerChecksum = checksum64(&h, offsetof(FileHeader, headerChecksum));
     }
     std::vector<std::byte> out;
-    out.reserve(sizeof(FileHeader) + h.nodeCount * sizeof(NodeRecord) + h.metadataSize);
+    const std::uint64_t table = std::uint64_t(h.nodeCount) * nodeRecordSizeOf(h.version);
+    out.reserve(sizeof(FileHeader) + table + h.metadataSize);
     const auto* hb = reinterpret_cast<const std::byte*>(&h);
     out.insert(out.end(), hb, hb + sizeof h);
     const auto append = [&](std::uint64_t offset, std::uint64_t size) {
         out.insert(out.end(), bytes_.begin() + offset, bytes_.begin() + offset + size);
     };
-    append(h.nodeTableOffset, std::uint64_t(h.nodeCount) * sizeof(NodeRecord));
+    append(h.nodeTableOffset, table);
     if (cleaned.empty()) {
         append(h.metadataOffset, h.metadataSize);
     } else {
@@ -281,6 +307,33 @@ std::vector<std::byte> BrickStoreReader::decode(std::uint32_t node, Channel chan
     std::vector<std::byte> out(nodes_.at(node).channels[static_cast<int>(channel)].rawSize);
     decode(node, channel, out);
     return out;
+}
+
+}  // namespace lightbox::brick
+
+namespace lightbox::brick {
+
+std::vector<std::uint32_t> BrickStoreReader::surfaceLabels(std::uint32_t node) const {
+    const auto& r = nodes_.at(node).channels[static_cast<int>(Channel::Surface)];
+    if (r.codec == Codec::Absent) return {};
+    const auto raw = decode(node, Channel::Surface);
+    const auto view = viewSurfaceBlob(raw, layout_.voxelsPerBrick());
+    return {view.labels.begin(), view.labels.end()};
+}
+
+bool BrickStoreReader::labelSurface(std::uint32_t node, std::uint32_t label,
+                                    std::span<float> out) const {
+    const std::size_t voxels = layout_.voxelsPerBrick();
+    if (out.size() != voxels)
+        throw StoreError("a brick's surface needs " + std::to_string(voxels) + " samples");
+    std::fill(out.begin(), out.end(), kSurfaceBandVoxels);
+    const auto& r = nodes_.at(node).channels[static_cast<int>(Channel::Surface)];
+    if (r.codec == Codec::Absent) return false;
+    const auto raw = decode(node, Channel::Surface);
+    const auto plane = viewSurfaceBlob(raw, voxels).plane(label);
+    if (plane.empty()) return false;
+    for (std::size_t i = 0; i < voxels; ++i) out[i] = surfaceDistance(plane[i]);
+    return true;
 }
 
 }  // namespace lightbox::brick

@@ -1,6 +1,7 @@
 #include "lightbox/brick/StoreMetadata.h"
 
 #include "lightbox/brick/BrickFormat.h"
+#include "lightbox/brick/SurfaceChannel.h"
 
 namespace lightbox::brick {
 
@@ -25,6 +26,12 @@ json toJson(const StoreMetadata& m) {
     if (m.hasGradient)
         channels["gradient"] = {{"dtype", "int8x4"}, {"encoding", kGradientEncoding}};
     if (m.hasLabels) channels["label"] = {{"dtype", "uint16"}};
+    if (m.hasSurfaces)
+        channels["surface"] = {{"dtype", "int8"},
+                               {"encoding", kSurfaceEncoding},
+                               {"bandVoxels", kSurfaceBandVoxels},
+                               {"openingRadiusVoxels", m.surfaceOpeningVoxels},
+                               {"labels", m.surfaceLabels}};
     return {
         {"format", "lightbox-brick-store"},
         {"version", kFormatVersion},
@@ -96,6 +103,14 @@ StoreMetadata metadataFromJson(const json& j) {
     const auto channels = field<json>(j, "channels");
     m.hasGradient = channels.contains("gradient");
     m.hasLabels = channels.contains("label");
+    m.hasSurfaces = channels.contains("surface");
+    if (m.hasSurfaces) {
+        const auto surface = field<json>(channels, "surface");
+        if (field<float>(surface, "bandVoxels") != kSurfaceBandVoxels)
+            throw StoreError("metadata's surface channel has an unknown band");
+        m.surfaceOpeningVoxels = field<double>(surface, "openingRadiusVoxels");
+        m.surfaceLabels = field<std::vector<std::uint32_t>>(surface, "labels");
+    }
     for (const auto& l : field<json>(j, "labels")) {
         LabelInfo li;
         li.id = field<std::uint32_t>(l, "id");

@@ -1,5 +1,7 @@
 #include "lightbox/brick/StoreVerifier.h"
 
+#include "lightbox/brick/SurfaceChannel.h"
+
 #include <algorithm>
 #include <cstring>
 #include <limits>
@@ -30,6 +32,37 @@ double loadValue(ScalarType t, const std::byte* p) {
     return 0;
 }
 
+/// Whether two neighbours' surface planes agree on the layers they share across the face
+/// towards +axis of the first; a label absent from a brick reads as +band (outside) there.
+bool surfaceApronsAgree(const std::vector<std::byte>& mineRaw, const std::vector<std::byte>& theirRaw,
+                        std::size_t voxels, int n, int axis) {
+    SurfaceBlobView mine, theirs;
+    if (!mineRaw.empty()) mine = viewSurfaceBlob(mineRaw, voxels);
+    if (!theirRaw.empty()) theirs = viewSurfaceBlob(theirRaw, voxels);
+    std::vector<std::uint16_t> ids(mine.labels);
+    ids.insert(ids.end(), theirs.labels.begin(), theirs.labels.end());
+    std::sort(ids.begin(), ids.end());
+    ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+    constexpr std::int8_t outside = kSurfaceQuantSteps;
+    for (const auto id : ids) {
+        const auto a = mine.plane(id), t = theirs.plane(id);
+        const auto at = [&](std::span<const std::int8_t> p, const int* q) {
+            return p.empty() ? outside
+                             : p[(static_cast<std::size_t>(q[2]) * n + q[1]) * n + q[0]];
+        };
+        const int o1 = (axis + 1) % 3, o2 = (axis + 2) % 3;
+        for (int u = 0; u < n; ++u)
+            for (int v = 0; v < n; ++v) {
+                int pa[3], pb[3], qa[3], qb[3];
+                pa[o1] = pb[o1] = qa[o1] = qb[o1] = u;
+                pa[o2] = pb[o2] = qa[o2] = qb[o2] = v;
+                pa[axis] = n - 1, pb[axis] = 1, qa[axis] = n - 2, qb[axis] = 0;
+                if (at(a, pa) != at(t, pb) || at(a, qa) != at(t, qb)) return false;
+            }
+    }
+    return true;
+}
+
 std::string nodeName(const NodeRecord& n) {
     return "brick L" + std::to_string(n.level) + " (" + std::to_string(n.brick[0]) + "," +
            std::to_string(n.brick[1]) + "," + std::to_string(n.brick[2]) + ")";
@@ -43,8 +76,10 @@ VerifyReport verifyStore(const BrickStoreReader& reader,
     const auto nodes = reader.nodes();
     const int n = reader.layout().brickSize() + 2 * static_cast<int>(kApron);
     const std::size_t es = bytesPerVoxel(m.scalarType);
-    const bool present[kChannelCount] = {true, m.hasGradient, m.hasLabels};
-    const std::size_t esOf[kChannelCount] = {es, 4, 2};
+    const bool present[kChannelCount] = {true, m.hasGradient, m.hasLabels, m.hasSurfaces};
+    const std::size_t esOf[kChannelCount] = {es, 4, 2, 1};
+    const std::size_t voxels = reader.layout().voxelsPerBrick();
+    constexpr int kSurface = static_cast<int>(Channel::Surface);
 
     // Each node's decoded channels, kept while a neighbour may still need them (+x, +y, +z).
     std::map<std::uint32_t, std::array<std::vector<std::byte>, kChannelCount>> decoded;
@@ -59,9 +94,11 @@ VerifyReport verifyStore(const BrickStoreReader& reader,
         seen[i] = true;
         for (int c = 0; c < kChannelCount; ++c) {
             if (!present[c]) continue;
+            if (c == kSurface && nodes[i].channels[c].codec == Codec::Absent) continue;
             if (first) ++report.blobsChecked;
             try {
                 d[c] = reader.decode(i, static_cast<Channel>(c));
+                if (c == kSurface) viewSurfaceBlob(d[c], voxels);
             } catch (const StoreError& e) {
                 if (first)
                     report.problems.push_back(nodeName(nodes[i]) + " channel " +
@@ -98,8 +135,12 @@ VerifyReport verifyStore(const BrickStoreReader& reader,
             if (!j) continue;
             const auto* theirs = decodeAll(*j);
             if (!theirs) continue;
+            if (present[kSurface] && !surfaceApronsAgree((*mine)[kSurface], (*theirs)[kSurface],
+                                                         voxels, n, axis))
+                report.problems.push_back(nodeName(node) + ": surface apron disagrees with its +" +
+                                          "xyz"[axis] + " neighbour");
             for (int c = 0; c < kChannelCount; ++c) {
-                if (!present[c]) continue;
+                if (!present[c] || c == kSurface) continue;
                 const auto& a = (*mine)[c];
                 const auto& t = (*theirs)[c];
                 const std::size_t e = esOf[c];

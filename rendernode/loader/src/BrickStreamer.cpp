@@ -16,6 +16,7 @@ const char* channelName(Channel c) {
         case Channel::Scalar: return "scalar";
         case Channel::Gradient: return "gradient";
         case Channel::Label: return "label";
+        case Channel::Surface: return "surface";
     }
     return "unknown";
 }

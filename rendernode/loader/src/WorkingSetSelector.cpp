@@ -19,6 +19,7 @@ bool ChannelNeeds::needs(Channel c) const {
     case Channel::Scalar: return scalar;
     case Channel::Gradient: return gradient;
     case Channel::Label: return label;
+    case Channel::Surface: return surface;
     }
     return false;
 }

@@ -4,6 +4,7 @@
 #include "lightbox/brick/VolumeGeometry.h"
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <stdexcept>
 #include <vector>
@@ -17,7 +18,10 @@ public:
 };
 
 inline constexpr std::array<char, 8> kStoreMagic{'L', 'B', 'X', 'B', 'R', 'I', 'C', 'K'};
-inline constexpr std::uint32_t kFormatVersion = 1;
+/// Version 2 added the surface channel (a fourth ChannelRecord per node). Readers open 1 and 2;
+/// a version-1 reader refuses a version-2 file by its version field.
+inline constexpr std::uint32_t kFormatVersion = 2;
+inline constexpr std::uint32_t kOldestReadableVersion = 1;
 inline constexpr std::uint32_t kApron = 1;
 inline constexpr std::uint64_t kBlobAlignment = 8;
 inline constexpr std::uint64_t kFirstBlobOffset = 4096;
@@ -27,8 +31,10 @@ inline constexpr std::uint64_t kMaxNodeCount = std::uint64_t{1} << 20;
 /// Metadata bytes a store may hold (its JSON: geometry, histogram, label table).
 inline constexpr std::uint64_t kMaxMetadataBytes = std::uint64_t{16} << 20;
 
-enum class Channel : std::uint8_t { Scalar = 0, Gradient = 1, Label = 2 };
-inline constexpr int kChannelCount = 3;
+enum class Channel : std::uint8_t { Scalar = 0, Gradient = 1, Label = 2, Surface = 3 };
+inline constexpr int kChannelCount = 4;
+/// Channels of a version-1 node record (scalar, gradient, label).
+inline constexpr int kChannelCountV1 = 3;
 
 enum class Codec : std::uint8_t {
     Absent = 0,    ///< the channel is not stored for this node
@@ -58,7 +64,8 @@ struct ChannelRecord {
 };
 static_assert(sizeof(ChannelRecord) == 48);
 
-/// One octree node: a brick at (level, bx, by, bz). 192 bytes, little-endian.
+/// One octree node: a brick at (level, bx, by, bz). 240 bytes, little-endian (192 in version 1,
+/// which lacks the last ChannelRecord).
 struct NodeRecord {
     std::uint8_t level = 0;
     std::uint8_t childMask = 0;  ///< bit (dx | dy<<1 | dz<<2) set where that child exists
@@ -72,7 +79,10 @@ struct NodeRecord {
     std::uint32_t reserved1 = 0;
     std::array<ChannelRecord, kChannelCount> channels{};
 };
-static_assert(sizeof(NodeRecord) == 192);
+static_assert(sizeof(NodeRecord) == 240);
+inline constexpr std::uint32_t kNodeRecordSizeV1 = 192;
+static_assert(offsetof(NodeRecord, channels) + kChannelCountV1 * sizeof(ChannelRecord) ==
+              kNodeRecordSizeV1);
 
 /// Fixed 128-byte header at offset 0. Written last, so a partial file never has the magic.
 struct FileHeader {

@@ -52,6 +52,18 @@ public:
     void decode(std::uint32_t node, Channel channel, std::span<std::byte> out) const;
     std::vector<std::byte> decode(std::uint32_t node, Channel channel) const;
 
+    /// The label ids whose surface (the surface channel, FORMAT.md) has samples in this brick,
+    /// ascending; empty where the store has no surfaces or none comes within the band here.
+    /// Decodes the blob (checksum first); throws StoreError.
+    std::vector<std::uint32_t> surfaceLabels(std::uint32_t node) const;
+    /// The signed distance from each of the brick's (B+2)^3 samples (x fastest, apron included)
+    /// to label `label`'s smoothed surface, in voxels of the brick's level, negative inside and
+    /// clamped to +-kSurfaceBandVoxels. `out` must hold voxelsPerBrick() floats. Returns false,
+    /// with every sample +kSurfaceBandVoxels (outside), where the brick holds none of the label.
+    /// The surface is the zero crossing of the trilinear interpolation of these samples.
+    /// Thread-safe like decode(); throws StoreError.
+    bool labelSurface(std::uint32_t node, std::uint32_t label, std::span<float> out) const;
+
     /// The size of the store file (of the remote one for a remote reader).
     std::uint64_t fileSize() const { return header_.fileSize; }
     bool isRemote() const { return static_cast<bool>(fetcher_); }

@@ -41,6 +41,12 @@ struct StoreMetadata {
     bool hasGradient = false;
     bool hasLabels = false;
     std::vector<LabelInfo> labels;
+    /// The surface channel (format version 2): per label a signed distance to the mask after a
+    /// morphological opening of radius surfaceOpeningVoxels. surfaceLabels are the ids that kept
+    /// a surface (an id thinner than twice the radius everywhere has none).
+    bool hasSurfaces = false;
+    double surfaceOpeningVoxels = 0;
+    std::vector<std::uint32_t> surfaceLabels;
     std::string createdBy;
 
     double realValue(double stored) const { return rescaleSlope * stored + rescaleIntercept; }

@@ -15,7 +15,7 @@ namespace lightbox::loader {
 
 /// The channels a render mode samples (indexed by brick::Channel).
 struct ChannelNeeds {
-    bool scalar = true, gradient = false, label = false;
+    bool scalar = true, gradient = false, label = false, surface = false;
     bool needs(brick::Channel c) const;
 };
 
