@@ -127,9 +127,9 @@ TEST(BrickStoreFile, ASkeletonWhoseSizesWrapIsRefused) {
     const std::vector<std::byte> good = file.skeleton();
     ASSERT_EQ(skeletonError(good), "") << "the real skeleton must open";
 
-    // 384 bytes: header, two node records' worth, and a metadata size that makes
-    // 128 + 2 * 192 + metadataSize wrap around to 384 in 64 bits.
-    std::vector<std::byte> crafted(384);
+    // Two node records' worth, and a metadata size (2^64 - 128) that makes
+    // 128 + 2 * sizeof(NodeRecord) + metadataSize wrap around to that size in 64 bits.
+    std::vector<std::byte> crafted(2 * sizeof(NodeRecord));
     FileHeader h = headerOf(good);
     h.nodeCount = 2;
     h.metadataSize = kU64Max - 127;  // 2^64 - 128
