@@ -119,7 +119,8 @@ TEST_F(TransportLimits, TheBoundsAreTheLargestRealMessages) {
     // A brick batch (1 MiB, then one more blob of at most a raw 64^3 gradient brick) too.
     EXPECT_GE(transport::kMaxSkeletonMessageBytes, (1u << 20) + transport::kMaxBlobBytes);
     EXPECT_LT(transport::kMaxTileMessageBytes, std::size_t{64} << 20);
-    EXPECT_LT(transport::kMaxSkeletonMessageBytes, std::size_t{256} << 20);
+    // 2^20 node records of 240 bytes and 16 MiB of metadata, and an envelope.
+    EXPECT_LT(transport::kMaxSkeletonMessageBytes, std::size_t{257} << 20);
 }
 
 TEST_F(TransportLimits, ATileLargerThanTheLargestImageIsRefusedBeforeTheService) {

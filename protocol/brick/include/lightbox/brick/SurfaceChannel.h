@@ -16,8 +16,9 @@ inline constexpr float kSurfaceBandVoxels = 4.0f;
 /// A stored int8 q decodes to q * kSurfaceBandVoxels / 127 voxels of its level, as an
 /// R8_SNORM texel t decodes to t * kSurfaceBandVoxels.
 inline constexpr int kSurfaceQuantSteps = 127;
-/// Labels with samples in one brick, at most (the blob's layout bounds it; see FORMAT.md).
-inline constexpr std::size_t kMaxSurfaceLabelsPerBrick = 1024;
+/// Labels with samples in one brick, at most (the builder refuses more, in one line): it bounds
+/// a blob to kMaxSurfaceBlobBytes, which the transport's messages must carry.
+inline constexpr std::size_t kMaxSurfaceLabelsPerBrick = 256;
 inline constexpr const char* kSurfaceEncoding =
     "int8 per label per sample: distance = q*4/127 voxels of the level, negative inside";
 
@@ -31,7 +32,11 @@ inline float surfaceDistance(std::int8_t q) {
 
 /// Bytes before the first plane of a blob with `labels` planes: a u16 count, the u16 ids,
 /// zero padding to a multiple of 8.
-inline std::size_t surfaceBlobHeaderSize(std::size_t labels) { return (2 + 2 * labels + 7) / 8 * 8; }
+constexpr std::size_t surfaceBlobHeaderSize(std::size_t labels) { return (2 + 2 * labels + 7) / 8 * 8; }
+
+/// The largest surface blob: 256 planes of a 64^3 brick with its apron, and the ids.
+inline constexpr std::size_t kMaxSurfaceBlobBytes =
+    surfaceBlobHeaderSize(kMaxSurfaceLabelsPerBrick) + kMaxSurfaceLabelsPerBrick * 66 * 66 * 66;
 
 /// A decoded surface blob, viewed in place: the ids (ascending) and one plane of
 /// `voxels` = (B+2)^3 samples per id, x fastest, in the id's order.

@@ -3,7 +3,9 @@
 #pragma once
 
 #include "lightbox/brick/BrickFormat.h"
+#include "lightbox/brick/SurfaceChannel.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstddef>
 #include <filesystem>
@@ -24,10 +26,12 @@ inline constexpr std::size_t kMaxTileImagePixels = std::size_t{3840} * 2160;
 /// Nodes to server: a RenderedTile is the largest (fetch requests, heartbeats and registrations
 /// are a few hundred bytes; a fetch of every key of the largest store is 8 bytes per key).
 inline constexpr std::size_t kMaxTileMessageBytes = kMaxTileImagePixels * 4 + kMessageEnvelopeBytes;
-/// The largest stored blob: a raw 64^3 brick with its apron, 4 bytes per sample (gradients).
-inline constexpr std::size_t kMaxBlobBytes = std::size_t{66} * 66 * 66 * 4;
+/// The largest stored blob: a surface blob of 256 labels' planes (brick::kMaxSurfaceBlobBytes,
+/// 70 MiB), beyond a raw 64^3 brick with its apron at 4 bytes per sample (gradients).
+inline constexpr std::size_t kMaxBlobBytes =
+    std::max(std::size_t{66} * 66 * 66 * 4, brick::kMaxSurfaceBlobBytes);
 /// Server to nodes: a skeleton is the largest (header, node table, metadata of the largest store
-/// the format allows: 208 MiB); a BlobBatch is at most 1 MiB plus one blob; a work order is a scene.
+/// the format allows: 256 MiB); a BlobBatch is at most 1 MiB plus one blob; a work order is a scene.
 inline constexpr std::size_t kMaxSkeletonMessageBytes =
     static_cast<std::size_t>(brick::kMaxSkeletonBytes) + kMessageEnvelopeBytes;
 
