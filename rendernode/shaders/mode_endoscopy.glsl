@@ -91,9 +91,11 @@ Result modeEnd(ModeState m, CastRay ray, inout Walk w) {
     if (m.bracketed) {
         // Bisection on the exact trilinear field between the bracketing samples (the
         // bracket's ends may fall in neighbouring cells: each evaluation finds its own).
+        // 14 halvings of a half-voxel step leave 3e-5 voxel; 24 cost the tracheal view 1.2x
+        // the CPU time for no change in depth against the exact reference.
         BrickRef b = brickRef(w.lastSlot);
         float ta = m.prevT, tb = m.bracketT;
-        for (int it = 0; it < 24; ++it) {
+        for (int it = 0; it < 14; ++it) {
             float mid = 0.5 * (ta + tb);
             if (exactRealAt(b, ray.ov + ray.dv * mid) >= m.threshold) tb = mid;
             else ta = mid;
