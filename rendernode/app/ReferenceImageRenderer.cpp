@@ -16,8 +16,13 @@ raycast::DenseVolume loadVolume(const RenderInputs& in) {
     const bool labels = mode == RenderMode::Labels;
     const bool gradients =
         mode == RenderMode::Dvr || mode == RenderMode::Iso || mode == RenderMode::Endoscopy;
+    // Background objects' distance fields, the visible ones only (a full grid each).
+    std::vector<std::uint32_t> surfaces;
+    if (mode == RenderMode::Endoscopy)
+        for (const auto& o : in.scene.background)
+            if (o.visible) surfaces.push_back(o.label);
     try {
-        return raycast::loadLevel0(in.store, labels, gradients);
+        return raycast::loadLevel0(in.store, labels, gradients, surfaces);
     } catch (const brick::StoreError& e) {
         // Blob errors name the node, not the file.
         throw brick::StoreError(in.storePath.string() + ": " + e.what());
@@ -33,8 +38,7 @@ ReferenceImageRenderer::ReferenceImageRenderer(const RenderInputs& in)
       volume_(loadVolume(in)),
       setup_(raycast::makeRenderSetup(in.scene, volume_.geometry, in.transferFunction, &in.display,
                                       &in.store.metadata().labels)) {
-    // Background objects need their labels' distance fields, which the store does not
-    // provide to this renderer yet: refuse before anything is rendered.
+    // Every background object has its field (loadLevel0 threw otherwise); checked here too.
     if (in.scene.mode == RenderMode::Endoscopy) raycast::requireBackgroundFields(setup_, volume_);
 }
 

@@ -2,10 +2,12 @@
 #include "lightbox/raycast/DenseVolume.h"
 
 #include "lightbox/brick/BrickStoreReader.h"
+#include "lightbox/brick/SurfaceChannel.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 
 namespace lightbox::raycast {
 
@@ -24,6 +26,45 @@ double loadStored(const std::byte* p) {
     T v;
     std::memcpy(&v, p, sizeof(T));
     return static_cast<double>(v);
+}
+
+// The surface channel's level-0 distances of the named labels, dense.
+void loadSurfaces(const brick::BrickStoreReader& store, const std::vector<std::uint32_t>& ids,
+                  DenseVolume& out) {
+    const auto& meta = store.metadata();
+    if (!meta.hasSurfaces)
+        throw brick::StoreError("the store has no surface channel (ingest with --labels)");
+    const auto& d = out.geometry.dims;
+    const auto& sp = out.geometry.spacing;
+    const double mmPerVoxel = std::min({sp[0], sp[1], sp[2]});
+    const int b = store.layout().brickSize();
+    const int side = b + 2 * int(brick::kApron);
+    std::vector<float> plane(store.layout().voxelsPerBrick());
+    for (std::uint32_t id : ids) {
+        if (std::find(meta.surfaceLabels.begin(), meta.surfaceLabels.end(), id) ==
+            meta.surfaceLabels.end())
+            throw brick::StoreError("the store has no surface for label " + std::to_string(id));
+        DenseVolume::LabelDistanceField f;
+        f.label = static_cast<std::uint16_t>(id);
+        f.distanceMm.assign(out.values.size(), float(brick::kSurfaceBandVoxels * mmPerVoxel));
+        for (std::uint32_t n = 0; n < store.nodes().size(); ++n) {
+            const auto& node = store.nodes()[n];
+            if (node.level != 0 || !store.labelSurface(n, id, plane)) continue;
+            const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
+            const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
+            const std::int64_t z0 = std::int64_t(node.brick[2]) * b;
+            for (int k = 0; k < b && z0 + k < d[2]; ++k)
+                for (int j = 0; j < b && y0 + j < d[1]; ++j)
+                    for (int i = 0; i < b && x0 + i < d[0]; ++i) {
+                        const std::size_t src =
+                            (std::size_t(k + 1) * side + std::size_t(j + 1)) * side +
+                            std::size_t(i + 1);
+                        f.distanceMm[linearIndex(d, x0 + i, y0 + j, z0 + k)] =
+                            float(plane[src] * mmPerVoxel);
+                    }
+        }
+        out.labelDistances.push_back(std::move(f));
+    }
 }
 
 }  // namespace
@@ -112,7 +153,7 @@ std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {
 }
 
 DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
-                       bool withGradients) {
+                       bool withGradients, const std::vector<std::uint32_t>& surfaceLabels) {
     const auto& meta = store.metadata();
     const int b = store.layout().brickSize();
     const int side = b + 2 * int(brick::kApron);
@@ -173,6 +214,7 @@ DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
                     }
                 }
     }
+    if (!surfaceLabels.empty()) loadSurfaces(store, surfaceLabels, out);
     return out;
 }
 

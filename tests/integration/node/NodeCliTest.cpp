@@ -691,13 +691,13 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
     EXPECT_NE(mono.exitCode, 0);
     EXPECT_NE(mono.err.find("an endoscope camera needs the endoscope display"), std::string::npos)
         << mono.err;
-    // Background objects need distance fields the store does not give the reference yet.
+    // Background objects need the store's surface channel, which this store (no labels) lacks.
     const fs::path withBackground = writeText("background.json", R"({"mode": "endoscopy",
         "camera": {"type": "endoscope", "eye": [24.5, 23.5, 20], "look_at": [24.5, 23.5, 30]},
         "background": [{"label": 2}]})");
     const auto bg = render(store, display, withBackground, dir_ / "bg", {"--reference"});
     EXPECT_NE(bg.exitCode, 0);
-    EXPECT_NE(bg.err.find("label 2 has no signed distance field"), std::string::npos) << bg.err;
+    EXPECT_NE(bg.err.find("no surface channel"), std::string::npos) << bg.err;
     EXPECT_EQ(std::count(bg.err.begin(), bg.err.end(), '\n'), 1) << bg.err;
     EXPECT_TRUE(filesIn(dir_ / "bg").empty());
     // The GPU caster draws none yet: one line, no files.
@@ -706,6 +706,89 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
     EXPECT_NE(bgGpu.err.find("--reference"), std::string::npos) << bgGpu.err;
     EXPECT_EQ(std::count(bgGpu.err.begin(), bgGpu.err.end(), '\n'), 1) << bgGpu.err;
     EXPECT_TRUE(filesIn(dir_ / "bg-gpu").empty());
+}
+
+TEST_F(NodeCli, EndoscopyShowsALabelledBallThroughTheTubeWall) {
+    // The tube of the test above, and label 3: a ball of radius 5 mm in the tissue 14 mm from
+    // the axis, where the 70 degree scope looks.
+    const std::array<int, 3> dims{48, 48, 48};
+    const fs::path labels = dir_ / "labels.raw";
+    {
+        std::ofstream out(labels, std::ios::binary);
+        for (int z = 0; z < dims[2]; ++z)
+            for (int y = 0; y < dims[1]; ++y)
+                for (int x = 0; x < dims[0]; ++x) {
+                    const std::uint16_t id = std::hypot(x - 24, y - 38, z - 23) <= 5 ? 3 : 0;
+                    out.write(reinterpret_cast<const char*>(&id), 2);
+                }
+    }
+    std::ofstream(dir_ / "labels.json") << nlohmann::json({{"dims", dims},
+                                                           {"spacing", {1, 1, 1}},
+                                                           {"origin", {0, 0, 0}},
+                                                           {"dtype", "uint16"}})
+                                               .dump();
+    const fs::path raw = dir_ / "tube.raw";
+    {
+        std::ofstream out(raw, std::ios::binary);
+        for (int z = 0; z < dims[2]; ++z)
+            for (int y = 0; y < dims[1]; ++y)
+                for (int x = 0; x < dims[0]; ++x) {
+                    const float v = float(-500 + 100 * (std::hypot(x - 24, y - 24) - 8));
+                    out.write(reinterpret_cast<const char*>(&v), 4);
+                }
+    }
+    std::ofstream(dir_ / "tube.json") << nlohmann::json({{"dims", dims},
+                                                         {"spacing", {1, 1, 1}},
+                                                         {"origin", {0, 0, 0}},
+                                                         {"dtype", "float32"}})
+                                             .dump();
+    const fs::path store = dir_ / "tube.lbx";
+    const auto in = runProcess({ingest(), raw.string(), "-o", store.string(), "--labels",
+                                labels.string(), "--no-gradients", "--progress", "none"},
+                               dir_);
+    ASSERT_EQ(in.exitCode, 0) << in.err;
+    const std::string camera = R"("camera": {"type": "endoscope", "eye": [24.5, 23.5, 20],
+        "look_at": [24.5, 23.5, 30], "up": [0, 1, 0], "fov_deg": 60, "view_angle_deg": 70},
+        "shading": {"ambient": 1, "diffuse": 0, "specular": 0})";
+    const fs::path plain = writeText("plain.json", "{\"mode\": \"endoscopy\", " + camera + "}");
+    const fs::path fused = writeText(
+        "fused.json", "{\"mode\": \"endoscopy\", " + camera +
+                          R"(, "background": [{"label": 3, "color": [0, 1, 0]}]})");
+    const fs::path display = sourceConfig() / "displays/endoscope-512.json";
+    ASSERT_EQ(render(store, display, plain, dir_ / "plain", {"--reference", "--float"}).exitCode,
+              0);
+    const auto r = render(store, display, fused, dir_ / "fused", {"--reference", "--float"});
+    ASSERT_EQ(r.exitCode, 0) << r.err;
+    const Pfm d0 = readPfm(dir_ / "plain/depth-000.pfm"), d1 = readPfm(dir_ / "fused/depth-000.pfm");
+    const Pfm c0 = readPfm(dir_ / "plain/view-000.pfm"), c1 = readPfm(dir_ / "fused/view-000.pfm");
+    // The depth is the foreground's, whatever lies behind it; the ball tints the wall green
+    // where it lies behind it (the image centre), and nowhere else changes.
+    EXPECT_EQ(d0.values, d1.values);
+    int tinted = 0;
+    for (int y = 0; y < 512; ++y)
+        for (int x = 0; x < 512; ++x) {
+            const float dr = c1.at(x, y, 0) - c0.at(x, y, 0), dg = c1.at(x, y, 1) - c0.at(x, y, 1);
+            if (dr == 0 && dg == 0) continue;
+            ++tinted;
+            // Flat shading: a * (0.86, 0.55, 0.5) + (1 - a) * (0, 1, 0), a in [0.25, 0.9].
+            const double a = c1.at(x, y, 0) / 0.86;
+            EXPECT_GE(a, 0.25 - 1e-6) << x << " " << y;
+            EXPECT_LE(a, 0.9 + 1e-6) << x << " " << y;
+            EXPECT_NEAR(c1.at(x, y, 1), a * 0.55 + (1 - a), 1e-5) << x << " " << y;
+            EXPECT_LT(dr, 0);
+            EXPECT_GT(dg, 0);
+        }
+    EXPECT_GT(tinted, 2000);
+    EXPECT_LT(tinted, 150000);
+    EXPECT_GT(c1.at(256, 256, 1) - c0.at(256, 256, 1), 0.05f);
+    // A label the store has no surface for: one line, no files.
+    const fs::path missing = writeText(
+        "missing.json", "{\"mode\": \"endoscopy\", " + camera + R"(, "background": [{"label": 9}]})");
+    const auto bad = render(store, display, missing, dir_ / "bad", {"--reference"});
+    EXPECT_NE(bad.exitCode, 0);
+    EXPECT_NE(bad.err.find("no surface for label 9"), std::string::npos) << bad.err;
+    EXPECT_EQ(std::count(bad.err.begin(), bad.err.end(), '\n'), 1) << bad.err;
+    EXPECT_TRUE(filesIn(dir_ / "bad").empty());
 }
 
 TEST_F(NodeCli, ShippedEndoscopySceneLooksDownTheTracheaOfTheBundledCt) {

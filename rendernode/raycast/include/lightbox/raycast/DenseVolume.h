@@ -56,7 +56,13 @@ std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p);
 /// Decodes every level-0 brick's scalar channel (and label and gradient channels, when asked
 /// and stored) into a dense volume of real values. Throws brick::StoreError on a corrupt
 /// store.
+/// `surfaceLabels` names the labels whose surface channel (FORMAT.md) to decode into
+/// labelDistances: distances in level-0 voxels along the index axes times the smallest
+/// spacing (mm on an isotropic grid), +4 voxels (the band) where a brick holds none of the
+/// label. One full float grid per label, so name only the ones rendered. Throws
+/// brick::StoreError when the store has no surface channel or no surface for a named label.
 DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
-                       bool withGradients = false);
+                       bool withGradients = false,
+                       const std::vector<std::uint32_t>& surfaceLabels = {});
 
 }  // namespace lightbox::raycast
