@@ -26,7 +26,7 @@ target_compile_definitions(lightbox_testsupport INTERFACE
   LIGHTBOX_DEFAULT_DATA_DIR="${LIGHTBOX_DATA_DIR}" LIGHTBOX_DEFAULT_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 
 foreach(dir unit/brick unit/octree unit/volume unit/dicom unit/labels unit/gl unit/display unit/raycast
-            unit/loader unit/transport unit/coordinator unit/dvi unit/input unit/web unit/serverapp
+            unit/loader unit/mpr unit/transport unit/coordinator unit/dvi unit/input unit/web unit/serverapp
             integration/ingest integration/pacs
             integration/node integration/cluster emulator fuzz bench browser)
   get_filename_component(module ${dir} NAME)

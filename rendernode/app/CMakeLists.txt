@@ -11,6 +11,7 @@ add_library(lightbox_node_app STATIC
   RenderCommand.cpp
   ClusterNode.cpp
   HugePages.cpp
+  MprSections.cpp
 )
 # Headers are included as "app/...".
 target_include_directories(lightbox_node_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
@@ -18,7 +19,7 @@ target_include_directories(lightbox_node_app SYSTEM PRIVATE ${OpenCV_INCLUDE_DIR
 target_compile_definitions(lightbox_node_app PRIVATE
   LIGHTBOX_SOURCE_PRESET_DIR="${PROJECT_SOURCE_DIR}/config/presets")
 target_link_libraries(lightbox_node_app
-  PUBLIC lightbox_gl lightbox_raycast lightbox_display lightbox_brick lightbox_cluster_api
+  PUBLIC lightbox_gl lightbox_raycast lightbox_mpr lightbox_display lightbox_brick lightbox_cluster_api
          nlohmann_json::nlohmann_json
   PRIVATE ${OpenCV_LIBS} spdlog::spdlog)
 

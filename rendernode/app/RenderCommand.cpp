@@ -3,6 +3,7 @@
 #include "lightbox/display/PresetDirectory.h"
 
 #include "app/FrameWriter.h"
+#include "app/MprSections.h"
 #include "app/HugePages.h"
 #include "app/ImageSelection.h"
 #include "lightbox/brick/AtomicFile.h"
@@ -189,6 +190,15 @@ nlohmann::json runRender(const RenderOptions& o) {
         const auto tw = Clock::now();
         writer.finish();
         writeMs += msSince(tw);
+        // The endoscope view comes with its linked sections, from the same store and scene.
+        nlohmann::json mpr;
+        if (d.kind == display::DisplayKind::Endoscope) {
+            try {
+                mpr = writeMprSections(store, scene, o.out);
+            } catch (const std::invalid_argument& e) {
+                throw CommandError(e.what());
+            }
+        }
 
         const raycast::GreyWindow w = writer.greyWindow();
         nlohmann::json stats = {
@@ -205,8 +215,9 @@ nlohmann::json runRender(const RenderOptions& o) {
             {"write_ms", writeMs},
             {"threads",
              o.threads > 0 ? o.threads : int(std::max(1u, std::thread::hardware_concurrency()))},
-            {"files", writer.written().size() + 1},
+            {"files", writer.written().size() + 1 + (mpr.is_null() ? 0 : mpr["files"].size())},
         };
+        if (!mpr.is_null()) stats["mpr"] = mpr;
         {
             const HugePageState hp = hugePageState();
             stats["huge_pages"] = {{"kernel_mode", hp.kernelMode},
@@ -225,6 +236,8 @@ nlohmann::json runRender(const RenderOptions& o) {
         return stats;
     } catch (...) {
         writer.discard();
+        for (const char* name : {"mpr-axial.png", "mpr-coronal.png", "mpr-sagittal.png"})
+            if (d.kind == display::DisplayKind::Endoscope) fs::remove(o.out / name, ec);
         if (createdDir) fs::remove(o.out, ec);  // only if empty
         throw;
     }

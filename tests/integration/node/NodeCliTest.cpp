@@ -628,7 +628,17 @@ TEST_F(NodeCli, EndoscopyWritesViewAndDepthOfTheFirstHitInATube) {
     const auto r = render(store, display, scene, out, {"--reference", "--float"});
     ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_EQ(filesIn(out), (std::set<std::string>{"view-000.png", "view-000.pfm",
-                                                    "depth-000.pfm", "render-stats.json"}));
+                                                    "depth-000.pfm", "mpr-axial.png",
+                                                    "mpr-coronal.png", "mpr-sagittal.png",
+                                                    "render-stats.json"}));
+    // The linked sections: 512 x 512 about the tip, read from the bricks they cross.
+    for (const char* name : {"mpr-axial.png", "mpr-coronal.png", "mpr-sagittal.png"}) {
+        const cv::Mat section = readPng(out / name);
+        EXPECT_EQ(section.cols, 512) << name;
+        EXPECT_EQ(section.rows, 512) << name;
+    }
+    const auto stats = nlohmann::json::parse(test::readFile(out / "render-stats.json"));
+    EXPECT_GT(stats.at("mpr").at("bricks_read").get<int>(), 0);
     const Pfm depth = readPfm(out / "depth-000.pfm");
     const Pfm colour = readPfm(out / "view-000.pfm");
     const cv::Mat png = readPng(out / "view-000.png");
