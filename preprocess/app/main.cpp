@@ -191,7 +191,9 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
     opt.gradientEncoding.zstdLevel = a.gradientZstdLevel;
     opt.threads = a.threads;
     // The label surfaces are level sets held through the build: their memory follows the
-    // objects' surface area, and counts against the limit before the slabs' share is set.
+    // objects' surface area, and counts against the limit before the slabs' share is set. The
+    // finished grids are checked against the limit after each label; OpenVDB's meshing while a
+    // label is built is transient and not bounded by it.
     std::unique_ptr<octree::SurfaceSource> surfaces;
     if (labels && !a.noSurfaces) {
         labels::SurfaceBuildOptions so;
@@ -209,7 +211,8 @@ int buildStore(volume::VolumeSource& source, const BuildArgs& a, ingest::IngestP
         const std::uint64_t held = residentBytes();
         if (limit <= held + (4u << 20))
             throw volume::InputError("--memory-limit " + a.memoryLimit + " is below what the program " +
-                                     "already holds (" + std::to_string(held >> 20) + " MiB)");
+                                     (surfaces ? "and the label surfaces " : "") + "already hold (" +
+                                     std::to_string(held >> 20) + " MiB)");
         opt.memoryLimit = limit - held;
     }
     opt.createdBy = "lightbox-ingest " LIGHTBOX_VERSION;
