@@ -22,7 +22,7 @@
 namespace lightbox::server {
 
 /// The display JSON of the central viewer's preview: a pinhole image of the screen from the
-/// light field's virtual viewer (seed 003: height and distance), `height` pixels high with the
+/// light field's virtual viewer (Agus et al. 2008: height and distance), `height` pixels high with the
 /// screen's aspect. nullopt for displays that are not light fields.
 std::optional<std::string> centralViewerPreviewDisplay(const display::DisplayModel& d, int height = 240);
 

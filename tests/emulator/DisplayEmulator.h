@@ -42,17 +42,17 @@ struct ViewerImage {
     const std::array<double, 3>& at(int x, int y) const { return rgb[std::size_t(y) * width + x]; }
 };
 
-/// The holographic screen of seed 001 section 2 / seed 003 section 3. Horizontally it passes
+/// The holographic screen of Agus et al. 2009 section 2 / Agus et al. 2008 section 3. Horizontally it passes
 /// each projector's beam on along its own line (emitter E through screen point S), spread by
 /// the beam angle: towards a viewer at V the screen point S shows the projectors whose beams
 /// head to V, weighted by a tent of half-width `beamAngleDeg` in the angle between beam and the
-/// direction S -> V, normalised (the overlapping profiles of seed 001 give a homogeneous
+/// direction S -> V, normalised (the overlapping profiles of Agus et al. 2009 give a homogeneous
 /// light). Vertically it scatters widely: the row seen at S is the one the projector put
 /// there, whatever the viewer's height. Projector pixel of S: the inverse of
 /// raycast::projectorScreenPoint (emitter + image rectangle), sampled bilinearly.
 class ScreenEmulator {
 public:
-    /// beamAngleDeg <= 0 takes the display's beam angle (Phi of seed 003 eq. 3).
+    /// beamAngleDeg <= 0 takes the display's beam angle (Phi of Agus et al. 2008 eq. 3).
     ScreenEmulator(const display::LightFieldDisplay& d, std::vector<dvi::Rgba8Image> projectors,
                    double beamAngleDeg = 0);
 

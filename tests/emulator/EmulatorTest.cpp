@@ -1,7 +1,7 @@
 /// @brief The display emulator end to end: 96 projector images of an analytic volume from the
 /// CPU reference, composed into DVI frames, sent through 8-bit PNG, decoded with every header
 /// checked, and seen through the emulated screen. From the virtual viewer it matches a pinhole
-/// render; elsewhere its vertical error is seed 001's projective error (eq. 3-4).
+/// render; elsewhere its vertical error is Agus et al. 2009's projective error (eq. 3-4).
 #include "DisplayEmulator.h"
 
 #include "lightbox/compose/FrameComposer.h"
@@ -35,7 +35,7 @@ namespace {
 const fs::path kConfig(LIGHTBOX_CONFIG_DIR);
 constexpr double kPi = std::numbers::pi;
 
-// Seed 001 section 4.2: the expected viewer V^ = (0, 0, 1000 mm); the object region ends
+// Agus et al. 2009 section 4.2: the expected viewer V^ = (0, 0, 1000 mm); the object region ends
 // 100 mm in front of the screen and 150 mm above its centre; 5.55 mm is its pointing bound.
 const Vec3 kVirtualViewer{0, 0, 1000};
 const Vec3 kFarthestPoint{0, 150, 100};
@@ -234,7 +234,7 @@ cv::Mat diffMat(const ViewerImage& a, const ViewerImage& b, double gain) {
     return m;
 }
 
-// Seed 001 eq. 3 (the virtual viewer's S^y) and eq. 4 (the real viewer's Sy).
+// Agus et al. 2009 eq. 3 (the virtual viewer's S^y) and eq. 4 (the real viewer's Sy).
 double screenY(Vec3 viewer, Vec3 p) {
     return viewer.y - viewer.z * (viewer.y - p.y) / (viewer.z - p.z);
 }
@@ -428,9 +428,9 @@ TEST(DisplayEmulator, VirtualViewerSeesWhatAPinholeSees) {
     cv::imwrite((reportDir() / "views.png").string(), all);
 }
 
-TEST(DisplayEmulator, ProjectiveErrorFollowsSeed001Eq3And4) {
+TEST(DisplayEmulator, ProjectiveErrorFollowsAgus2009Eq3And4) {
     const display::DisplayModel d = holovizio();
-    // A small marker at the object region's farthest point (seed 001 4.3).
+    // A small marker at the object region's farthest point (Agus et al. 2009 4.3).
     const raycast::DenseVolume v =
         blobVolume({{kFarthestPoint, 4, 1}}, kFarthestPoint - Vec3{20, 20, 20},
                    kFarthestPoint + Vec3{20, 20, 20}, 1.0);

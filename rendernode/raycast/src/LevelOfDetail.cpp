@@ -1,4 +1,4 @@
-/// @brief Depth-dependent resolution rules of seed 003 (eq. 3, 5) and pinhole footprints.
+/// @brief Depth-dependent resolution rules of Agus et al. 2008 (eq. 3, 5) and pinhole footprints.
 #include "lightbox/raycast/LevelOfDetail.h"
 
 #include "lightbox/raycast/EndoscopeCamera.h"

@@ -62,7 +62,7 @@ RayFrame stereoFrame(const Camera& c, double separation, int eye, int w, int h) 
     return f;
 }
 
-// Seed 003 eq. 4: S is affine in the pixel, and so is [(Sx-Ex)/Ez, (Sy-Vy)/Vz, -1].
+// Agus et al. 2008 eq. 4: S is affine in the pixel, and so is [(Sx-Ex)/Ez, (Sy-Vy)/Vz, -1].
 RayFrame projectorFrame(const display::LightFieldDisplay& d, int p) {
     const display::Projector& pr = d.projectors.at(std::size_t(p));
     const Vec3 e = pr.emitter;

@@ -276,7 +276,7 @@ void Coordinator::complete(std::uint64_t epoch) {
     }
     ++stats_.epochsCompleted;
     pending_.erase(it);
-    // Older incomplete epochs would now arrive out of order: drop them (seed 003 Fig. 6).
+    // Older incomplete epochs would now arrive out of order: drop them (Agus et al. 2008 Fig. 6).
     while (!pending_.empty() && pending_.begin()->first < epoch) abandon(pending_.begin());
     if (consumer_) {
         // A consumer that falls behind gets the newest frames, not an ever longer queue of

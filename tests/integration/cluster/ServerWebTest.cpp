@@ -126,7 +126,7 @@ protected:
     std::string adminPassword_;
 };
 
-// The preview is the central viewer's pinhole image (seed 003's virtual viewer V: height 0,
+// The preview is the central viewer's pinhole image (Agus et al. 2008's virtual viewer V: height 0,
 // 1000 mm in front of the 500 x 375 mm screen), rendered first; the light field follows.
 TEST_F(ServerWeb, ScenePreviewIsTheCentralViewersImageAndTheLightFieldFollows) {
     const int port = startServing();

@@ -435,7 +435,7 @@ TEST(Coordinator, StaleWrongAndForeignTilesAreDroppedAndCounted) {
     c.tileReceived(tile(e1, 5));  // the epoch is complete: stale
     EXPECT_EQ(c.stats().droppedStale, 2u);
 
-    // Seed 003 Fig. 6: e2 is late, e3 completes first: e2 is abandoned, never shown.
+    // Agus et al. 2008 Fig. 6: e2 is late, e3 completes first: e2 is abandoned, never shown.
     const auto e2 = submitSmall(c);
     const auto e3 = submitSmall(c);
     for (int i = 0; i < kImages / 2; ++i) c.tileReceived(tile(e2, i));

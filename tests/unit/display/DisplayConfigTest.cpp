@@ -17,7 +17,7 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 }  // namespace
 
-TEST(DisplayConfig, HoloVizioMatchesSeed001Section41) {
+TEST(DisplayConfig, HoloVizioMatchesAgus2009Section41) {
     const DisplayModel d = loadDisplay(kDisplays / "holovizio-96.json");
     ASSERT_EQ(d.kind, DisplayKind::LightField);
     const LightFieldDisplay& lf = d.lightField;
@@ -55,7 +55,7 @@ TEST(DisplayConfig, HoloVizioMatchesSeed001Section41) {
     EXPECT_NEAR(maxAngle + minAngle, 0, 1e-6);
 }
 
-TEST(DisplayConfig, LenticularMatchesSeed000OpticalLayout) {
+TEST(DisplayConfig, LenticularMatchesDynamicRayCastingOpticalLayout) {
     const DisplayModel d = loadDisplay(kDisplays / "lenticular-9view.json");
     ASSERT_EQ(d.kind, DisplayKind::Lenticular);
     const LenticularDisplay& l = d.lenticular;
@@ -69,7 +69,7 @@ TEST(DisplayConfig, LenticularMatchesSeed000OpticalLayout) {
     EXPECT_EQ(static_cast<int>(l.lensPitchMm / l.pixelPitchMm), 9);
     // Panel diagonal 12.5 inches.
     EXPECT_NEAR(std::hypot(l.width, l.height) * l.pixelPitchMm / 25.4, 12.5, 0.05);
-    // FoV = pitch / gap * dis (seed 000): about 198 mm at 500 mm.
+    // FoV = pitch / gap * dis (the dynamic ray casting paper): about 198 mm at 500 mm.
     EXPECT_NEAR(l.lensPitchMm / l.gapMm * l.viewingDistanceMm, 198.2, 0.1);
 }
 

@@ -17,7 +17,7 @@ using dvi::Rgba8Image;
 namespace {
 
 display::DviLayout holovizioLayout() {
-    return {4, 1280, 1024, 4, 4, 64};  // seed 001 section 4.1
+    return {4, 1280, 1024, 4, 4, 64};  // Agus et al. 2009 section 4.1
 }
 
 Rgba8Image randomTile(std::mt19937_64& rng, int w, int h) {

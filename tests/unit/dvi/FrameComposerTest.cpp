@@ -1,5 +1,5 @@
 /// @brief FrameComposer: the HoloVizio's 96 projectors land in 2 batches x 4 DVI channels as
-/// seed 001 section 4.1 describes; quilts, plain images; incoherent sets are refused.
+/// Agus et al. 2009 section 4.1 describes; quilts, plain images; incoherent sets are refused.
 #include "lightbox/compose/FrameComposer.h"
 
 #include <gtest/gtest.h>
@@ -80,7 +80,7 @@ TEST(FrameComposer, HoloVizioProjectorsFillTwoBatchesOfFourChannels) {
         EXPECT_EQ(f.header.batch, o.spec.batch);
         EXPECT_EQ(f.header.output, o.spec.channel);
         for (int t = 0; t < 16; ++t) {
-            // 16 projectors a frame, 64 a batch of 4 channels, in order (seed 001 4.1).
+            // 16 projectors a frame, 64 a batch of 4 channels, in order (Agus et al. 2009 4.1).
             const int expected = o.spec.batch * 64 + o.spec.channel * 16 + t;
             if (expected >= 96) {
                 EXPECT_EQ(f.header.projectors[t], dvi::kEmptyTile);

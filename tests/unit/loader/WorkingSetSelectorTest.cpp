@@ -115,7 +115,7 @@ protected:
         return all;
     }
 
-    /// Brute force through seed 003 eq. 1-2: every grid point of the node is beyond the
+    /// Brute force through Agus et al. 2008 eq. 1-2: every grid point of the node is beyond the
     /// depth clip, below the clip plane y >= clipY (when given), or projects outside the
     /// image of every listed projector.
     static bool unseen(std::uint32_t node, const display::Mat4& model,

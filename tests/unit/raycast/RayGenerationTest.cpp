@@ -76,7 +76,7 @@ TEST(RayGeneration, OrthographicAndStereo) {
     }
 }
 
-TEST(RayGeneration, McopRaysAgreeWithSeed003Projection) {
+TEST(RayGeneration, McopRaysAgreeWithAgus2008Projection) {
     const auto d = display::loadDisplay(kConfig / "displays/holovizio-96.json");
     const auto& lf = d.lightField;
     for (int p : {0, 13, 48, 95})
@@ -162,7 +162,7 @@ TEST(RayGeneration, QuiltViews) {
     EXPECT_NEAR(angleDeg(mid.dir, {0, 0, -1}), 0, 1e-9);
 }
 
-TEST(LevelOfDetail, Seed003Equations3And5) {
+TEST(LevelOfDetail, Agus2008Equations3And5) {
     const auto d = display::loadDisplay(kConfig / "displays/holovizio-96.json");
     const auto& lf = d.lightField;
     EXPECT_DOUBLE_EQ(lightFieldVoxelSizeMm(lf, 0), 1.25);

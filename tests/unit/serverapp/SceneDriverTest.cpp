@@ -45,7 +45,7 @@ TEST(CentralViewerPreview, IsAPinholeFromTheVirtualViewerFramingTheScreen) {
     EXPECT_EQ(d.mono.width, 320);  // the 500 x 375 mm screen's 4:3 at 240 rows
     EXPECT_EQ(d.mono.height, 240);
     ASSERT_TRUE(d.mono.camera);
-    // Seed 003's V: height 0, distance 1000 mm; the screen's 375 mm fill the height.
+    // Agus et al. 2008's V: height 0, distance 1000 mm; the screen's 375 mm fill the height.
     EXPECT_DOUBLE_EQ(d.mono.camera->eye.z, 1000);
     EXPECT_DOUBLE_EQ(d.mono.camera->eye.y, 0);
     EXPECT_NEAR(d.mono.camera->fovYDeg, 2 * std::atan(187.5 / 1000) * 180 / M_PI, 1e-12);

@@ -1,5 +1,5 @@
 /// @brief Display descriptions (config/displays/*.json): monitors, stereo, MCOP light field,
-/// lenticular and quilt panels. Display frame of seed 003: screen centre, x right, y up, z out.
+/// lenticular and quilt panels. Display frame of Agus et al. 2008: screen centre, x right, y up, z out.
 #pragma once
 
 #include "lightbox/display/Vec3.h"
@@ -64,25 +64,25 @@ struct StereoDisplay {
     double eyeSeparationMm = 65;
 };
 
-/// One emitter of seed 003: pinhole at E projecting onto z = 0; its image is the rectangle
+/// One emitter of Agus et al. 2008: pinhole at E projecting onto z = 0; its image is the rectangle
 /// [imageMin, imageMax] of (S - E).xy on the screen (R-, R+ of eq. 2).
 struct Projector {
     Vec3 emitter;
     double imageMinX = 0, imageMinY = 0, imageMaxX = 0, imageMaxY = 0;
 };
 
-/// How projector images are packed onto DVI channels (seed 001 section 4.1).
+/// How projector images are packed onto DVI channels (Agus et al. 2009 section 4.1).
 struct DviLayout {
     int outputs = 0, width = 0, height = 0;
     int tileColumns = 0, tileRows = 0;
     int headerRows = 0;  ///< rows at the top carrying the colour-coded projector ids
 
     /// Projector images one set of DVI frames carries; a light field of more projectors is
-    /// sent in successive batches (seed 003 Fig. 6).
+    /// sent in successive batches (Agus et al. 2008 Fig. 6).
     int projectorsPerFrame() const { return outputs * tileColumns * tileRows; }
 };
 
-/// Horizontal-parallax light field of projectors behind a holographic screen (seed 003).
+/// Horizontal-parallax light field of projectors behind a holographic screen (Agus et al. 2008).
 struct LightFieldDisplay {
     int projectorWidth = 320, projectorHeight = 240;
     std::vector<Projector> projectors;
@@ -96,7 +96,7 @@ struct LightFieldDisplay {
     DviLayout dvi;
 };
 
-/// Lenticular multiview panel (seed 000 section 3.2): vertical or slanted lenses over an LCD.
+/// Lenticular multiview panel (the dynamic ray casting paper section 3.2): vertical or slanted lenses over an LCD.
 struct LenticularDisplay {
     int width = 2560, height = 1440;
     double pixelPitchMm = 0.108;  ///< dp

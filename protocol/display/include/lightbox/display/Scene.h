@@ -63,7 +63,7 @@ struct Shading {
     double ambient = 0.25, diffuse = 0.65, specular = 0.3, shininess = 24;
 };
 
-/// DVR opacity modulation (Rheingans and Ebert 2001, as cited by seed 001 [5]):
+/// DVR opacity modulation (Rheingans and Ebert 2001, as cited by Agus et al. 2009 [5]):
 /// alpha *= kc + ks * x^ke. Boundary enhancement: x = |grad f| / gradientScale, clamped to 1.
 /// View-dependent transparency: x = 1 - |n . v|, so faces turned to the viewer fade and
 /// silhouettes stay. Disabled unless given.

@@ -1,4 +1,4 @@
-/// @brief What a display can resolve at a depth: seed 003 eq. 3 and 5, and pinhole footprints.
+/// @brief What a display can resolve at a depth: Agus et al. 2008 eq. 3 and 5, and pinhole footprints.
 #pragma once
 
 #include "lightbox/display/DisplayModel.h"

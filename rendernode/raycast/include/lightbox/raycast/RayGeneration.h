@@ -1,5 +1,5 @@
 /// @brief Ray set-up for every display model: pinhole, orthographic, stereo, MCOP light-field
-/// projector (seed 003 eq. 1, 2, 4), lenticular subpixel (seed 000 eq. 1-2) and quilt views.
+/// projector (Agus et al. 2008 eq. 1, 2, 4), lenticular subpixel (the dynamic ray casting paper eq. 1-2) and quilt views.
 #pragma once
 
 #include "lightbox/display/DisplayModel.h"
@@ -28,12 +28,12 @@ Ray stereoRay(const Camera& c, double eyeSeparationMm, int eye, int width, int h
 
 /// Screen point S (z = 0) that pixel (px, py) of projector p lights.
 Vec3 projectorScreenPoint(const display::LightFieldDisplay& d, int p, double px, double py);
-/// The MCOP ray of seed 003 eq. 4 through S: d = [(Sx-Ex)/Ez, (Sy-Vy)/Vz, -1], normalised.
+/// The MCOP ray of Agus et al. 2008 eq. 4 through S: d = [(Sx-Ex)/Ez, (Sy-Vy)/Vz, -1], normalised.
 /// Note appendix A of the seed writes (Vh - y)/Vd for the y term; only eq. 4's sign makes the
 /// line pass through the virtual viewer, so eq. 4 is followed.
 Ray projectorRay(const display::LightFieldDisplay& d, int p, double px, double py);
 
-/// Seed 003 eq. 1 and 2: where world point P lands for projector p.
+/// Agus et al. 2008 eq. 1 and 2: where world point P lands for projector p.
 struct McopProjection {
     double sx = 0, sy = 0;        ///< screen position S
     double hx = 0, hy = 0, hz = 0;  ///< normalised projector coordinates, depth
@@ -41,12 +41,12 @@ struct McopProjection {
 McopProjection mcopProject(const display::LightFieldDisplay& d, int p, Vec3 point);
 
 /// View index in [0, views) of subpixel s (0 R, 1 G, 2 B) of panel pixel (x, y): the phase of
-/// the subpixel under its lens, split into equal slots (seed 000 section 3.2.1).
+/// the subpixel under its lens, split into equal slots (the dynamic ray casting paper section 3.2.1).
 int lenticularViewIndex(const display::LenticularDisplay& d, int x, int y, int subpixel);
 /// Camera offset of view v along the screen's x: (v - (views-1)/2) * dV, dV = dp*dis/gap, with
 /// the sign flipped because a lens sends a subpixel right of its axis to the left.
 double lenticularCameraX(const display::LenticularDisplay& d, int view);
-/// The ray of subpixel s: from that view's camera (seed 000 eq. 1) through the subpixel's
+/// The ray of subpixel s: from that view's camera (the dynamic ray casting paper eq. 1) through the subpixel's
 /// point on the panel. Eq. 2 rotates a toed-in camera instead; the two agree at the panel
 /// centre and this off-axis form keeps every view's zero parallax on the panel plane.
 Ray lenticularRay(const display::LenticularDisplay& d, int x, int y, int subpixel);

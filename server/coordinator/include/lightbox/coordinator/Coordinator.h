@@ -1,5 +1,5 @@
 /// @brief The server's coordinator: node registry, numbered scene epochs, image assignment with
-/// measured rebalancing, frame-coherent assembly (seed 003 Fig. 6) and heartbeat failover.
+/// measured rebalancing, frame-coherent assembly (Agus et al. 2008 Fig. 6) and heartbeat failover.
 #pragma once
 
 #include "lightbox/cluster/Coordination.h"

@@ -18,7 +18,7 @@ struct GlfwWindowOptions {
     /// Windowed windows are placed at (x0 + channel * width, y0).
     int x0 = 0, y0 = 0;
     /// Redraws a second (batches of a light field are shown in turn, one per redraw). Asked of
-    /// the monitor for fullscreen windows (seed 001: 75 Hz DVI); the swap interval paces it on
+    /// the monitor for fullscreen windows (Agus et al. 2009: 75 Hz DVI); the swap interval paces it on
     /// a real display, this bounds the loop where there is no vsync (Xvfb).
     double refreshHz = 75;
     std::string title = "Lightbox DVI";
