@@ -110,12 +110,14 @@ Vec3 JsonReader::vec3(const char* key, Vec3 fallback) const {
 nlohmann::json parseJsonText(const std::string& text, const std::string& source) {
     try {
         return nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-        // nlohmann's message is one line already; keep only the part after its prefix.
+    } catch (const nlohmann::json::exception& e) {
+        // Syntax errors, and numbers beyond double's range (out_of_range 406). nlohmann's
+        // message is one line already; keep only the part after its "[json.exception...] ".
         std::string what = e.what();
-        const auto pos = what.find("parse error");
-        throw ConfigError(source + ": not valid JSON (" +
-                          (pos == std::string::npos ? what : what.substr(pos)) + ")");
+        if (const auto pos = what.find("] "); what.rfind("[json.exception.", 0) == 0 &&
+                                              pos != std::string::npos)
+            what = what.substr(pos + 2);
+        throw ConfigError(source + ": not valid JSON (" + what + ")");
     }
 }
 

@@ -60,7 +60,7 @@ TransferFunction loadPreset(const std::filesystem::path& presetDir, const std::s
     nlohmann::json j;
     try {
         j = nlohmann::json::parse(text.str());
-    } catch (const nlohmann::json::parse_error&) {
+    } catch (const nlohmann::json::exception&) {
         throw display::ConfigError(path.string() + ": not valid JSON");
     }
     if (!j.is_object() || !j.contains("points"))

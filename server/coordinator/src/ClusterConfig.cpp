@@ -163,8 +163,9 @@ ClusterConfig parseClusterConfigText(const std::string& text, const std::string&
     nlohmann::json j;
     try {
         j = nlohmann::json::parse(text);
-    } catch (const nlohmann::json::parse_error& e) {
-        // nlohmann's message is one line already; keep only its byte position and reason.
+    } catch (const nlohmann::json::exception& e) {
+        // Syntax errors and out-of-range numbers; nlohmann's message is one line already:
+        // keep only its byte position and reason.
         std::string what = e.what();
         if (auto at = what.find("parse error"); at != std::string::npos) what = what.substr(at);
         throw ConfigError(source + ": not valid JSON (" + what + ")");

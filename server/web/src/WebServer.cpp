@@ -261,7 +261,7 @@ struct WebServer::Impl {
             } else if (method == "POST") {
                 call.body = json::object();
             }
-        } catch (const json::parse_error& e) {
+        } catch (const json::exception& e) {  // syntax, or a number beyond double
             status = 400;
             sendError(res, 400, std::string("malformed JSON body: ") + e.what());
         } catch (const BadRequestError& e) {
@@ -326,7 +326,7 @@ struct WebServer::Impl {
             body = json::parse(req.body);
             stringField(body, "name");
             stringField(body, "password");
-        } catch (const json::parse_error& e) {
+        } catch (const json::exception& e) {  // syntax, or a number beyond double
             return sendError(res, 400, std::string("malformed JSON body: ") + e.what());
         } catch (const BadRequestError& e) {
             return sendError(res, 400, e.what());

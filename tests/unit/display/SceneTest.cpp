@@ -8,7 +8,7 @@ using namespace lightbox::display;
 
 namespace {
 
-// Verbatim from issue 3: scripts rely on it.
+// Verbatim from the contract: scripts rely on it.
 const char* kContractScene =
     R"({"mode":"xray", "camera":{"type":"pinhole","eye":[64,64,-400],"look_at":[64,64,64],)"
     R"("up":[0,-1,0],"fov_y_deg":20}, "model":{"matrix":[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]}})";
@@ -35,6 +35,15 @@ TEST(Scene, ContractSceneParses) {
     EXPECT_DOUBLE_EQ(s.camera->fovYDeg, 20);
     const Mat4 identity;
     EXPECT_EQ(s.model.m, identity.m);
+}
+
+TEST(Scene, NumbersBeyondDoubleAreRefusedOnOneLine) {
+    // nlohmann reports these as out_of_range, not as a parse error; found by fuzz_scene_json.
+    for (const char* text : {R"({"iso": {"value": 1e400}})", R"({"mode": "mip", "x": -3e333})"}) {
+        const std::string e = errorOf(text);
+        EXPECT_NE(e.find("scene.json: not valid JSON (number overflow"), std::string::npos) << e;
+        EXPECT_EQ(e.find('\n'), std::string::npos) << e;
+    }
 }
 
 TEST(Scene, OmittedFieldsTakeDocumentedDefaults) {

@@ -374,6 +374,7 @@ TEST_F(WebServerTest, MalformedScenesAre400AndNothingIsSubmitted) {
         R"({"dataset": "ct1"})",
         R"({"scene": {}})",
         R"({"dataset": "ct1", "scene": {"mode": "mip"})",  // malformed JSON
+        R"({"dataset": "ct1", "scene": {"iso": {"value": 1e400}}})",  // beyond double
         R"([1, 2])",
     };
     for (const auto& body : bodies) {
