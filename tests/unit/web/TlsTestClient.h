@@ -3,6 +3,7 @@
 #pragma once
 
 #include <arpa/inet.h>
+#include <fcntl.h>
 #include <netinet/in.h>
 #include <openssl/err.h>
 #include <openssl/ssl.h>
@@ -91,10 +92,23 @@ public:
     }
 
     /// Whether the server has sent something (an answer or its close) that is not read yet.
+    /// Bytes on the socket alone do not count: TLS 1.3 session tickets arrive after the
+    /// handshake, often while the client is already sending, and are not an answer. A
+    /// non-blocking peek takes them in and reports only application data or the close.
     bool readable() {
         if (SSL_pending(ssl_) > 0) return true;
         pollfd p{fd_, POLLIN, 0};
-        return ::poll(&p, 1, 0) > 0;
+        if (::poll(&p, 1, 0) <= 0) return false;
+        if (p.revents & (POLLHUP | POLLERR)) return true;
+        const int flags = ::fcntl(fd_, F_GETFL);
+        ::fcntl(fd_, F_SETFL, flags | O_NONBLOCK);
+        char c;
+        const int n = SSL_peek(ssl_, &c, 1);
+        const int err = n > 0 ? SSL_ERROR_NONE : SSL_get_error(ssl_, n);
+        ::fcntl(fd_, F_SETFL, flags);
+        if (err == SSL_ERROR_WANT_READ) return false;  // a ticket or part of a record
+        ERR_clear_error();
+        return true;  // data, the server's close_notify, or a reset
     }
 
     /// Everything until the server closes (or the read guard passes).
