@@ -28,6 +28,25 @@ double loadStored(const std::byte* p) {
     return static_cast<double>(v);
 }
 
+// Calls visit(src, dst) for every voxel of a level-0 brick inside the volume: src indexes the
+// decoded brick (with its apron), dst the dense volume.
+template <class Visit>
+void forEachBrickVoxel(const brick::BrickStoreReader& store, const brick::NodeRecord& node,
+                       const brick::Index3& d, Visit visit) {
+    const int b = store.layout().brickSize();
+    const std::size_t side = std::size_t(b) + 2 * brick::kApron;
+    const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
+    const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
+    const std::int64_t z0 = std::int64_t(node.brick[2]) * b;
+    for (int k = 0; k < b && z0 + k < d[2]; ++k)
+        for (int j = 0; j < b && y0 + j < d[1]; ++j)
+            for (int i = 0; i < b && x0 + i < d[0]; ++i)
+                visit((std::size_t(k + brick::kApron) * side + std::size_t(j + brick::kApron)) *
+                              side +
+                          std::size_t(i + brick::kApron),
+                      linearIndex(d, x0 + i, y0 + j, z0 + k));
+}
+
 // The surface channel's level-0 distances of the named labels, dense.
 void loadSurfaces(const brick::BrickStoreReader& store, const std::vector<std::uint32_t>& ids,
                   DenseVolume& out) {
@@ -37,8 +56,6 @@ void loadSurfaces(const brick::BrickStoreReader& store, const std::vector<std::u
     const auto& d = out.geometry.dims;
     const auto& sp = out.geometry.spacing;
     const double mmPerVoxel = std::min({sp[0], sp[1], sp[2]});
-    const int b = store.layout().brickSize();
-    const int side = b + 2 * int(brick::kApron);
     std::vector<float> plane(store.layout().voxelsPerBrick());
     for (std::uint32_t id : ids) {
         if (std::find(meta.surfaceLabels.begin(), meta.surfaceLabels.end(), id) ==
@@ -50,18 +67,9 @@ void loadSurfaces(const brick::BrickStoreReader& store, const std::vector<std::u
         for (std::uint32_t n = 0; n < store.nodes().size(); ++n) {
             const auto& node = store.nodes()[n];
             if (node.level != 0 || !store.labelSurface(n, id, plane)) continue;
-            const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
-            const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
-            const std::int64_t z0 = std::int64_t(node.brick[2]) * b;
-            for (int k = 0; k < b && z0 + k < d[2]; ++k)
-                for (int j = 0; j < b && y0 + j < d[1]; ++j)
-                    for (int i = 0; i < b && x0 + i < d[0]; ++i) {
-                        const std::size_t src =
-                            (std::size_t(k + 1) * side + std::size_t(j + 1)) * side +
-                            std::size_t(i + 1);
-                        f.distanceMm[linearIndex(d, x0 + i, y0 + j, z0 + k)] =
-                            float(plane[src] * mmPerVoxel);
-                    }
+            forEachBrickVoxel(store, node, d, [&](std::size_t src, std::size_t dst) {
+                f.distanceMm[dst] = float(plane[src] * mmPerVoxel);
+            });
         }
         out.labelDistances.push_back(std::move(f));
     }
@@ -155,8 +163,6 @@ std::uint16_t sampleLabel(const DenseVolume& v, Vec3 p) {
 DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
                        bool withGradients, const std::vector<std::uint32_t>& surfaceLabels) {
     const auto& meta = store.metadata();
-    const int b = store.layout().brickSize();
-    const int side = b + 2 * int(brick::kApron);
     DenseVolume out;
     out.geometry = meta.geometry;
     const auto& d = out.geometry.dims;
@@ -186,33 +192,24 @@ DenseVolume loadLevel0(const brick::BrickStoreReader& store, bool withLabels,
             rawGradients.resize(store.layout().voxelsPerBrick() * 4);
             store.decode(n, brick::Channel::Gradient, rawGradients);
         }
-        const std::int64_t x0 = std::int64_t(node.brick[0]) * b;
-        const std::int64_t y0 = std::int64_t(node.brick[1]) * b;
-        const std::int64_t z0 = std::int64_t(node.brick[2]) * b;
-        for (int k = 0; k < b && z0 + k < d[2]; ++k)
-            for (int j = 0; j < b && y0 + j < d[1]; ++j)
-                for (int i = 0; i < b && x0 + i < d[0]; ++i) {
-                    const std::size_t src = (std::size_t(k + 1) * side + std::size_t(j + 1)) *
-                                                side +
-                                            std::size_t(i + 1);
-                    const std::byte* p = raw.data() + src * es;
-                    double stored = 0;
-                    switch (meta.scalarType) {
-                    case brick::ScalarType::UInt8: stored = loadStored<std::uint8_t>(p); break;
-                    case brick::ScalarType::Int16: stored = loadStored<std::int16_t>(p); break;
-                    case brick::ScalarType::UInt16: stored = loadStored<std::uint16_t>(p); break;
-                    case brick::ScalarType::Float32: stored = loadStored<float>(p); break;
-                    }
-                    const std::size_t dst = linearIndex(d, x0 + i, y0 + j, z0 + k);
-                    out.values[dst] = static_cast<float>(meta.realValue(stored));
-                    if (nodeGradients)
-                        std::memcpy(out.gradients[dst].data(), rawGradients.data() + src * 4, 4);
-                    if (nodeLabels) {
-                        std::uint16_t l;
-                        std::memcpy(&l, rawLabels.data() + src * 2, 2);
-                        out.labels[dst] = l;
-                    }
-                }
+        forEachBrickVoxel(store, node, d, [&](std::size_t src, std::size_t dst) {
+            const std::byte* p = raw.data() + src * es;
+            double stored = 0;
+            switch (meta.scalarType) {
+            case brick::ScalarType::UInt8: stored = loadStored<std::uint8_t>(p); break;
+            case brick::ScalarType::Int16: stored = loadStored<std::int16_t>(p); break;
+            case brick::ScalarType::UInt16: stored = loadStored<std::uint16_t>(p); break;
+            case brick::ScalarType::Float32: stored = loadStored<float>(p); break;
+            }
+            out.values[dst] = static_cast<float>(meta.realValue(stored));
+            if (nodeGradients)
+                std::memcpy(out.gradients[dst].data(), rawGradients.data() + src * 4, 4);
+            if (nodeLabels) {
+                std::uint16_t l;
+                std::memcpy(&l, rawLabels.data() + src * 2, 2);
+                out.labels[dst] = l;
+            }
+        });
     }
     if (!surfaceLabels.empty()) loadSurfaces(store, surfaceLabels, out);
     return out;
